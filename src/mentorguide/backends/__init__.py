@@ -1,0 +1,1 @@
+"""Robot backends: the simulated robot (default), Zenoh and ROS (optional extras)."""

@@ -1,0 +1,1 @@
+"""Pure message conversions per middleware (to_* / from_*), tested round trip."""

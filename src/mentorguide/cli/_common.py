@@ -1,0 +1,36 @@
+"""Helpers shared by subcommands: loading a profile and a tour from CLI flags."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from mentorguide.errors import MentorguideError
+from mentorguide.profile import Profile, load_profile
+from mentorguide.tour import Tour, load_tour
+
+__all__ = ["add_profile_args", "fail", "load_profile_and_tour"]
+
+
+def add_profile_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--profile",
+        default="mentor1",
+        help="robot profile: a bundled name or a TOML file (default: mentor1)",
+    )
+    parser.add_argument(
+        "--tour", type=Path, default=None, help="tour TOML file (exhibit and audience positions)"
+    )
+
+
+def load_profile_and_tour(args: argparse.Namespace) -> tuple[Profile, Tour | None]:
+    profile = load_profile(args.profile)
+    tour = load_tour(args.tour) if getattr(args, "tour", None) else None
+    return profile, tour
+
+
+def fail(exc: MentorguideError | OSError) -> int:
+    """Print an error for a person and return exit code 2."""
+    print(f"mentorguide: error: {exc}", file=sys.stderr)
+    return 2

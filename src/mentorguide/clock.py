@@ -1,0 +1,148 @@
+"""One clock for real robots and for simulation.
+
+Control code never calls ``time.*`` or ``asyncio.sleep`` directly for scheduling: it
+asks a :class:`~mentorguide.protocols.Clock`. There is one implementation,
+:class:`LoopClock`, which reads the running event loop's time. What makes time virtual
+is the loop itself: :class:`VirtualEventLoop` keeps its own ``time()`` and, whenever
+the loop would block waiting for its next timer, jumps straight to that timer instead
+of sleeping. Because ``asyncio.sleep``, ``asyncio.timeout`` and ``call_later`` all use
+``loop.time()``, *everything* (including deadlines derived from action durations)
+runs in virtual time without a second code path. A 70-second scenario simulates in
+milliseconds, and the same inputs give the same trace.
+
+Real I/O still works on the virtual loop (file descriptors are polled without
+blocking), but a virtual loop does not wait for other threads: when only a timer is
+pending it jumps. Use :class:`RealClock` for anything that waits on real peers.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import selectors
+from collections.abc import Awaitable, Callable, Coroutine
+from typing import Any, TypeVar
+
+__all__ = [
+    "LoopClock",
+    "RealClock",
+    "VirtualClock",
+    "VirtualEventLoop",
+    "VirtualEventLoopPolicy",
+]
+
+T = TypeVar("T")
+
+
+class _JumpingSelector(selectors.DefaultSelector):
+    """A selector that never blocks on a timeout: it advances the loop's clock instead."""
+
+    def __init__(self, loop_time: Callable[[float], None]) -> None:
+        super().__init__()
+        self._advance = loop_time
+
+    def select(self, timeout: float | None = None) -> list[tuple[selectors.SelectorKey, int]]:
+        if timeout is None:
+            # Nothing scheduled: only I/O (e.g. another thread) can wake us. Block for real.
+            return super().select(None)
+        ready = super().select(0)
+        if not ready and timeout > 0:
+            self._advance(timeout)
+        return ready
+
+
+class VirtualEventLoop(asyncio.SelectorEventLoop):
+    """An asyncio loop whose ``time()`` is virtual and jumps to the next timer."""
+
+    def __init__(self, start: float = 0.0) -> None:
+        self._virtual_now = start
+        super().__init__(_JumpingSelector(self._advance))
+
+    def _advance(self, seconds: float) -> None:
+        self._virtual_now += seconds
+
+    def time(self) -> float:
+        return self._virtual_now
+
+
+class VirtualEventLoopPolicy(asyncio.DefaultEventLoopPolicy):
+    """Event loop policy for pytest-asyncio and ``asyncio.run`` with virtual time."""
+
+    def new_event_loop(self) -> asyncio.AbstractEventLoop:
+        return VirtualEventLoop()
+
+
+class LoopClock:
+    """Seconds since this clock was started, read from the running event loop.
+
+    The same class serves real and virtual time; the loop decides which it is.
+    """
+
+    def __init__(self) -> None:
+        self._origin: float | None = None
+
+    def _loop_time(self) -> float:
+        return asyncio.get_running_loop().time()
+
+    def start(self) -> None:
+        """Set t = 0 to the loop's present moment (called at scenario start)."""
+        self._origin = self._loop_time()
+
+    @property
+    def is_virtual(self) -> bool:
+        return isinstance(asyncio.get_running_loop(), VirtualEventLoop)
+
+    def now(self) -> float:
+        """Seconds since :meth:`start` (starts itself on first use)."""
+        if self._origin is None:
+            self.start()
+        assert self._origin is not None
+        return self._loop_time() - self._origin
+
+    def to_loop_time(self, t: float) -> float:
+        if self._origin is None:
+            self.start()
+        assert self._origin is not None
+        return self._origin + t
+
+    async def sleep(self, seconds: float) -> None:
+        await asyncio.sleep(max(0.0, seconds))
+
+    async def sleep_until(self, t: float) -> None:
+        """Sleep until clock time ``t``; returns at once if it has passed."""
+        delay = t - self.now()
+        if delay > 0:
+            await asyncio.sleep(delay)
+
+    def call_at(self, t: float, callback: Callable[[], object]) -> asyncio.TimerHandle:
+        """Schedule ``callback`` at clock time ``t`` (a loop timer, cancellable)."""
+        loop = asyncio.get_running_loop()
+        return loop.call_at(self.to_loop_time(t), callback)
+
+
+class RealClock(LoopClock):
+    """Wall-clock time: runs coroutines on a standard asyncio loop."""
+
+    virtual = False
+
+    def run(self, main: Coroutine[Any, Any, T] | Callable[[], Awaitable[T]]) -> T:
+        return asyncio.run(_as_coro(main))
+
+
+class VirtualClock(LoopClock):
+    """Virtual time: runs coroutines on a :class:`VirtualEventLoop`.
+
+    ``VirtualClock().run(main())`` executes ``main`` with time jumping from timer to
+    timer, deterministically.
+    """
+
+    virtual = True
+
+    def run(self, main: Coroutine[Any, Any, T] | Callable[[], Awaitable[T]]) -> T:
+        with asyncio.Runner(loop_factory=VirtualEventLoop) as runner:
+            return runner.run(_as_coro(main))
+
+
+async def _as_coro(main: Coroutine[Any, Any, T] | Callable[[], Awaitable[T]]) -> T:
+    if callable(main):
+        return await main()
+    return await main

@@ -1,0 +1,1 @@
+"""The multi-agent control system: agent forest, conflict policy, defaults, dispatcher."""

@@ -1,0 +1,88 @@
+"""The one exception tree of mentorguide.
+
+Everything mentorguide raises on purpose derives from :class:`MentorguideError`, so a
+caller can catch one root::
+
+    MentorguideError
+    ├── ProfileError          (also ValueError)  a robot profile or tour file is invalid
+    ├── ScenarioError         (also ValueError)  a scenario cannot be used (e.g. lint errors)
+    ├── BackendError                             a robot backend misbehaved
+    │   ├── BackendUnavailable                   not installed / peer not reachable
+    │   ├── ActuatorFailed                       an actuator reported failure
+    │   └── ActuatorTimeout                      an actuator did not answer in time
+    ├── SpeechError                              speech synthesis or playback failed
+    │   └── SpeechUnavailable                    no engine (e.g. libespeak-ng missing)
+    └── GenerationError                          scenario generation failed
+        ├── LLMUnavailable                       endpoint unreachable / timed out / 5xx
+        └── LLMResponseError                     endpoint answered, but not usefully
+
+Bad *scenario text* is not an exception: the parser returns diagnostics. A failed
+actuator inside a running scenario is a ``fail`` outcome in the trace, not a crash.
+Messages name the place (file, key, agent), what was expected, what was found, and
+what to do next.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "ActuatorFailed",
+    "ActuatorTimeout",
+    "BackendError",
+    "BackendUnavailable",
+    "GenerationError",
+    "LLMResponseError",
+    "LLMUnavailable",
+    "MentorguideError",
+    "ProfileError",
+    "ScenarioError",
+    "SpeechError",
+    "SpeechUnavailable",
+]
+
+
+class MentorguideError(Exception):
+    """Root of every error mentorguide raises on purpose."""
+
+
+class ProfileError(MentorguideError, ValueError):
+    """A robot profile, tour or corpus file is invalid; the message names file and key."""
+
+
+class ScenarioError(MentorguideError, ValueError):
+    """A scenario cannot be played as given (for example it has error diagnostics)."""
+
+
+class BackendError(MentorguideError):
+    """A robot backend (sim, Zenoh, ROS) misbehaved."""
+
+
+class BackendUnavailable(BackendError):
+    """The backend cannot be used: an extra is not installed or the peer is not there."""
+
+
+class ActuatorFailed(BackendError):
+    """An actuator reported that it could not perform a command."""
+
+
+class ActuatorTimeout(BackendError):
+    """An actuator did not finish a command within the deadline derived from its duration."""
+
+
+class SpeechError(MentorguideError):
+    """Speech synthesis or playback failed."""
+
+
+class SpeechUnavailable(SpeechError):
+    """No speech engine of the requested kind can be used on this machine."""
+
+
+class GenerationError(MentorguideError):
+    """Scenario generation failed."""
+
+
+class LLMUnavailable(GenerationError):
+    """The LLM endpoint could not be reached, timed out, or kept failing (5xx, 429)."""
+
+
+class LLMResponseError(GenerationError):
+    """The LLM endpoint answered, but with an error (401, 404) or an unusable body."""

@@ -1,0 +1,1 @@
+"""The paper's experiment: baseline system, metrics, runner, timeline picture."""

@@ -1,0 +1,1 @@
+"""Scenario generation: two-stage LLM pipeline, offline generator, scenario store."""

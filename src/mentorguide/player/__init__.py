@@ -1,0 +1,1 @@
+"""The scenario player: speech-synchronised cues."""

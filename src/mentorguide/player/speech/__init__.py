@@ -1,0 +1,1 @@
+"""Speech engines: the timing model and espeak-ng."""

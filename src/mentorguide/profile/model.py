@@ -1,0 +1,171 @@
+"""The robot profile as typed data (pydantic), with the tree lookups control code needs.
+
+A :class:`Profile` is built by :func:`mentorguide.profile.loader.load_profile` from a TOML
+file; it is immutable, and its derived tables (ancestors, subtree resources, …) are
+computed once at load time so that conflict resolution does no tree walks.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat
+
+__all__ = [
+    "AgentSpec",
+    "ControlSettings",
+    "Priorities",
+    "Profile",
+    "TagSpec",
+]
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class Priorities(_Frozen):
+    """Fixed priority levels (SPEC §3): none −1, default 0, background 1, safety on top."""
+
+    none: int = -1
+    default: int = 0
+    background: int = 1
+    safety: int = 100
+
+
+class ControlSettings(_Frozen):
+    """Knobs of the conflict policy and the actuator deadline."""
+
+    delay_threshold: float = Field(default=0.75, gt=0.0, le=1.0)
+    timeout_factor: float = Field(default=2.0, ge=1.0)
+    timeout_margin: float = Field(default=1.0, ge=0.0)
+
+
+class TagSpec(_Frozen):
+    """One tag type: its base priority, the agent it acts on, durations and values."""
+
+    priority: int
+    agent: str | None = None
+    duration: PositiveFloat | None = None
+    values: tuple[str, ...] = ()
+    speed_deg_s: PositiveFloat | None = None
+    min_duration: float | None = None
+    point_duration: PositiveFloat | None = None
+    pointing_arms: dict[str, str] = Field(default_factory=dict)
+
+
+class AgentSpec(_Frozen):
+    """One agent of the forest, as written in the profile."""
+
+    name: str
+    parent: str | None = None
+    description: str = ""
+    resources: tuple[str, ...] = ()
+    poses: tuple[str, ...] = ()
+    animations: dict[str, PositiveFloat] = Field(default_factory=dict)
+    default: str | None = None
+    default_delay: PositiveFloat | None = None
+    default_duration: PositiveFloat | None = None
+    background: tuple[str, ...] = ()
+    background_delay: PositiveFloat | None = None
+    safe_pose: str | None = None
+
+
+class Profile(_Frozen):
+    """A robot: its agents, their tree and resources, the action catalog and priorities."""
+
+    name: str
+    description: str = ""
+    source: str = "<memory>"
+    priorities: Priorities = Field(default_factory=Priorities)
+    control: ControlSettings = Field(default_factory=ControlSettings)
+    tags: dict[str, TagSpec]
+    agents: tuple[AgentSpec, ...]
+    synonyms: dict[str, str] = Field(default_factory=dict)
+
+    # ------------------------------------------------------------------ lookups
+
+    @cached_property
+    def agent_map(self) -> dict[str, AgentSpec]:
+        return {a.name: a for a in self.agents}
+
+    def agent(self, name: str) -> AgentSpec:
+        return self.agent_map[name]
+
+    @cached_property
+    def children(self) -> dict[str, tuple[str, ...]]:
+        kids: dict[str, list[str]] = {a.name: [] for a in self.agents}
+        for a in self.agents:
+            if a.parent is not None:
+                kids[a.parent].append(a.name)
+        return {k: tuple(v) for k, v in kids.items()}
+
+    @cached_property
+    def roots(self) -> tuple[str, ...]:
+        """Tree roots, in file order (MENTOR-1: android, emotion)."""
+        return tuple(a.name for a in self.agents if a.parent is None)
+
+    @cached_property
+    def ancestors(self) -> dict[str, tuple[str, ...]]:
+        """Each agent's ancestors, nearest first."""
+        out: dict[str, tuple[str, ...]] = {}
+        for a in self.agents:
+            chain: list[str] = []
+            p = a.parent
+            while p is not None:
+                chain.append(p)
+                p = self.agent_map[p].parent
+            out[a.name] = tuple(chain)
+        return out
+
+    @cached_property
+    def descendants(self) -> dict[str, tuple[str, ...]]:
+        """Each agent's descendants, depth first."""
+        out: dict[str, tuple[str, ...]] = {}
+
+        def walk(name: str) -> list[str]:
+            acc: list[str] = []
+            for c in self.children[name]:
+                acc.append(c)
+                acc.extend(walk(c))
+            return acc
+
+        for a in self.agents:
+            out[a.name] = tuple(walk(a.name))
+        return out
+
+    @cached_property
+    def subtree_resources(self) -> dict[str, frozenset[str]]:
+        """All resources owned by an agent and its descendants."""
+        out: dict[str, frozenset[str]] = {}
+        for a in self.agents:
+            res = set(a.resources)
+            for d in self.descendants[a.name]:
+                res.update(self.agent_map[d].resources)
+            out[a.name] = frozenset(res)
+        return out
+
+    @cached_property
+    def resources(self) -> tuple[str, ...]:
+        """Every physical resource, in file order."""
+        return tuple(r for a in self.agents for r in a.resources)
+
+    @cached_property
+    def root_of(self) -> dict[str, str]:
+        return {a: (self.ancestors[a][-1] if self.ancestors[a] else a) for a in self.agent_map}
+
+    def tag_agent(self, tag_type: str) -> str | None:
+        """The agent a tag type acts on, when the tag does not name one."""
+        spec = self.tags.get(tag_type)
+        return spec.agent if spec is not None else None
+
+    def priority_of(self, tag_type: str) -> int:
+        return self.tags[tag_type].priority
+
+    @cached_property
+    def pose_agents(self) -> tuple[str, ...]:
+        """Agents that accept ``pose``/``anim`` tags (they have a catalog)."""
+        return tuple(a.name for a in self.agents if a.poses or a.animations)
+
+    def animation_duration(self, agent: str, name: str) -> float:
+        return self.agent_map[agent].animations[name]

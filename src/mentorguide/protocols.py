@@ -1,0 +1,188 @@
+"""The seams of mentorguide: small protocols, each with who calls it and when.
+
+Everything that touches the outside world (time, actuators, speech, LLMs) goes through
+one of these, so the same control code drives the in-process simulated robot, a robot
+over Zenoh or ROS, and a virtual-time experiment.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
+
+if TYPE_CHECKING:
+    from mentorguide.language.actions import Action
+
+__all__ = [
+    "Actuator",
+    "ChatClient",
+    "ChatMessage",
+    "Clock",
+    "Command",
+    "Controller",
+    "ProgressCallback",
+    "Source",
+    "SpeechEngine",
+    "SpeechEvent",
+    "SpeechListener",
+    "SpeechMark",
+    "Utterance",
+]
+
+Source = Literal["scenario", "default", "background", "stop"]
+"""Who asked for an action: a scenario tag, a default behaviour, a background action, or
+the safe-pose move on stop."""
+
+
+@runtime_checkable
+class Clock(Protocol):
+    """Time for control code. Called by agents, the player and backends whenever they wait.
+
+    ``now()`` is seconds since the scenario clock started. Implementations:
+    :class:`mentorguide.clock.RealClock` and :class:`mentorguide.clock.VirtualClock`.
+    """
+
+    def now(self) -> float: ...
+
+    async def sleep(self, seconds: float) -> None: ...
+
+    async def sleep_until(self, t: float) -> None: ...
+
+
+# --------------------------------------------------------------------------- actuators
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """One physical command for a backend, fully resolved by the control layer.
+
+    ``kind`` is one of ``pose, anim, facial, brows, eyes, look, turn, point``. Targets are
+    resolved to numbers before a backend sees them (a listener or an exhibit becomes a
+    position in the room frame, ``audience`` becomes an angle), so a backend needs no
+    tour knowledge. ``duration`` is the expected execution time in seconds.
+    """
+
+    action_id: str
+    agent: str
+    kind: str
+    name: str | None = None
+    times: int = 1
+    target: tuple[float, float, float] | None = None
+    angle_deg: float | None = None
+    duration: float = 0.0
+    resources: tuple[str, ...] = ()
+
+
+ProgressCallback = Callable[[float], None]
+"""Called by a backend with the fraction done (0..1) while a command executes."""
+
+
+@runtime_checkable
+class Actuator(Protocol):
+    """A robot body. Called by the agent forest, one call per action it starts.
+
+    ``perform`` returns when the command has completed, raises
+    :class:`~mentorguide.errors.ActuatorFailed` when the robot reports failure, and is
+    cancelled (``asyncio.CancelledError``) to cancel the command: an implementation must
+    stop the motion (and tell a remote robot) before re-raising. The forest wraps every
+    call in a deadline derived from ``command.duration``.
+    """
+
+    async def perform(self, command: Command, on_progress: ProgressCallback) -> None: ...
+
+    async def aclose(self) -> None: ...
+
+
+# --------------------------------------------------------------------------- control
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What the scenario player drives: the multi-agent forest or the baseline system.
+
+    The player calls ``activate`` at speech start, ``request`` at each tag's speech time,
+    ``settle`` after speech end, then ``stop``; ``preempt`` aborts everything at once.
+    """
+
+    def activate(self) -> None: ...
+
+    def request(
+        self,
+        action: Action,
+        *,
+        source: Source = "scenario",
+        offset: int | None = None,
+        planned_t: float | None = None,
+    ) -> str: ...
+
+    async def settle(self) -> None: ...
+
+    async def stop(self) -> None: ...
+
+    async def preempt(self) -> None: ...
+
+
+# --------------------------------------------------------------------------- speech
+
+
+@dataclass(frozen=True, slots=True)
+class SpeechMark:
+    """A named point in the spoken text: the tag at character ``offset`` fires here."""
+
+    name: str
+    offset: int
+
+
+@dataclass(frozen=True, slots=True)
+class Utterance:
+    """What to say: spoken text (tags removed), marks, and pauses (offset, seconds)."""
+
+    text: str
+    language: str = "en"
+    marks: tuple[SpeechMark, ...] = ()
+    pauses: tuple[tuple[int, float], ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class SpeechEvent:
+    """Reported by a speech engine while it speaks. ``t`` is clock time (seconds)."""
+
+    kind: Literal["start", "mark", "word", "end"]
+    t: float
+    name: str | None = None
+    offset: int | None = None
+    length: int | None = None
+
+
+SpeechListener = Callable[[SpeechEvent], None]
+
+
+@runtime_checkable
+class SpeechEngine(Protocol):
+    """Speaks an utterance. Called by the player once per scenario.
+
+    ``speak`` reports ``start``, each ``mark`` when its position is reached, ``word``
+    events where the engine knows them, and ``end``; it returns after ``end``.
+    Cancelling the task stops speech at once.
+    """
+
+    async def speak(self, utterance: Utterance, listener: SpeechListener) -> None: ...
+
+
+# --------------------------------------------------------------------------- LLM
+
+
+@dataclass(frozen=True, slots=True)
+class ChatMessage:
+    role: Literal["system", "user", "assistant"]
+    content: str
+
+
+@runtime_checkable
+class ChatClient(Protocol):
+    """A chat-completions LLM. Called by the generation pipeline, once per stage/round."""
+
+    async def complete(
+        self, messages: Sequence[ChatMessage], *, temperature: float = ...
+    ) -> str: ...
