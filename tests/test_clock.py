@@ -1,0 +1,94 @@
+"""Virtual time jumps from timer to timer, deterministically; real time really waits."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+
+from mentorguide.clock import LoopClock, RealClock, VirtualClock, VirtualEventLoop
+
+
+def test_virtual_time_jumps_to_each_timer_in_order() -> None:
+    clock = VirtualClock()
+    woke: list[tuple[str, float]] = []
+
+    async def sleeper(name: str, t: float) -> None:
+        await clock.sleep_until(t)
+        woke.append((name, clock.now()))
+
+    async def main() -> float:
+        clock.start()
+        await asyncio.gather(sleeper("late", 70.0), sleeper("early", 0.25), sleeper("mid", 3.5))
+        return clock.now()
+
+    started = time.perf_counter()
+    end = clock.run(main())
+    assert time.perf_counter() - started < 1.0  # 70 virtual seconds, not real ones
+    assert woke == [("early", 0.25), ("mid", 3.5), ("late", 70.0)]
+    assert end == 70.0
+
+
+def test_asyncio_timeout_follows_virtual_time() -> None:
+    clock = VirtualClock()
+
+    async def main() -> tuple[bool, float]:
+        clock.start()
+        try:
+            async with asyncio.timeout(2.0):
+                await asyncio.sleep(1000.0)
+        except TimeoutError:
+            return True, clock.now()
+        return False, clock.now()
+
+    assert clock.run(main()) == (True, 2.0)
+
+
+def test_call_at_and_sleep_until_past_time() -> None:
+    clock = VirtualClock()
+
+    async def main() -> list[float]:
+        clock.start()
+        seen: list[float] = []
+        done = asyncio.Event()
+        clock.call_at(5.0, lambda: (seen.append(clock.now()), done.set()))
+        await done.wait()
+        await clock.sleep_until(1.0)  # already past: returns at once
+        seen.append(clock.now())
+        assert clock.is_virtual
+        return seen
+
+    assert clock.run(main()) == [5.0, 5.0]
+
+
+def test_same_program_gives_same_times_twice() -> None:
+    async def program(clock: LoopClock) -> list[float]:
+        clock.start()
+        out = []
+        for d in (0.1, 0.7, 2.2):
+            await clock.sleep(d)
+            out.append(round(clock.now(), 9))
+        return out
+
+    a = VirtualClock()
+    b = VirtualClock()
+    assert a.run(program(a)) == b.run(program(b)) == [0.1, 0.8, 3.0]
+
+
+def test_real_clock_really_waits() -> None:
+    clock = RealClock()
+
+    async def main() -> float:
+        clock.start()
+        await clock.sleep(0.05)
+        assert not clock.is_virtual
+        return clock.now()
+
+    assert clock.run(main()) >= 0.045
+
+
+def test_virtual_loop_still_serves_threads() -> None:
+    async def main() -> int:
+        return await asyncio.to_thread(lambda: 41 + 1)
+
+    with asyncio.Runner(loop_factory=VirtualEventLoop) as runner:
+        assert runner.run(main()) == 42

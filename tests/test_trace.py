@@ -1,0 +1,41 @@
+"""The trace records events with the SPEC's keys and round-trips through JSONL."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from mentorguide.trace import TERMINAL_EVENTS, Trace, read_trace
+
+
+def test_emit_drops_none_and_uses_clock(tmp_path: Path) -> None:
+    now = [1.25]
+    trace = Trace(clock=lambda: now[0])
+    seen: list[str] = []
+    trace.add_sink(lambda e: seen.append(e["event"]))
+    trace.emit("request", agent="head", action_id="a1", action="look:listener", reason=None)
+    now[0] = 2.0
+    trace.emit("complete", agent="head", action_id="a1")
+    assert trace.events[0] == {
+        "t": 1.25,
+        "event": "request",
+        "agent": "head",
+        "action_id": "a1",
+        "action": "look:listener",
+    }
+    assert seen == ["request", "complete"]
+    path = trace.write(tmp_path / "sub" / "trace.jsonl")
+    assert read_trace(path) == trace.events
+    assert [e["event"] for e in trace.of("complete")] == ["complete"]
+    assert {"ignore", "complete", "cancel", "fail"} == TERMINAL_EVENTS
+
+
+def test_read_trace_names_bad_line(tmp_path: Path) -> None:
+    f = tmp_path / "t.jsonl"
+    f.write_text('{"t": 0, "event": "speech_start"}\nnot json\n', encoding="utf-8")
+    with pytest.raises(ValueError, match=r"t.jsonl:2"):
+        read_trace(f)
+    f.write_text('{"t": 0}\n', encoding="utf-8")
+    with pytest.raises(ValueError, match=r"t.jsonl:1: a trace event needs"):
+        read_trace(f)
