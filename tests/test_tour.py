@@ -24,7 +24,7 @@ def test_corpus_loads_in_visiting_order(corpus: Corpus) -> None:
 
 def test_geometry_helpers(corpus: Corpus) -> None:
     tour = corpus.tour
-    cx, cy, _ = tour.audience_centre
+    cx, _cy, _ = tour.audience_centre
     assert math.isclose(cx, sum(p[0] for p in tour.audience) / 6)
     assert tour.bearing_deg((0.0, 1.0, 0.0)) == pytest.approx(90.0)  # +y is the robot's left
     assert tour.bearing_deg((1.0, -1.0, 0.0)) == pytest.approx(-45.0)

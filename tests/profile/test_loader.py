@@ -160,7 +160,7 @@ def test_broken_profile_names_file_key_and_fix(mutate: Any, expected: str) -> No
 
 
 def test_missing_and_invalid_files(tmp_path: Path) -> None:
-    with pytest.raises(ProfileError, match="file not found.*bundled names: mentor1"):
+    with pytest.raises(ProfileError, match=r"file not found.*bundled names: mentor1"):
         load_profile(tmp_path / "nope.toml")
     bad = tmp_path / "bad.toml"
     bad.write_text("[robot\nname=", encoding="utf-8")
