@@ -1,0 +1,30 @@
+"""The command line: every subcommand is present and ``--help`` works for each."""
+
+from __future__ import annotations
+
+import importlib
+
+import pytest
+
+from mentorguide.cli import COMMAND_MODULES, build_parser, main
+
+
+@pytest.mark.parametrize("name", COMMAND_MODULES)
+def test_every_command_module_exists_and_registers(name: str) -> None:
+    module = importlib.import_module(f"mentorguide.cli.{name}")
+    assert callable(module.register)
+
+
+@pytest.mark.parametrize("name", COMMAND_MODULES)
+def test_help_for_each_command(name: str, capsys: pytest.CaptureFixture[str]) -> None:
+    command = name.replace("_", "-")
+    with pytest.raises(SystemExit) as info:
+        main([command, "--help"])
+    assert info.value.code == 0
+    assert command in capsys.readouterr().out
+
+
+def test_no_command_prints_help(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main([]) == 2
+    assert "COMMAND" in capsys.readouterr().out
+    assert build_parser().prog == "mentorguide"
