@@ -1,0 +1,355 @@
+"""Parse scenario text into spoken text, typed tags and diagnostics; never raise.
+
+Two layers, so that the grammar stays the reference and parsing stays fast:
+
+1. A scanner (one regular expression) finds tag spans in the text: a ``<`` followed by an
+   identifier, up to the next ``>`` on the same line. A span without ``>`` before the end
+   of its line or the next ``<`` is an *unclosed tag*, dropped with an error and kept out
+   of speech. Markdown/LaTeX wrappers around a span are part of the span.
+2. Each tag's text is read by the lark grammar ``scenario.lark`` (LALR). Tags already in
+   the plain form ``type:p;p`` (no spaces, escapes or odd characters) take a shortcut
+   that gives the same result as the grammar (a property test checks that); results are
+   cached per profile and tour, since scenarios repeat the same tags.
+
+Then :mod:`mentorguide.language.validate` checks and repairs each tag against the
+language, the robot profile and the tour.
+"""
+
+from __future__ import annotations
+
+import re
+from bisect import bisect_right
+from dataclasses import dataclass
+from functools import cache
+from typing import cast
+
+from lark import Lark, LarkError, UnexpectedInput
+
+from mentorguide.errors import ScenarioError
+from mentorguide.language.actions import Action, Pause
+from mentorguide.language.diagnostics import Diagnostic
+from mentorguide.language.repair import find_wrapper, unescape_latex
+from mentorguide.language.ssml import break_element, mark_element, render_ssml
+from mentorguide.language.transform import RawTag, TagTransformer
+from mentorguide.language.validate import Note, Outcome, Validator, validator_for
+from mentorguide.profile.model import Profile
+from mentorguide.protocols import SpeechMark, Utterance
+from mentorguide.tour import Tour
+
+__all__ = ["Scenario", "Tag", "grammar", "parse", "parse_action", "read_tag"]
+
+
+@cache
+def grammar() -> Lark:
+    """The tag grammar, loaded once from the package (``scenario.lark``, LALR)."""
+    return Lark.open_from_package(
+        "mentorguide.language",
+        "scenario.lark",
+        parser="lalr",
+        propagate_positions=True,
+    )
+
+
+_CANDIDATE = re.compile(r"<(?=[ \t]*[A-Za-z_])[^<>\r\n]*>?")
+"""A tag span: ``<`` + identifier start, up to ``>``, or unclosed up to ``<`` / line end."""
+
+_PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*:[^;<>\s\\]+(?:;[^;<>\s\\]+)*")
+"""Tag text the grammar would read as type and params split at ``;`` (the shortcut)."""
+
+_SPACE = re.compile(r"\s")
+
+
+@dataclass(frozen=True, slots=True)
+class Tag:
+    """A valid (possibly repaired) tag: its action and where it fires.
+
+    ``offset`` indexes :attr:`Scenario.text`: the tag fires at the speech time of the
+    character there (the one that followed the tag). ``line``/``col`` (1-based) and
+    ``raw`` (wrappers included) are the tag as written in the source.
+    """
+
+    index: int
+    action: Action
+    offset: int
+    line: int
+    col: int
+    raw: str
+
+    @property
+    def canonical(self) -> str:
+        """The tag in canonical form, e.g. ``<anim:head;nodding;1>``."""
+        return self.action.render()
+
+    @property
+    def type(self) -> str:
+        return self.action.type
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    """A parsed scenario: spoken text, valid tags in order, and diagnostics.
+
+    ``text`` is ``source`` with every tag span removed (wrappers and dropped tags
+    included) and nothing else changed. ``spans`` are those removed ``[start, end)``
+    ranges of ``source``, one per tag as written (valid or dropped).
+    """
+
+    source: str
+    text: str
+    tags: tuple[Tag, ...]
+    diagnostics: tuple[Diagnostic, ...]
+    spans: tuple[tuple[int, int], ...] = ()
+
+    @property
+    def has_errors(self) -> bool:
+        return any(d.severity == "error" for d in self.diagnostics)
+
+    @property
+    def errors(self) -> tuple[Diagnostic, ...]:
+        return tuple(d for d in self.diagnostics if d.severity == "error")
+
+    @property
+    def warnings(self) -> tuple[Diagnostic, ...]:
+        return tuple(d for d in self.diagnostics if d.severity == "warning")
+
+    def render(self) -> str:
+        """Canonical scenario text: the spoken text with canonical tags at their offsets."""
+        out: list[str] = []
+        prev = 0
+        for tag in self.tags:
+            out.append(self.text[prev : tag.offset])
+            out.append(tag.action.render())
+            prev = tag.offset
+        out.append(self.text[prev:])
+        return "".join(out)
+
+    def utterance(self, language: str = "en") -> Utterance:
+        """What a speech engine says: marks ``t<index>`` at tags, pauses as silences."""
+        marks = tuple(
+            SpeechMark(f"t{t.index}", t.offset)
+            for t in self.tags
+            if not isinstance(t.action, Pause)
+        )
+        pauses = tuple(
+            (t.offset, t.action.seconds) for t in self.tags if isinstance(t.action, Pause)
+        )
+        return Utterance(text=self.text, language=language, marks=marks, pauses=pauses)
+
+    def to_ssml(self, language: str = "en") -> str:
+        """SSML with ``<mark name="t<index>"/>`` before each tag's word, breaks for pauses."""
+        items = [
+            (
+                t.offset,
+                break_element(t.action.seconds)
+                if isinstance(t.action, Pause)
+                else mark_element(f"t{t.index}"),
+            )
+            for t in self.tags
+        ]
+        return render_ssml(self.text, language, items)
+
+
+# ---------------------------------------------------------------------- reading one tag
+
+
+@dataclass(frozen=True, slots=True)
+class _Reading:
+    """One tag text read and validated: the outcome plus text-level repairs."""
+
+    outcome: Outcome
+    param_cols: tuple[int, ...]
+
+
+def _param_cols(body: str) -> tuple[int, ...]:
+    """0-based column of each param inside ``<body>`` (after ``<``, ``:`` and ``;``)."""
+    colon = body.find(":")
+    if colon < 0:
+        return ()
+    cols = [colon + 2]
+    for i in range(colon + 1, len(body)):
+        if body[i] == ";":
+            cols.append(i + 2)
+    return tuple(cols)
+
+
+def _syntax_message(body: str, exc: UnexpectedInput) -> str:
+    shown = f"<{body}>"
+    if ":" not in body:
+        return f"cannot read {shown} as a tag: no ':' after the type (expected <TYPE:PARAM;...>)"
+    if body.lstrip().startswith(":"):
+        return f"cannot read {shown} as a tag: the type is missing before ':'"
+    return f"cannot read {shown} as a tag <TYPE:PARAM;...> (at column {exc.column} of the tag)"
+
+
+def _read(body: str, validator: Validator, cache_ok: bool = True) -> _Reading:
+    """Read the text between ``<`` and ``>`` and validate it (cached by text)."""
+    cache_ = validator.readings
+    if cache_ok:
+        hit = cache_.get(body)
+        if hit is not None:
+            return cast(_Reading, hit)
+    pre: list[Note] = []
+    text = body
+    if "\\" in text:
+        text = unescape_latex(text)
+        if text != body:
+            pre.append(Note("latex-escape", "LaTeX escapes removed (\\_ → _)"))
+    if _PLAIN.fullmatch(text):
+        type_, _, rest = text.partition(":")
+        outcome = validator.validate(RawTag(type_, tuple(rest.split(";"))))
+    else:
+        try:
+            outcome = _transform(validator, text)
+        except UnexpectedInput as exc:
+            outcome = Outcome(None, (), Note("syntax", _syntax_message(body, exc)))
+        except LarkError as exc:  # pragma: no cover - any other lark complaint
+            outcome = Outcome(None, (), Note("syntax", f"cannot read <{body}>: {exc}"))
+        if _SPACE.search(text):
+            pre.append(Note("whitespace", "spaces inside the tag removed"))
+    if text != text.lower():
+        pre.append(Note("case", "upper case lowered"))
+    if pre:
+        outcome = Outcome(outcome.action, (*pre, *outcome.notes), outcome.error)
+    reading = _Reading(outcome, _param_cols(body))
+    if cache_ok and len(cache_) < 4096:
+        cache_[body] = reading
+    return reading
+
+
+def _transform(validator: Validator, text: str) -> Outcome:
+    tree = grammar().parse(f"<{text}>")
+    transformer: TagTransformer[Outcome] = TagTransformer(validator.validate)
+    return transformer.transform(tree)
+
+
+def read_tag(text: str, profile: Profile | None = None, tour: Tour | None = None) -> Outcome:
+    """Read one tag (``<type:params>`` or ``type:params``) without the cache."""
+    body = text.strip()
+    if body.startswith("<") and body.endswith(">"):
+        body = body[1:-1]
+    return _read(body, validator_for(profile, tour), cache_ok=False).outcome
+
+
+# ---------------------------------------------------------------------- the scenario
+
+
+def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -> Scenario:
+    """Parse scenario text; syntax only without a profile, full validation with one.
+
+    Never raises (on any ``str``): every problem is a :class:`Diagnostic`.
+    """
+    validator = validator_for(profile, tour)
+    source = text
+    pieces: list[str] = []
+    tags: list[Tag] = []
+    diagnostics: list[Diagnostic] = []
+    spans: list[tuple[int, int]] = []
+    line_starts: list[int] | None = None
+    prev = 0
+    out_len = 0
+    for m in _CANDIDATE.finditer(source):
+        start, end = m.span()
+        closed = source[end - 1] == ">"
+        wrapper = find_wrapper(source, start, end, prev) if closed else None
+        span_start, span_end = (wrapper[0], wrapper[1]) if wrapper else (start, end)
+        if span_start > prev:
+            piece = source[prev:span_start]
+            pieces.append(piece)
+            out_len += len(piece)
+        prev = span_end
+        spans.append((span_start, span_end))
+        if line_starts is None:
+            line_starts = [0] + [i.end() for i in re.finditer("\n", source)]
+        line_i = bisect_right(line_starts, span_start) - 1
+        line = line_i + 1
+        line_start = line_starts[line_i]
+        col = span_start - line_start + 1
+        tag_col = start - line_start + 1
+        raw = source[span_start:span_end]
+        if not closed:
+            body = source[start + 1 : end]
+            where = (
+                "the next '<'"
+                if end < len(source) and source[end] == "<"
+                else "the end of the line"
+            )
+            diagnostics.append(
+                Diagnostic(
+                    "error",
+                    "unclosed-tag",
+                    f"tag '{raw}' is not closed before {where}; it is dropped and not spoken",
+                    line,
+                    tag_col,
+                    f"<{body.strip()}>",
+                )
+            )
+            continue
+        reading = _read(source[start + 1 : end - 1], validator)
+        outcome = reading.outcome
+        if outcome.action is None:
+            err = outcome.error
+            assert err is not None
+            diagnostics.append(
+                Diagnostic(
+                    "error",
+                    err.code,
+                    f"{err.message}; the tag {raw} is dropped",
+                    line,
+                    tag_col + _col_of(reading, err.param),
+                    None,
+                )
+            )
+            continue
+        canonical = outcome.action.render()
+        if wrapper is not None:
+            diagnostics.append(
+                Diagnostic(
+                    "warning",
+                    "wrapper",
+                    f"{wrapper[2]} around the tag removed; {raw} became {canonical}",
+                    line,
+                    col,
+                    canonical,
+                )
+            )
+        for note in outcome.notes:
+            diagnostics.append(
+                Diagnostic(
+                    "warning",
+                    note.code,
+                    f"{note.message}; the tag became {canonical}",
+                    line,
+                    tag_col + _col_of(reading, note.param),
+                    canonical,
+                )
+            )
+        tags.append(Tag(len(tags), outcome.action, out_len, line, col, raw))
+    if prev == 0:
+        spoken = source
+    else:
+        pieces.append(source[prev:])
+        spoken = "".join(pieces)
+    return Scenario(source, spoken, tuple(tags), tuple(diagnostics), tuple(spans))
+
+
+def _col_of(reading: _Reading, param: int) -> int:
+    if 0 <= param < len(reading.param_cols):
+        return reading.param_cols[param]
+    return 0
+
+
+def parse_action(text: str, profile: Profile | None = None) -> Action:
+    """One tag, with or without brackets (``"pose:right_arm;neutral"``) → its action.
+
+    Raises :class:`~mentorguide.errors.ScenarioError` when it is not exactly one valid tag.
+    """
+    body = text.strip()
+    wrapped = body if body.startswith("<") else f"<{body}>"
+    scenario = parse(wrapped, profile)
+    if len(scenario.tags) != 1 or scenario.has_errors or scenario.text.strip():
+        problems = "; ".join(d.message for d in scenario.errors) or "not a single tag"
+        raise ScenarioError(
+            f"action {text!r}: {problems}; write one tag as TYPE:PARAM;PARAM, "
+            f"e.g. 'pose:right_arm;neutral'"
+        )
+    return scenario.tags[0].action
