@@ -1,1 +1,61 @@
-"""Speech engines: the timing model and espeak-ng."""
+"""Speech engines: the timing model (no voice, any clock) and espeak-ng (real speech).
+
+Both implement :class:`mentorguide.protocols.SpeechEngine` and add ``prepare``, which
+returns the :class:`SpeechPlan` (every mark's time) before speech starts, so the player
+can send long actions early. :func:`open_speech` picks one by name.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from mentorguide.player.speech.espeak import EspeakEngine, build_ssml, espeak_available
+from mentorguide.player.speech.plan import SpeechPlan, Word, anchor_word, split_words
+from mentorguide.player.speech.timing_model import LANGUAGE_RATES, LanguageRate, TimingModel
+from mentorguide.protocols import Clock, SpeechEngine
+
+__all__ = [
+    "LANGUAGE_RATES",
+    "SPEECH_ENGINES",
+    "EspeakEngine",
+    "LanguageRate",
+    "SpeechPlan",
+    "TimingModel",
+    "Word",
+    "anchor_word",
+    "build_ssml",
+    "espeak_available",
+    "open_speech",
+    "split_words",
+]
+
+SPEECH_ENGINES: tuple[str, ...] = ("model", "espeak")
+"""Names :func:`open_speech` accepts: the timing model and espeak-ng."""
+
+
+def open_speech(
+    name: str,
+    clock: Clock,
+    *,
+    wav: str | Path | None = None,
+    notice: Callable[[str], None] | None = None,
+) -> SpeechEngine:
+    """The speech engine called ``name`` (``model`` or ``espeak``) on ``clock``.
+
+    ``espeak`` raises :class:`~mentorguide.errors.SpeechUnavailable` with the install
+    line when ``libespeak-ng.so.1`` is missing.
+    """
+    if name == "model":
+        return TimingModel(clock)
+    if name == "espeak":
+        if not espeak_available():
+            from mentorguide.errors import SpeechUnavailable
+            from mentorguide.player.speech.espeak import INSTALL_HINT
+
+            raise SpeechUnavailable(
+                f"espeak-ng: libespeak-ng.so.1 is not installed; install it with: {INSTALL_HINT}, "
+                "or use --speech model"
+            )
+        return EspeakEngine(clock, wav=wav, notice=notice)
+    raise ValueError(f"speech engine '{name}': expected one of {', '.join(SPEECH_ENGINES)}")

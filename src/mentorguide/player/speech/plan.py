@@ -1,0 +1,82 @@
+"""Where words and marks fall in spoken text, and the timed plan a speech engine follows.
+
+Both engines share these rules so a tag lands on the same word whichever engine speaks:
+a word is a run of letters/digits (``MENTOR-1``, ``don't`` and ``1.5`` count as one); a
+mark fires at the onset of its *anchor word*, the first word that ends after the mark's
+offset (a mark written inside a word belongs to that word, never splits it); a mark
+after the last word fires at the end of speech.
+"""
+
+from __future__ import annotations
+
+import re
+from bisect import bisect_right
+from dataclasses import dataclass
+
+from mentorguide.protocols import SpeechEvent, Utterance
+
+__all__ = [
+    "SpeechPlan",
+    "Word",
+    "anchor_word",
+    "mark_insert_position",
+    "split_words",
+]
+
+_WORD = re.compile(r"\w+(?:[-'’.,:]\w+)*")
+
+
+@dataclass(frozen=True, slots=True)
+class Word:
+    """A spoken word: characters ``start`` (inclusive) to ``end`` (exclusive) of the text."""
+
+    start: int
+    end: int
+    text: str
+
+
+def split_words(text: str) -> tuple[Word, ...]:
+    """The words of ``text`` in order (punctuation and white space are not words)."""
+    return tuple(Word(m.start(), m.end(), m.group()) for m in _WORD.finditer(text))
+
+
+def anchor_word(words: tuple[Word, ...], offset: int) -> int | None:
+    """Index of the word a mark at ``offset`` fires on, or ``None`` after the last word."""
+    ends = [w.end for w in words]
+    k = bisect_right(ends, offset)
+    return k if k < len(words) else None
+
+
+def mark_insert_position(text: str, words: tuple[Word, ...], offset: int) -> int:
+    """Where a mark at ``offset`` goes in text for a TTS engine: the white space before
+    its anchor word's token (before an opening quote or bracket), never inside a word."""
+    k = anchor_word(words, offset)
+    if k is None:
+        return len(text)
+    floor = words[k - 1].end if k > 0 else 0
+    i = words[k].start
+    while i > floor and not text[i - 1].isspace():
+        i -= 1
+    return i
+
+
+@dataclass(frozen=True, slots=True)
+class SpeechPlan:
+    """The timed plan of one utterance: ``word`` and ``mark`` events with ``t`` in seconds
+    from speech start, in the order an engine reports them, and the speech's duration."""
+
+    utterance: Utterance
+    duration: float
+    events: tuple[SpeechEvent, ...]
+
+    @property
+    def marks(self) -> tuple[SpeechEvent, ...]:
+        return tuple(e for e in self.events if e.kind == "mark")
+
+    @property
+    def words(self) -> tuple[SpeechEvent, ...]:
+        return tuple(e for e in self.events if e.kind == "word")
+
+    def mark_times(self) -> dict[str, float]:
+        """Seconds from speech start at which each mark fires, by mark name."""
+        return {e.name: e.t for e in self.events if e.kind == "mark" and e.name is not None}

@@ -1,0 +1,164 @@
+"""A speech engine without a voice: word times from a language-aware timing model.
+
+Used where no TTS is wanted (tests, experiments, virtual-time runs, a silent robot) and
+as the rate reference of the espeak-ng engine. Words take ``60 / wpm`` seconds scaled by
+their syllable count relative to the language's mean (Russian ~127 wpm, English ~155
+wpm), punctuation adds ≈0.2 s after ``, ; : —`` and ≈0.4 s after ``. ! ?``, and
+``<pause:…>`` adds exactly what is written. The plan is a pure function of the
+utterance, so it is deterministic; :meth:`TimingModel.speak` replays it on the clock,
+which makes it work the same in virtual and in real time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from mentorguide.player.speech.plan import SpeechPlan, Word, anchor_word, split_words
+from mentorguide.protocols import Clock, SpeechEvent, SpeechListener, Utterance
+
+__all__ = ["LANGUAGE_RATES", "LanguageRate", "TimingModel", "replay_plan"]
+
+
+@dataclass(frozen=True, slots=True)
+class LanguageRate:
+    """Speaking rate of a language: words per minute for a word of mean length."""
+
+    wpm: float
+    mean_syllables: float
+
+
+LANGUAGE_RATES: Mapping[str, LanguageRate] = {
+    "en": LanguageRate(wpm=155.0, mean_syllables=1.45),
+    "ru": LanguageRate(wpm=127.0, mean_syllables=2.3),
+}
+"""Rates by language code (``en``, ``ru``); an unknown language uses English's."""
+
+_VOWELS = frozenset("aeiouyàáâäãåæèéêëìíîïòóôöõøœùúûüýÿаеёиоуыэюяієї")
+_STOP = frozenset(".!?…")
+_COMMA = frozenset(",;:—–")
+
+
+def _syllables(word: str, language: str) -> float:
+    """Syllables in a word: vowel groups (English silent final e), ~1.2 per digit."""
+    lower = word.lower()
+    groups = 0
+    previous_vowel = False
+    digits = 0
+    for ch in lower:
+        vowel = ch in _VOWELS
+        if vowel and not previous_vowel:
+            groups += 1
+        previous_vowel = vowel
+        if ch.isdigit():
+            digits += 1
+    if language == "en" and groups > 1 and lower.endswith("e") and not lower.endswith("le"):
+        groups -= 1
+    return max(1.0, groups + 1.2 * digits)
+
+
+def _gap_pause(gap: str, comma_pause: float, stop_pause: float) -> float:
+    """The pause punctuation in the gap between two words asks for."""
+    if any(ch in _STOP for ch in gap):
+        return stop_pause
+    if any(ch in _COMMA for ch in gap) or " - " in gap:
+        return comma_pause
+    return 0.0
+
+
+class TimingModel:
+    """Speaks an utterance silently on ``clock``, reporting start/word/mark/end events.
+
+    ``speed`` scales the whole rate (2.0 = twice as fast); ``rates`` overrides the
+    per-language table; ``min_word`` bounds a word's time from below.
+    """
+
+    def __init__(
+        self,
+        clock: Clock,
+        *,
+        rates: Mapping[str, LanguageRate] | None = None,
+        comma_pause: float = 0.2,
+        stop_pause: float = 0.4,
+        speed: float = 1.0,
+        min_word: float = 0.12,
+    ) -> None:
+        if speed <= 0:
+            raise ValueError(f"TimingModel: speed must be > 0 (got {speed})")
+        self.clock = clock
+        self.rates: Mapping[str, LanguageRate] = dict(rates or LANGUAGE_RATES)
+        self.comma_pause = comma_pause
+        self.stop_pause = stop_pause
+        self.speed = speed
+        self.min_word = min_word
+
+    def rate(self, language: str) -> LanguageRate:
+        """The rate for ``language`` (``ru-RU`` → ``ru``), English's when unknown."""
+        base = language.split("-")[0].split("_")[0].lower()
+        return self.rates.get(base) or self.rates.get("en") or LANGUAGE_RATES["en"]
+
+    def word_duration(self, word: Word, language: str) -> float:
+        rate = self.rate(language)
+        base = 60.0 / rate.wpm
+        seconds = base * _syllables(word.text, language) / rate.mean_syllables
+        return max(self.min_word, seconds) / self.speed
+
+    def plan(self, utterance: Utterance) -> SpeechPlan:
+        """Every word's and mark's time (seconds from speech start) and the duration."""
+        text = utterance.text
+        language = utterance.language
+        words = split_words(text)
+        pauses = sorted(utterance.pauses)
+        starts: list[float] = []
+        events: list[SpeechEvent] = []
+        t = 0.0
+        pi = 0
+        for k, word in enumerate(words):
+            if k > 0:
+                gap = text[words[k - 1].end : word.start]
+                t += _gap_pause(gap, self.comma_pause, self.stop_pause) / self.speed
+            while pi < len(pauses) and pauses[pi][0] < word.end:
+                t += max(0.0, pauses[pi][1])
+                pi += 1
+            starts.append(t)
+            events.append(SpeechEvent("word", t, offset=word.start, length=word.end - word.start))
+            t += self.word_duration(word, language)
+        while pi < len(pauses):
+            t += max(0.0, pauses[pi][1])
+            pi += 1
+        duration = t
+        marks: list[SpeechEvent] = []
+        for mark in utterance.marks:
+            anchor = anchor_word(words, mark.offset)
+            at = duration if anchor is None else starts[anchor]
+            marks.append(SpeechEvent("mark", at, name=mark.name, offset=mark.offset))
+        return SpeechPlan(utterance, duration, _merge(marks, events))
+
+    async def prepare(self, utterance: Utterance) -> SpeechPlan:
+        """The plan :meth:`speak` will follow (for the player's early cues)."""
+        return self.plan(utterance)
+
+    async def speak(self, utterance: Utterance, listener: SpeechListener) -> None:
+        """Report ``start``, each word and mark at its planned time, then ``end``."""
+        await replay_plan(self.clock, self.plan(utterance), listener)
+
+
+def _merge(marks: list[SpeechEvent], words: list[SpeechEvent]) -> tuple[SpeechEvent, ...]:
+    """Events in time order; at equal times a mark comes before its word."""
+    keyed = [(e.t, 0, i, e) for i, e in enumerate(marks)]
+    keyed += [(e.t, 1, i, e) for i, e in enumerate(words)]
+    keyed.sort(key=lambda item: item[:3])
+    return tuple(item[3] for item in keyed)
+
+
+async def replay_plan(clock: Clock, plan: SpeechPlan, listener: SpeechListener) -> None:
+    """Report a plan's events on ``clock``, relative to now; cancelling stops at once."""
+    t0 = clock.now()
+    listener(SpeechEvent("start", t0))
+    for event in plan.events:
+        at = t0 + event.t
+        await clock.sleep_until(at)
+        listener(SpeechEvent(event.kind, at, event.name, event.offset, event.length))
+    end = t0 + plan.duration
+    await clock.sleep_until(end)
+    listener(SpeechEvent("end", end))
