@@ -1,0 +1,76 @@
+"""``mentorguide metrics TRACE.jsonl``: the paper's Table 3 metrics of recorded runs."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from mentorguide.cli._common import add_profile_args, fail
+from mentorguide.errors import MentorguideError
+
+__all__ = ["register"]
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = subparsers.add_parser(
+        "metrics",
+        help="compute the experiment's metrics from trace files",
+        description=(
+            "Compute duration, interrupted actions, action counts, idle time per "
+            "resource, silent animation, ignored/delayed tags and cue latency from "
+            "one or more JSONL traces (SPEC §7). Definitions: docs/experiment.md."
+        ),
+    )
+    parser.add_argument("traces", nargs="+", type=Path, metavar="TRACE.jsonl")
+    parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    parser.add_argument(
+        "--timeline",
+        type=Path,
+        default=None,
+        metavar="OUT.html",
+        help="also draw the (first) trace as a self-contained HTML timeline",
+    )
+    add_profile_args(parser)
+    parser.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from mentorguide.experiment.metrics import compute_metrics, metric_label
+    from mentorguide.profile import load_profile
+    from mentorguide.trace import read_trace
+
+    try:
+        profile = load_profile(args.profile)
+        runs = []
+        for path in args.traces:
+            events = read_trace(path)
+            runs.append((path, events, compute_metrics(events, profile)))
+    except (MentorguideError, OSError) as exc:
+        return fail(exc)
+    except ValueError as exc:  # a malformed trace line: read_trace names file and line
+        print(f"mentorguide: error: {exc}", file=sys.stderr)
+        return 2
+    if args.timeline is not None:
+        from mentorguide.experiment.timeline_html import write_timeline
+
+        path, events, _ = runs[0]
+        out = write_timeline(events, args.timeline, profile, title=path.name)
+        print(f"timeline written to {out}", file=sys.stderr)
+    if args.json:
+        payload = [{"trace": str(p), **m.to_json()} for p, _, m in runs]
+        print(json.dumps(payload[0] if len(payload) == 1 else payload, indent=2))
+        return 0
+    keys = list(runs[0][2].as_dict())
+    width = max(len(metric_label(k)) for k in keys)
+    header = "".join(f"  {p.name[:18]:>18}" for p, _, _ in runs)
+    print(f"{'metric':<{width}}{header}")
+    for k in keys:
+        cells = "".join(f"  {_fmt(m.as_dict()[k]):>18}" for _, _, m in runs)
+        print(f"{metric_label(k):<{width}}{cells}")
+    return 0
+
+
+def _fmt(value: float) -> str:
+    return f"{value:.0f}" if float(value).is_integer() else f"{value:.2f}"

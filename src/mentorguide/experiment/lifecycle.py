@@ -1,0 +1,288 @@
+"""Rebuild each action's life (request → start → end) from trace events alone.
+
+The metrics and the timeline picture both need, per action id, when it was asked for,
+when it started, when and how it ended and what cut it off. The trace (SPEC §7) has
+this spread over several events; :func:`action_records` folds them into one
+:class:`ActionRecord` per action, and :func:`speech_intervals` does the same for the
+robot's speech (speech start/end pairs minus recorded pauses).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from mentorguide.trace import TraceEvent
+
+__all__ = [
+    "ActionRecord",
+    "Interval",
+    "SpeechSegment",
+    "action_records",
+    "clip",
+    "intersect",
+    "measure",
+    "speech_intervals",
+    "subtract",
+    "trace_window",
+    "union",
+]
+
+Interval = tuple[float, float]
+"""A half-open time interval ``[start, end)`` in trace seconds."""
+
+
+@dataclass(slots=True)
+class ActionRecord:
+    """One action as the trace tells it, from its request to its terminal event.
+
+    ``outcome`` is the terminal event (``complete``, ``cancel``, ``fail``, ``ignore``) or
+    ``None`` when the trace ends first. ``end_t`` is when it stopped executing (its
+    terminal event's time) or ``None``. ``delays`` holds the times of its ``delay``
+    events; ``waits_for`` the id it waited for last.
+    """
+
+    action_id: str
+    action: str = ""
+    agent: str | None = None
+    source: str = "scenario"
+    priority: int | None = None
+    resources: tuple[str, ...] = ()
+    parent: str | None = None
+    offset: int | None = None
+    planned_t: float | None = None
+    request_t: float | None = None
+    start_t: float | None = None
+    end_t: float | None = None
+    outcome: str | None = None
+    by: str | None = None
+    reason: str | None = None
+    delays: list[float] = field(default_factory=list)
+    waits_for: str | None = None
+    delegate: str | None = None
+    parts: list[str] = field(default_factory=list)
+
+    @property
+    def started(self) -> bool:
+        return self.start_t is not None
+
+    @property
+    def tag_t(self) -> float | None:
+        """The tag's planned speech time, else the time of its request."""
+        return self.planned_t if self.planned_t is not None else self.request_t
+
+    @property
+    def kind(self) -> str:
+        """The tag type: ``anim`` for ``anim:right_arm;wave;1``."""
+        return self.action.split(":", 1)[0] if self.action else ""
+
+    @property
+    def params(self) -> tuple[str, ...]:
+        """The tag's parameters as written in the trace."""
+        if ":" not in self.action:
+            return ()
+        return tuple(p.strip() for p in self.action.split(":", 1)[1].split(";"))
+
+    def interval(self, until: float) -> Interval | None:
+        """When it executed; an action still running at the end runs ``until``."""
+        if self.start_t is None:
+            return None
+        end = self.end_t if self.end_t is not None else until
+        return (self.start_t, max(self.start_t, end))
+
+
+def _resources(value: Any) -> tuple[str, ...] | None:
+    if isinstance(value, list | tuple):
+        return tuple(str(r) for r in value)
+    return None
+
+
+def action_records(events: Iterable[TraceEvent]) -> list[ActionRecord]:
+    """One record per ``action_id``, in order of first appearance.
+
+    Fields seen on later events (a ``delegate`` that moves the action to another agent,
+    a ``start`` that names the resources actually held) override those of the request.
+    A second terminal event for the same id (an invariant violation) is ignored: the
+    first one wins.
+    """
+    records: dict[str, ActionRecord] = {}
+    for e in events:
+        aid = e.get("action_id")
+        if aid is None:
+            continue
+        aid = str(aid)
+        rec = records.get(aid)
+        if rec is None:
+            rec = records[aid] = ActionRecord(action_id=aid)
+        kind = e["event"]
+        t = float(e["t"])
+        if "action" in e and (not rec.action or kind in ("request", "start")):
+            rec.action = str(e["action"])
+        if "source" in e and (kind == "request" or rec.request_t is None):
+            rec.source = str(e["source"])
+        if "priority" in e and e["priority"] is not None:
+            rec.priority = int(e["priority"])
+        res = _resources(e.get("resources"))
+        if res is not None and kind in ("request", "delegate", "start"):
+            rec.resources = res
+        if kind == "delegate":
+            if "delegate" in e:
+                rec.delegate = str(e["delegate"])
+                rec.agent = rec.delegate
+        elif "agent" in e and kind in ("request", "start"):
+            rec.agent = str(e["agent"])
+        if "parent" in e and e["parent"] is not None:
+            rec.parent = str(e["parent"])
+        if kind == "request":
+            rec.request_t = t
+            if "offset" in e:
+                rec.offset = int(e["offset"])
+            if "planned_t" in e:
+                rec.planned_t = float(e["planned_t"])
+        elif kind == "delay":
+            rec.delays.append(t)
+            if "waits_for" in e:
+                rec.waits_for = str(e["waits_for"])
+        elif kind == "start":
+            if rec.start_t is None and rec.outcome is None:
+                rec.start_t = t
+        elif kind in ("complete", "cancel", "fail", "ignore") and rec.outcome is None:
+            rec.outcome = kind
+            if kind != "ignore":
+                rec.end_t = t
+            if "by" in e:
+                rec.by = str(e["by"])
+            if "reason" in e:
+                rec.reason = str(e["reason"])
+        if rec.request_t is None and kind != "request":
+            rec.request_t = t
+    for rec in records.values():
+        if rec.parent is not None and rec.parent in records:
+            records[rec.parent].parts.append(rec.action_id)
+    return list(records.values())
+
+
+# --------------------------------------------------------------------------- time sets
+
+
+def union(intervals: Iterable[Interval]) -> list[Interval]:
+    """Merge overlapping or touching intervals; empty ones vanish."""
+    spans = sorted((a, b) for a, b in intervals if b > a)
+    out: list[Interval] = []
+    for a, b in spans:
+        if out and a <= out[-1][1]:
+            if b > out[-1][1]:
+                out[-1] = (out[-1][0], b)
+        else:
+            out.append((a, b))
+    return out
+
+
+def measure(intervals: Iterable[Interval]) -> float:
+    """Total length of the union of ``intervals``."""
+    return sum(b - a for a, b in union(intervals))
+
+
+def clip(intervals: Iterable[Interval], window: Interval) -> list[Interval]:
+    """The parts of ``intervals`` inside ``window``, merged."""
+    lo, hi = window
+    return union((max(a, lo), min(b, hi)) for a, b in intervals)
+
+
+def intersect(xs: Sequence[Interval], ys: Sequence[Interval]) -> list[Interval]:
+    """Points in both interval sets."""
+    out: list[Interval] = []
+    ux, uy = union(xs), union(ys)
+    i = j = 0
+    while i < len(ux) and j < len(uy):
+        a = max(ux[i][0], uy[j][0])
+        b = min(ux[i][1], uy[j][1])
+        if b > a:
+            out.append((a, b))
+        if ux[i][1] < uy[j][1]:
+            i += 1
+        else:
+            j += 1
+    return out
+
+
+def subtract(xs: Sequence[Interval], ys: Sequence[Interval]) -> list[Interval]:
+    """Points in ``xs`` and not in ``ys``."""
+    out: list[Interval] = []
+    holes = union(ys)
+    for a, b in union(xs):
+        cur = a
+        for c, d in holes:
+            if d <= cur or c >= b:
+                continue
+            if c > cur:
+                out.append((cur, c))
+            cur = max(cur, d)
+            if cur >= b:
+                break
+        if cur < b:
+            out.append((cur, b))
+    return out
+
+
+# --------------------------------------------------------------------------- speech
+
+
+@dataclass(frozen=True, slots=True)
+class SpeechSegment:
+    """A stretch of speech as the trace records it (for the timeline's speech row)."""
+
+    t: float
+    kind: str
+    name: str | None = None
+    offset: int | None = None
+    text: str | None = None
+    length: int | None = None
+    duration: float | None = None
+
+
+def trace_window(events: Sequence[TraceEvent]) -> Interval:
+    """The scenario's time span: first ``speech_start`` (else 0) → ``done`` (else last event)."""
+    start = next((float(e["t"]) for e in events if e["event"] == "speech_start"), 0.0)
+    done = next((float(e["t"]) for e in events if e["event"] == "done"), None)
+    if done is None:
+        done = max((float(e["t"]) for e in events), default=start)
+    return (start, max(start, done))
+
+
+def _pause_of(e: TraceEvent) -> float | None:
+    value = e.get("pause")
+    if isinstance(value, int | float) and value > 0:
+        return float(value)
+    return None
+
+
+def speech_intervals(events: Sequence[TraceEvent]) -> list[Interval]:
+    """When the robot is speaking: each ``speech_start``…``speech_end`` pair, minus pauses.
+
+    A pause is a ``speech_mark`` (or ``speech_pause``-named mark) carrying
+    ``"pause": SECONDS``: silence from its ``t`` for that long. Speech still open at the
+    end of the trace runs to the trace's last event.
+    """
+    spans: list[Interval] = []
+    pauses: list[Interval] = []
+    open_t: float | None = None
+    last_t = max((float(e["t"]) for e in events), default=0.0)
+    for e in events:
+        kind = e["event"]
+        t = float(e["t"])
+        if kind == "speech_start":
+            if open_t is None:
+                open_t = t
+        elif kind == "speech_end":
+            if open_t is not None:
+                spans.append((open_t, t))
+                open_t = None
+        elif kind == "speech_mark":
+            pause = _pause_of(e)
+            if pause is not None:
+                pauses.append((t, t + pause))
+    if open_t is not None:
+        spans.append((open_t, last_t))
+    return subtract(spans, pauses)
