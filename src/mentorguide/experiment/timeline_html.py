@@ -237,7 +237,8 @@ def timeline_svg(
         y = row_y[r]
         cls = "row odd" if i % 2 else "row"
         out.append(
-            f'<rect class="{cls}" x="{lay.x(0):.2f}" y="{y:.2f}" width="{lay.x(t_end) - lay.x(0):.2f}" height="{lay.row_h}"/>'
+            f'<rect class="{cls}" data-row="{_e(r)}" x="{lay.x(0):.2f}" y="{y:.2f}" '
+            f'width="{lay.x(t_end) - lay.x(0):.2f}" height="{lay.row_h}"/>'
         )
         out.append(
             f'<text class="rowlabel" x="{lay.pad}" y="{y + lay.row_h / 2 + 4:.1f}">{_e(r.replace("_", " "))}</text>'
