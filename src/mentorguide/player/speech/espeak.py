@@ -24,7 +24,7 @@ import logging
 import shutil
 import threading
 import wave
-from bisect import bisect_right
+from bisect import bisect_left, bisect_right
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -33,7 +33,12 @@ from typing import Literal
 from xml.sax.saxutils import escape
 
 from mentorguide.errors import SpeechError, SpeechUnavailable
-from mentorguide.player.speech.plan import SpeechPlan, mark_insert_position, split_words
+from mentorguide.player.speech.plan import (
+    SpeechPlan,
+    anchor_word,
+    mark_insert_position,
+    split_words,
+)
 from mentorguide.player.speech.timing_model import LANGUAGE_RATES, replay_plan
 from mentorguide.protocols import Clock, SpeechEvent, SpeechListener, Utterance
 
@@ -234,7 +239,9 @@ def build_ssml(utterance: Utterance) -> tuple[str, list[int]]:
     """SSML for an utterance and, for each text character, its 0-based position in it.
 
     Marks go to the white space before their word (SPEC §9), pauses become ``<break>``
-    at their offset (a pause and a mark at one place: the pause first), text is XML-escaped.
+    at their offset (a pause and a mark at one place: the pause first), text is
+    XML-escaped. The space before a mark that follows a full stop becomes a newline
+    (same length, same speech), because espeak-ng drops a mark after ``. ``.
     """
     text = utterance.text
     words = split_words(text)
@@ -243,11 +250,13 @@ def build_ssml(utterance: Utterance) -> tuple[str, list[int]]:
         at = min(max(0, offset), len(text))
         at = min(at, mark_insert_position(text, words, at))  # never inside a word
         inserts.setdefault(at, []).append(f'<break time="{round(max(0.0, seconds) * 1000)}ms"/>')
+    newlines: set[int] = set()
     for mark in utterance.marks:
         at = mark_insert_position(text, words, mark.offset)
-        inserts.setdefault(at, []).append(
-            f'<mark name="{escape(mark.name, {chr(34): "&quot;"})}"/>'
-        )
+        name = escape(mark.name, {'"': "&quot;"})
+        inserts.setdefault(at, []).append(f'<mark name="{name}"/>')
+        if _after_full_stop(text, at):
+            newlines.add(at - 1)
     parts = ["<speak>"]
     length = len(parts[0])
     positions: list[int] = []
@@ -256,7 +265,7 @@ def build_ssml(utterance: Utterance) -> tuple[str, list[int]]:
             parts.append(piece)
             length += len(piece)
         positions.append(length)
-        piece = escape(ch)
+        piece = "\n" if i in newlines else escape(ch)
         parts.append(piece)
         length += len(piece)
     for piece in inserts.get(len(text), ()):
@@ -265,11 +274,24 @@ def build_ssml(utterance: Utterance) -> tuple[str, list[int]]:
     return "".join(parts), positions
 
 
+def _after_full_stop(text: str, at: int) -> bool:
+    """Whether the white space just before ``at`` follows a full stop (``word. |``)."""
+    if at == 0 or not text[at - 1].isspace():
+        return False
+    i = at - 1
+    while i > 0 and not text[i - 1].isalnum():
+        i -= 1
+        if text[i] == ".":
+            return True
+    return False
+
+
 def _plan_from_run(
     utterance: Utterance, positions: list[int], raw: list[_RawEvent], samples: int, rate: int
 ) -> SpeechPlan:
     """Turn espeak-ng events into a plan: times are ``sample / rate``, word offsets map
-    back from SSML positions (1-based characters) to the utterance text."""
+    back from SSML positions (1-based characters) to the utterance text. A mark espeak-ng
+    did not report is timed by its anchor word's onset."""
     by_name = {m.name: m for m in utterance.marks}
     events: list[SpeechEvent] = []
     last_word_start = -1
@@ -288,7 +310,21 @@ def _plan_from_run(
             continue  # a number spoken as several words repeats its position
         last_word_start = start
         events.append(SpeechEvent("word", t, offset=start, length=end - start))
-    events.sort(key=lambda e: e.t)  # stable: a mark stays before its word
+    reported = {e.name for e in events if e.kind == "mark"}
+    missing = [m for m in utterance.marks if m.name not in reported]
+    if missing:
+        words = split_words(utterance.text)
+        onsets = sorted((e.offset or 0, e.t) for e in events if e.kind == "word")
+        for mark in missing:
+            k = anchor_word(words, mark.offset)
+            at = samples / rate
+            if k is not None:
+                i = bisect_left(onsets, (words[k].start, -1.0))
+                if i < len(onsets):
+                    at = onsets[i][1]
+            events.append(SpeechEvent("mark", at, name=mark.name, offset=mark.offset))
+    rank = {"mark": 0, "word": 1}
+    events.sort(key=lambda e: (e.t, rank.get(e.kind, 2)))  # a mark stays before its word
     return SpeechPlan(utterance, samples / rate, tuple(events))
 
 

@@ -29,8 +29,8 @@ class LanguageRate:
 
 
 LANGUAGE_RATES: Mapping[str, LanguageRate] = {
-    "en": LanguageRate(wpm=155.0, mean_syllables=1.45),
-    "ru": LanguageRate(wpm=127.0, mean_syllables=2.3),
+    "en": LanguageRate(wpm=155.0, mean_syllables=1.5),
+    "ru": LanguageRate(wpm=127.0, mean_syllables=2.5),
 }
 """Rates by language code (``en``, ``ru``); an unknown language uses English's."""
 

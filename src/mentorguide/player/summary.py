@@ -1,0 +1,136 @@
+"""What a scenario run did, counted from its trace alone: the player's closing summary.
+
+These are the counts a person wants after ``mentorguide play`` or ``demo`` (actions
+run, ignored, delayed, interrupted, ...). The experiment's full metrics (idle time,
+silent animation, …) live in :mod:`mentorguide.experiment`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = ["PlaySummary", "summarize"]
+
+
+@dataclass(frozen=True, slots=True)
+class PlaySummary:
+    """Counts over one trace. ``interrupted``: scenario actions cancelled after they
+    started; ``cue_latency_*``: seconds from a tag's planned speech time to its start."""
+
+    duration: float = 0.0
+    tags: int = 0
+    started: int = 0
+    completed: int = 0
+    ignored: int = 0
+    delayed: int = 0
+    interrupted: int = 0
+    failed: int = 0
+    delegated: int = 0
+    defaults: int = 0
+    background: int = 0
+    cue_latency_mean: float | None = None
+    cue_latency_max: float | None = None
+    ignore_reasons: Mapping[str, int] = field(default_factory=dict)
+
+    def lines(self) -> list[str]:
+        """The summary as short lines for a terminal."""
+        out = [
+            f"scenario duration  {self.duration:7.2f} s",
+            f"tags sent          {self.tags:7d}",
+            f"actions run        {self.started:7d}   (of them default {self.defaults}, background {self.background})",
+            f"ignored            {self.ignored:7d}" + _reasons(self.ignore_reasons),
+            f"delayed            {self.delayed:7d}",
+            f"interrupted        {self.interrupted:7d}",
+        ]
+        if self.failed:
+            out.append(f"failed             {self.failed:7d}")
+        if self.delegated:
+            out.append(f"delegated          {self.delegated:7d}")
+        if self.cue_latency_mean is not None and self.cue_latency_max is not None:
+            out.append(
+                f"cue latency        {self.cue_latency_mean * 1000:7.1f} ms mean, "
+                f"{self.cue_latency_max * 1000:.1f} ms max (tag time → start)"
+            )
+        return out
+
+
+def _reasons(reasons: Mapping[str, int]) -> str:
+    if not reasons:
+        return ""
+    parts = ", ".join(f"{k} {v}" for k, v in sorted(reasons.items(), key=lambda kv: -kv[1]))
+    return f"   ({parts})"
+
+
+def _short_reason(reason: Any) -> str:
+    text = str(reason or "unknown")
+    for sep in (":", " "):
+        if sep in text:
+            text = text.split(sep, 1)[0]
+    return text
+
+
+def summarize(events: Iterable[Mapping[str, Any]]) -> PlaySummary:
+    """Count a trace's scenario actions and outcomes."""
+    start_t: float | None = None
+    done_t: float | None = None
+    planned: dict[str, float] = {}
+    started_ids: set[str] = set()
+    tags = started = completed = ignored = delayed = interrupted = failed = 0
+    delegated = defaults = background = 0
+    latencies: list[float] = []
+    reasons: dict[str, int] = {}
+    for e in events:
+        kind = e.get("event")
+        source = e.get("source")
+        action_id = e.get("action_id")
+        if kind == "speech_start" and start_t is None:
+            start_t = float(e["t"])
+        elif kind == "done":
+            done_t = float(e["t"])
+        elif kind == "request" and source == "scenario" and e.get("parent") is None:
+            tags += 1
+            if action_id is not None and e.get("planned_t") is not None:
+                planned[action_id] = float(e["planned_t"])
+        elif kind == "start":
+            started += 1
+            if source == "default":
+                defaults += 1
+            elif source == "background":
+                background += 1
+            if action_id is not None:
+                started_ids.add(action_id)
+                if action_id in planned:
+                    latencies.append(float(e["t"]) - planned[action_id])
+        elif kind == "complete":
+            completed += 1
+        elif kind == "ignore" and source == "scenario":
+            ignored += 1
+            key = _short_reason(e.get("reason"))
+            reasons[key] = reasons.get(key, 0) + 1
+        elif kind == "delay" and source == "scenario":
+            delayed += 1
+        elif kind == "cancel" and source == "scenario" and action_id in started_ids:
+            interrupted += 1
+        elif kind == "fail":
+            failed += 1
+        elif kind == "delegate":
+            delegated += 1
+    duration = (done_t - start_t) if start_t is not None and done_t is not None else 0.0
+    return PlaySummary(
+        duration=max(0.0, duration),
+        tags=tags,
+        started=started,
+        completed=completed,
+        ignored=ignored,
+        delayed=delayed,
+        interrupted=interrupted,
+        failed=failed,
+        delegated=delegated,
+        defaults=defaults,
+        background=background,
+        cue_latency_mean=sum(latencies) / len(latencies) if latencies else None,
+        cue_latency_max=max(latencies) if latencies else None,
+        ignore_reasons=reasons,
+    )

@@ -1,0 +1,108 @@
+"""The cue timeline: which tag fires on which speech mark, and when it is sent.
+
+A scenario's non-pause tags become :class:`Cue` s, one per speech mark (``t<index>``).
+When the speech engine can plan ahead (both built-in engines can), each cue knows its
+planned speech time before speech starts, and a *long* action (by default an animation
+or an exhibit interaction, which need time to get going) may be sent ``lead`` seconds
+early, as the paper's placement rules intend; everything else is sent when its mark is
+reached. Pause tags are speech (silence), not cues.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+from mentorguide.language import Action, Pause, Scenario, Tag
+from mentorguide.player.speech.plan import SpeechPlan
+
+__all__ = ["LONG_ACTION_TYPES", "Cue", "Timeline", "is_long_action", "mark_name"]
+
+LONG_ACTION_TYPES: frozenset[str] = frozenset({"anim", "exh"})
+"""Tag types the default :func:`is_long_action` treats as long (sent early by a lead)."""
+
+
+def is_long_action(action: Action) -> bool:
+    """Whether an action takes long enough to deserve an early start (anim, exh)."""
+    return action.type in LONG_ACTION_TYPES
+
+
+def mark_name(tag: Tag) -> str:
+    """The speech mark a tag fires on (as in :meth:`Scenario.utterance`)."""
+    return f"t{tag.index}"
+
+
+@dataclass(frozen=True, slots=True)
+class Cue:
+    """One tag to send: on mark ``mark``, at ``planned`` seconds after speech start
+    (``None`` until the engine reports it), ``lead`` seconds early."""
+
+    tag: Tag
+    mark: str
+    planned: float | None = None
+    lead: float = 0.0
+
+    @property
+    def send_at(self) -> float | None:
+        """Seconds after speech start to send it, when known ahead."""
+        if self.planned is None:
+            return None
+        return max(0.0, self.planned - self.lead)
+
+    @property
+    def early(self) -> bool:
+        """Sent before its mark (by a positive lead, with the time known)."""
+        send_at = self.send_at
+        return send_at is not None and self.planned is not None and send_at < self.planned
+
+
+@dataclass(frozen=True, slots=True)
+class Timeline:
+    """The cues of one scenario, in tag order."""
+
+    cues: tuple[Cue, ...]
+
+    @classmethod
+    def build(
+        cls,
+        scenario: Scenario,
+        plan: SpeechPlan | None = None,
+        *,
+        lead: float = 0.0,
+        is_long: Callable[[Action], bool] = is_long_action,
+    ) -> Timeline:
+        """Cues for ``scenario``; ``plan`` (if any) gives their times, ``lead`` applies
+        to the actions ``is_long`` selects."""
+        if lead < 0:
+            raise ValueError(f"Timeline: lead must be >= 0 seconds (got {lead})")
+        times = plan.mark_times() if plan is not None else {}
+        cues = []
+        for tag in scenario.tags:
+            if isinstance(tag.action, Pause):
+                continue
+            name = mark_name(tag)
+            cues.append(
+                Cue(
+                    tag=tag,
+                    mark=name,
+                    planned=times.get(name),
+                    lead=lead if is_long(tag.action) else 0.0,
+                )
+            )
+        return cls(tuple(cues))
+
+    def __iter__(self) -> Iterator[Cue]:
+        return iter(self.cues)
+
+    def __len__(self) -> int:
+        return len(self.cues)
+
+    def by_mark(self) -> dict[str, Cue]:
+        return {c.mark: c for c in self.cues}
+
+    @property
+    def early_cues(self) -> tuple[Cue, ...]:
+        """Cues sent ahead of their marks, in sending order."""
+        early = [c for c in self.cues if c.early]
+        early.sort(key=lambda c: c.send_at or 0.0)
+        return tuple(early)
