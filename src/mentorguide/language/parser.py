@@ -50,8 +50,8 @@ def grammar() -> Lark:
     )
 
 
-_CANDIDATE = re.compile(r"<(?=[ \t]*[A-Za-z_])[^<>\r\n]*>?")
-"""A tag span: ``<`` + identifier start, up to ``>``, or unclosed up to ``<`` / line end."""
+_CANDIDATE = re.compile(r"<(?=[ \t]*[A-Za-z_:])[^<>\r\n]*>?")
+"""A tag span: ``<`` + identifier start (or ``:``, a tag missing its type), up to ``>``, or unclosed up to ``<`` / line end."""
 
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*:[^;<>\s\\]+(?:;[^;<>\s\\]+)*")
 """Tag text the grammar would read as type and params split at ``;`` (the shortcut)."""

@@ -298,6 +298,13 @@ class Validator:
             xyz = [self._number(p, 0, "a look coordinate", notes) for p in parts]
             return ",".join(format_number(v) for v in xyz)
         if type_ == "turn":
+            if name == "listener":
+                raise _Drop(
+                    "bad-param",
+                    "the torso turns to the audience, an exhibit or an angle, not to one "
+                    "listener (use <turn:audience> or <look:listener>)",
+                    0,
+                )
             try:
                 angle = float(written.replace(" ", ""))
             except ValueError:

@@ -1,0 +1,134 @@
+"""``mentorguide lint FILE``: check a scenario against a robot profile (and a tour).
+
+Compiler-style output, one diagnostic per block::
+
+    scenario.txt:1:501: error[unknown-name]: unknown facial 'excited'; ...
+      | ... know the answer? <facial:excited> <anim:both_arms;clap;2> Twelve ...
+      |                      ^
+      = fix: <facial:joy>
+
+Exit code 0 when there is no error-level diagnostic, 1 otherwise, 2 when the file, the
+profile or the tour cannot be read. ``--json`` prints one object with the spoken text,
+the tags and the diagnostics instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from mentorguide.cli._common import add_profile_args, fail, load_profile_and_tour
+from mentorguide.errors import MentorguideError
+from mentorguide.language import Anim, Diagnostic, Pause, Pose, Scenario, parse
+from mentorguide.profile import Profile
+
+__all__ = ["format_diagnostic", "register", "scenario_json"]
+
+_WINDOW_BEFORE = 40
+_WINDOW_AFTER = 50
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = subparsers.add_parser(
+        "lint",
+        help="check a scenario's tags against a robot profile",
+        description=(
+            "Parse a scenario file, validate and repair its tags against the robot "
+            "profile (and the tour, for exhibit ids), and report every repair (warning) "
+            "and every dropped tag (error). Exit 0 without errors, 1 with errors, "
+            "2 when a file cannot be read. Reference: docs/scenario-language.md."
+        ),
+    )
+    parser.add_argument("file", metavar="FILE", help="scenario text file ('-' for stdin)")
+    parser.add_argument(
+        "--json", action="store_true", help="print one JSON object (text, tags, diagnostics)"
+    )
+    add_profile_args(parser)
+    parser.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    try:
+        if args.file == "-":
+            source = sys.stdin.read()
+            name = "<stdin>"
+        else:
+            path = Path(args.file)
+            if not path.is_file():
+                print(
+                    f"mentorguide: error: {path}: no such file; give the path of a scenario "
+                    "text file (or '-' to read stdin)",
+                    file=sys.stderr,
+                )
+                return 2
+            source = path.read_text(encoding="utf-8")
+            name = str(path)
+        profile, tour = load_profile_and_tour(args)
+    except UnicodeDecodeError as exc:
+        print(f"mentorguide: error: {args.file}: not UTF-8 text ({exc.reason})", file=sys.stderr)
+        return 2
+    except (MentorguideError, OSError) as exc:
+        return fail(exc)
+    scenario = parse(source, profile, tour)
+    if args.json:
+        print(json.dumps(scenario_json(scenario, profile), ensure_ascii=False, indent=2))
+    else:
+        lines = source.split("\n")
+        for d in scenario.diagnostics:
+            print(format_diagnostic(d, name, lines))
+        errors = len(scenario.errors)
+        warnings = len(scenario.warnings)
+        print(
+            f"{name}: {len(scenario.tags)} valid tag{'s' * (len(scenario.tags) != 1)}, "
+            f"{errors} error{'s' * (errors != 1)}, {warnings} warning{'s' * (warnings != 1)}"
+        )
+    return 1 if scenario.has_errors else 0
+
+
+def format_diagnostic(d: Diagnostic, name: str, lines: list[str]) -> str:
+    """``file:line:col: severity[code]: message``, the source line (a window of it) and a caret."""
+    out = [d.format(name)]
+    if 1 <= d.line <= len(lines):
+        line = lines[d.line - 1].rstrip("\r")
+        col = max(1, d.col) - 1
+        lo = max(0, col - _WINDOW_BEFORE)
+        hi = min(len(line), col + _WINDOW_AFTER)
+        prefix = "..." if lo > 0 else ""
+        suffix = "..." if hi < len(line) else ""
+        excerpt = prefix + line[lo:hi].replace("\t", " ") + suffix
+        out.append(f"  | {excerpt}")
+        out.append("  | " + " " * (len(prefix) + col - lo) + "^")
+    if d.fix is not None:
+        out.append(f"  = fix: {d.fix}")
+    return "\n".join(out)
+
+
+def _agent(action: Any, profile: Profile | None) -> str | None:
+    if isinstance(action, (Pose, Anim)):
+        return str(action.agent)
+    if isinstance(action, Pause) or profile is None:
+        return None
+    return profile.tag_agent(action.type)
+
+
+def scenario_json(scenario: Scenario, profile: Profile | None) -> dict[str, Any]:
+    """The ``--json`` object: ``text``, ``tags`` and ``diagnostics`` (issue 2's layout)."""
+    return {
+        "text": scenario.text,
+        "tags": [
+            {
+                "type": t.action.type,
+                "params": list(t.action.params()),
+                "canonical": t.action.render(),
+                "agent": _agent(t.action, profile),
+                "offset": t.offset,
+                "line": t.line,
+                "col": t.col,
+            }
+            for t in scenario.tags
+        ],
+        "diagnostics": [d.to_dict() for d in scenario.diagnostics],
+    }

@@ -1,0 +1,115 @@
+"""The scanner and Scenario: spoken text, offsets, positions, unclosed tags, render."""
+
+from __future__ import annotations
+
+import pytest
+
+from mentorguide.errors import ScenarioError
+from mentorguide.language import Anim, Facial, Pause, Pose, parse, parse_action
+from mentorguide.profile import Profile
+
+
+def test_spoken_text_is_source_without_tags() -> None:
+    s = parse("Hello <facial:joy> world <anim:head;nodding;1>!")
+    assert s.text == "Hello  world !"
+    assert [t.canonical for t in s.tags] == ["<facial:joy>", "<anim:head;nodding;1>"]
+    assert s.diagnostics == ()
+
+
+def test_offset_is_the_character_after_the_tag() -> None:
+    s = parse("Hello <facial:joy>world and<pause:0.5> more")
+    assert s.text[s.tags[0].offset :].startswith("world")
+    assert s.text[s.tags[1].offset :] == " more"
+    assert [t.index for t in s.tags] == [0, 1]
+
+
+def test_line_and_col_are_one_based_in_the_source() -> None:
+    s = parse("first line\nsecond <facial:sad> x\n  <eyes:warm>")
+    assert [(t.line, t.col) for t in s.tags] == [(2, 8), (3, 3)]
+    assert [t.raw for t in s.tags] == ["<facial:sad>", "<eyes:warm>"]
+
+
+def test_cyrillic_text_with_tags(profile: Profile) -> None:
+    s = parse("Привет, <facial:joy> друзья! <anim:head;nodding;1> Смотрите.", profile)
+    assert s.text == "Привет,  друзья!  Смотрите."
+    assert s.diagnostics == ()
+    assert s.tags[0].col == 9  # characters, not UTF-8 bytes
+
+
+def test_a_less_than_sign_in_prose_is_not_a_tag() -> None:
+    s = parse("3 < 5 and x <- y, <3")
+    assert s.text == "3 < 5 and x <- y, <3"
+    assert s.tags == () and s.diagnostics == ()
+
+
+def test_unclosed_tag_runs_to_end_of_line() -> None:
+    s = parse("Hello <facial:joy and more\nnext line <eyes:warm>")
+    assert s.text == "Hello \nnext line "
+    assert [t.canonical for t in s.tags] == ["<eyes:warm>"]
+    (err,) = s.errors
+    assert err.code == "unclosed-tag" and (err.line, err.col) == (1, 7)
+    assert "end of the line" in err.message
+
+
+def test_unclosed_tag_runs_to_next_tag() -> None:
+    s = parse("Hello <facial:joy <eyes:warm> world")
+    assert s.text == "Hello  world"
+    assert [t.canonical for t in s.tags] == ["<eyes:warm>"]
+    assert s.errors[0].code == "unclosed-tag" and "next '<'" in s.errors[0].message
+
+
+def test_dropped_tag_is_kept_out_of_speech(profile: Profile) -> None:
+    s = parse("A <facial:excited> B", profile)
+    assert s.text == "A  B"
+    assert s.tags == ()
+    assert s.has_errors and s.errors[0].code == "unknown-name"
+    assert s.spans == ((2, 18),)
+
+
+def test_render_is_canonical() -> None:
+    s = parse("**<FACIAL:Joy>** Hi <anim: head ; nodding> there")
+    assert s.render() == "<facial:joy> Hi <anim:head;nodding;1> there"
+    assert parse(s.render()).render() == s.render()
+
+
+def test_utterance_has_marks_and_pauses() -> None:
+    s = parse("<facial:joy>One <pause:1.5>two <look:audience>three")
+    u = s.utterance("ru")
+    assert u.text == s.text and u.language == "ru"
+    assert [(m.name, m.offset) for m in u.marks] == [("t0", 0), ("t2", 8)]
+    assert u.pauses == ((4, 1.5),)
+
+
+def test_parse_action_with_or_without_brackets(profile: Profile) -> None:
+    assert parse_action("pose:right_arm;neutral", profile) == Pose(
+        agent="right_arm", name="neutral"
+    )
+    assert parse_action("<anim:head;nodding;2>") == Anim(agent="head", name="nodding", times=2)
+    assert parse_action(" facial:joy ", profile) == Facial(emotion="joy")
+    assert parse_action("pause:0.5") == Pause(seconds=0.5)
+
+
+@pytest.mark.parametrize(
+    "text", ["facial:excited", "", "facial:joy> <eyes:warm", "hello", "anim:head;nodding;0"]
+)
+def test_parse_action_rejects_anything_but_one_valid_tag(profile: Profile, text: str) -> None:
+    with pytest.raises(ScenarioError, match="write one tag"):
+        parse_action(text, profile)
+
+
+def test_parse_never_raises_on_odd_input() -> None:
+    for text in [
+        "<",
+        ">",
+        "<>",
+        "<:>",
+        "<a",
+        "<a:",
+        "<a:;;;>",
+        "<\\>",
+        "<a:b\\>",
+        "<<<a:b>>>",
+        "\x00<x:\ud800>",
+    ]:
+        s = parse(text)
+        assert isinstance(s.text, str)
