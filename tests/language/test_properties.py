@@ -22,8 +22,14 @@ from mentorguide.profile import Profile, load_profile
 _PROFILE: Profile = load_profile("mentor1")
 
 _tagish = st.text(alphabet="<>:;*_@(){}\\ tfacilpose", max_size=30)
-_anything = st.text(max_size=200) | st.builds(
-    lambda a, b, c: a + b + c, st.text(max_size=40), _tagish, st.text(max_size=40)
+_cyrillic = st.text(alphabet=st.characters(min_codepoint=0x400, max_codepoint=0x4FF), max_size=20)
+_anything = (
+    st.text(max_size=200)
+    | st.builds(
+        lambda parts: "".join(parts),
+        st.lists(_cyrillic | _tagish | st.text(max_size=10), max_size=12),
+    )
+    | st.builds(lambda a, b, c: a + b + c, st.text(max_size=40), _tagish, st.text(max_size=40))
 )
 
 

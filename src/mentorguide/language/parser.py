@@ -158,6 +158,7 @@ class _Reading:
 
     outcome: Outcome
     param_cols: tuple[int, ...]
+    end_col: int
 
 
 def _param_cols(body: str) -> tuple[int, ...]:
@@ -210,7 +211,7 @@ def _read(body: str, validator: Validator, cache_ok: bool = True) -> _Reading:
         pre.append(Note("case", "upper case lowered"))
     if pre:
         outcome = Outcome(outcome.action, (*pre, *outcome.notes), outcome.error)
-    reading = _Reading(outcome, _param_cols(body))
+    reading = _Reading(outcome, _param_cols(body), len(body) + 1)
     if cache_ok and len(cache_) < 4096:
         cache_[body] = reading
     return reading
@@ -312,7 +313,7 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
                     canonical,
                 )
             )
-        for note in outcome.notes:
+        for note in sorted(outcome.notes, key=lambda n: _col_of(reading, n.param)):
             diagnostics.append(
                 Diagnostic(
                     "warning",
@@ -333,8 +334,11 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
 
 
 def _col_of(reading: _Reading, param: int) -> int:
+    """Column of a param inside the tag; a missing param points at the closing ``>``."""
     if 0 <= param < len(reading.param_cols):
         return reading.param_cols[param]
+    if param >= 0:
+        return reading.end_col
     return 0
 
 

@@ -1,0 +1,127 @@
+"""``mentorguide lint``: compiler-style output, exit codes, and the --json object."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mentorguide.cli import main
+from mentorguide.tour import Corpus
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "scenario.txt"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_clean_scenario_exits_zero(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = _write(tmp_path, "Hello <facial:joy> world <anim:head;nodding;1>.")
+    assert main(["lint", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert out.strip().endswith("2 valid tags, 0 errors, 0 warnings")
+
+
+def test_warnings_are_compiler_style_with_source_and_caret(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = _write(tmp_path, "line one\nSay **<facial:joy>** now <anim:head;noding;2>.")
+    assert main(["lint", str(path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == (
+        f"{path}:2:5: warning[wrapper]: markdown bold around the tag removed; "
+        "**<facial:joy>** became <facial:joy>"
+    )
+    assert lines[1] == "  | Say **<facial:joy>** now <anim:head;noding;2>."
+    assert lines[2] == "  |     ^"
+    assert lines[3] == "  = fix: <facial:joy>"
+    assert lines[4].startswith(f"{path}:2:37: warning[near-miss]: head animation 'noding'")
+    assert lines[6] == "  | " + " " * 36 + "^"
+
+
+def test_errors_exit_one(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = _write(tmp_path, "Hi <facial:excited> and <exh:nowhere>")
+    assert main(["lint", str(path)]) == 1
+    out = capsys.readouterr().out
+    assert f"{path}:1:12: error[unknown-name]:" in out
+    assert "1 valid tag, 1 error, 0 warnings" in out  # no tour: any exhibit id passes
+
+
+def test_tour_checks_exhibits(
+    tmp_path: Path, corpus: Corpus, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = _write(tmp_path, "Hi <exh:nowhere> and <exh:soft_griper>")
+    tour = corpus.folder / "tour.toml"
+    assert main(["lint", str(path), "--tour", str(tour)]) == 1
+    out = capsys.readouterr().out
+    assert "error[unknown-exhibit]" in out and "warning[near-miss]" in out
+
+
+def test_json_object(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = _write(tmp_path, "<FACIAL:joy> Привет <look:listener><pause:1> <dance:x>!")
+    assert main(["lint", "--json", str(path)]) == 1
+    data = json.loads(capsys.readouterr().out)
+    assert set(data) == {"text", "tags", "diagnostics"}
+    assert data["text"] == " Привет  !"
+    assert [t["canonical"] for t in data["tags"]] == [
+        "<facial:joy>",
+        "<look:listener>",
+        "<pause:1>",
+    ]
+    first = data["tags"][0]
+    assert first == {
+        "type": "facial",
+        "params": ["joy"],
+        "canonical": "<facial:joy>",
+        "agent": "emotion",
+        "offset": 0,
+        "line": 1,
+        "col": 1,
+    }
+    assert data["tags"][1]["agent"] == "head" and data["tags"][2]["agent"] is None
+    assert data["tags"][1]["offset"] == len(" Привет ")
+    for d in data["diagnostics"]:
+        assert set(d) == {"severity", "code", "message", "line", "col", "fix"}
+    assert [d["code"] for d in data["diagnostics"]] == ["case", "unknown-type"]
+
+
+def test_corpus_scenarios_exit_codes(corpus: Corpus, capsys: pytest.CaptureFixture[str]) -> None:
+    for e in corpus.exhibits:
+        assert e.expected is not None
+        has_drop = any(m.kind == "drop" for m in e.expected.mistakes)
+        assert main(["lint", str(e.folder / "scenario.txt")]) == (1 if has_drop else 0)
+        assert main(["lint", str(e.folder / "baseline.txt")]) == 0
+    capsys.readouterr()
+
+
+def test_missing_file_is_exit_two(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["lint", str(tmp_path / "nope.txt")]) == 2
+    err = capsys.readouterr().err
+    assert "nope.txt: no such file" in err
+
+
+def test_bad_profile_is_exit_two(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = _write(tmp_path, "<facial:joy>")
+    assert main(["lint", str(path), "--profile", str(tmp_path / "none.toml")]) == 2
+    assert "file not found" in capsys.readouterr().err
+
+
+_MAIN = "import sys; from mentorguide.cli import main; sys.exit(main())"
+
+
+def test_console_script_reads_stdin() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-c", _MAIN, "lint", "-"],
+        input="A <anim:right_hand;wave> b",
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "<stdin>:1:9: warning[synonym]" in proc.stdout
+    assert "warning[default-param]" in proc.stdout
