@@ -17,6 +17,7 @@ input gives the same scenario.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
 from collections import Counter
@@ -69,6 +70,8 @@ class OfflineWords:
     language: str
     lines: dict[str, str]
     cues: dict[str, tuple[str, ...]]
+    source: str = ""
+    sha256: str = ""
 
     @classmethod
     def load(cls, language: str, folder: str | Path | None = None) -> OfflineWords:
@@ -76,13 +79,20 @@ class OfflineWords:
         path = root / f"offline.{language}.txt"
         if not path.is_file():
             path = root / "offline.en.txt"
-        words = parse_words(path.read_text(encoding="utf-8"), str(path), OFFLINE_KEYS)
+        text = path.read_text(encoding="utf-8")
+        words = parse_words(text, str(path), OFFLINE_KEYS)
         cues = {
             k: tuple(c.strip().lower() for c in v.split(",") if c.strip())
             for k, v in words.items()
             if not k.startswith(("opening.", "closing.", "this_"))
         }
-        return cls(language=language, lines=words, cues=cues)
+        return cls(
+            language=language,
+            lines=words,
+            cues=cues,
+            source=path.name,
+            sha256=hashlib.sha256(text.encode("utf-8")).hexdigest(),
+        )
 
 
 # --------------------------------------------------------------------------- narrative
@@ -437,6 +447,11 @@ class OfflineStages:
 
     def _words(self, ctx: StageContext) -> OfflineWords:
         return OfflineWords.load(ctx.params.language, self.folder)
+
+    def prompt_hashes(self, ctx: StageContext) -> dict[str, str]:
+        """The offline generator's "prompt": its words file."""
+        words = self._words(ctx)
+        return {words.source: words.sha256}
 
     async def narrate(self, ctx: StageContext) -> str:
         return extract_narrative(

@@ -279,7 +279,9 @@ async def generate_scenario(
         generator=st.name,
         model=str(model),
         base_url=getattr(st, "base_url", None),
-        prompt_hashes=prompt_set.hashes,
+        prompt_hashes=(
+            st.prompt_hashes(ctx) if isinstance(st, OfflineStages) else prompt_set.hashes
+        ),
         length_rounds=length_rounds,
         repair_rounds=repair_rounds,
         llm_diagnostics=tuple(llm_diagnostics),

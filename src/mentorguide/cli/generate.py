@@ -1,0 +1,227 @@
+"""``mentorguide generate DESCRIPTION_OR_EXHIBIT_DIR``: write an exhibit's scenario.
+
+The argument is a corpus exhibit folder (``meta.toml``, ``description.txt``, and the
+hand-written ``scenario.txt`` used as the base fallback), a description file, or the
+description text itself. ``--llm offline`` (the default) needs no network; ``--llm
+openai`` talks to any OpenAI-compatible endpoint (``--base-url``, ``--model``; the key
+comes from the environment variable named by ``--api-key-env`` and is never printed).
+
+Progress lines go to stderr, one per stage; the scenario goes to stdout; where it was
+saved goes to stderr. Exit code 0 when a scenario was generated, 3 when the LLM failed and
+a fallback scenario was printed instead (the message says which and why), 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import os
+import sys
+import tomllib
+from pathlib import Path
+
+from mentorguide.cli._common import add_profile_args, fail
+from mentorguide.errors import MentorguideError, ProfileError
+from mentorguide.generation.fallback import GenerationOutcome, generate_or_fallback
+from mentorguide.generation.llm import DEFAULT_BASE_URL, DEFAULT_MODEL, OpenAIChatClient
+from mentorguide.generation.prompts import PromptSet
+from mentorguide.generation.store import ScenarioStore
+from mentorguide.profile import Profile, load_profile
+from mentorguide.tour import CorpusExhibit, Exhibit, GenerationParams, Tour, load_corpus, load_tour
+
+__all__ = ["EXIT_FALLBACK", "register", "resolve_source"]
+
+EXIT_FALLBACK = 3
+"""Exit code when the LLM failed and a fallback scenario was printed."""
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = subparsers.add_parser(
+        "generate",
+        help="generate an exhibit's scenario (offline or with an LLM)",
+        description=(
+            "Two-stage scenario generation (narrative, then action tags), validated against "
+            "the robot profile. With --llm openai and the endpoint down, prints the stored "
+            "scenario closest in parameters, else the exhibit's base scenario (exit 3). "
+            "Reference: docs/generation.md."
+        ),
+    )
+    parser.add_argument(
+        "source",
+        metavar="DESCRIPTION_OR_EXHIBIT_DIR",
+        help="an exhibit folder (meta.toml, description.txt), a description file, or the text",
+    )
+    parser.add_argument("--length", type=int, default=None, help="narrative length in characters")
+    parser.add_argument("--style", choices=("formal", "humorous"), default=None)
+    parser.add_argument(
+        "--audience",
+        choices=("schoolchildren", "adults", "specialists"),
+        default=None,
+        help="adults = adults without a technical background",
+    )
+    parser.add_argument("--language", choices=("en", "ru"), default=None)
+    parser.add_argument(
+        "--llm", choices=("offline", "openai"), default="offline", help="default: offline"
+    )
+    parser.add_argument("--model", default=DEFAULT_MODEL, help=f"default: {DEFAULT_MODEL}")
+    parser.add_argument(
+        "--base-url",
+        default=os.environ.get("OPENAI_BASE_URL", DEFAULT_BASE_URL),
+        help="OpenAI-compatible API root, e.g. http://127.0.0.1:11434/v1 (Ollama)",
+    )
+    parser.add_argument(
+        "--api-key-env",
+        default="OPENAI_API_KEY",
+        help="environment variable holding the API key (default OPENAI_API_KEY)",
+    )
+    parser.add_argument("--timeout", type=float, default=60.0, help="seconds per request")
+    parser.add_argument("--retries", type=int, default=3, help="retries on 429/5xx/timeouts")
+    parser.add_argument("--stream", action="store_true", help="stream the LLM's answers")
+    parser.add_argument("--repair-rounds", type=int, default=2, help="LLM repair rounds (2)")
+    parser.add_argument("--store", type=Path, default=None, help="scenario store folder")
+    parser.add_argument("--exhibit", default=None, help="exhibit id (for a description text)")
+    parser.add_argument("--title", default=None, help="exhibit title (for a description text)")
+    parser.add_argument("--prompts", type=Path, default=None, help="folder of prompt files")
+    add_profile_args(parser)
+    parser.set_defaults(func=_run)
+
+
+def _exhibit_from_folder(folder: Path) -> tuple[CorpusExhibit, Tour | None]:
+    """An exhibit folder: through its corpus when the parent has a tour.toml."""
+    meta_path = folder / "meta.toml"
+    if (folder.parent / "tour.toml").is_file():
+        corpus = load_corpus(folder.parent)
+        try:
+            meta_id = tomllib.loads(meta_path.read_text(encoding="utf-8")).get("id", folder.name)
+        except tomllib.TOMLDecodeError as exc:
+            raise ProfileError(f"{meta_path}: not valid TOML: {exc}") from exc
+        return corpus.get(str(meta_id)), corpus.tour
+    try:
+        meta = tomllib.loads(meta_path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ProfileError(f"{meta_path}: not valid TOML: {exc}") from exc
+    gen = dict(meta.pop("generation", {}))
+    gen.setdefault("language", meta.get("language", "en"))
+    meta.setdefault("position", (1.5, 0.0, 1.0))
+    meta.setdefault("id", folder.name)
+
+    def text(name: str) -> str | None:
+        f = folder / name
+        return f.read_text(encoding="utf-8") if f.is_file() else None
+
+    exhibit = CorpusExhibit(
+        exhibit=Exhibit.model_validate(meta),
+        folder=folder,
+        description=text("description.txt") or "",
+        scenario=text("scenario.txt"),
+        generation=GenerationParams.model_validate(gen),
+    )
+    return exhibit, None
+
+
+def resolve_source(arg: str) -> tuple[CorpusExhibit | str, Tour | None]:
+    """The CLI argument as a corpus exhibit (folder) or a description (file or text)."""
+    path = Path(arg)
+    if len(arg) < 4096 and path.is_dir():
+        if not (path / "meta.toml").is_file():
+            raise ProfileError(
+                f"{path}: not an exhibit folder (no meta.toml); give an exhibit folder, a "
+                f"description file or the description text"
+            )
+        return _exhibit_from_folder(path)
+    if len(arg) < 4096 and path.is_file():
+        return path.read_text(encoding="utf-8"), None
+    return arg, None
+
+
+def _params(args: argparse.Namespace, source: CorpusExhibit | str) -> GenerationParams:
+    base = source.generation if isinstance(source, CorpusExhibit) else GenerationParams()
+    changes = {
+        k: v
+        for k, v in (
+            ("length", args.length),
+            ("style", args.style),
+            ("audience", args.audience),
+            ("language", args.language),
+        )
+        if v is not None
+    }
+    return GenerationParams.model_validate({**base.model_dump(), **changes})
+
+
+def _progress(line: str) -> None:
+    print(f"· {line}", file=sys.stderr, flush=True)
+
+
+def _run(args: argparse.Namespace) -> int:
+    try:
+        source, corpus_tour = resolve_source(args.source)
+        profile = load_profile(args.profile)
+        tour = load_tour(args.tour) if args.tour else corpus_tour
+        params = _params(args, source)
+        prompts = PromptSet.load(params.language, args.prompts)
+        if args.length is not None and args.length <= 0:
+            raise ProfileError(f"--length: must be > 0 characters (got {args.length})")
+    except (MentorguideError, OSError, ValueError) as exc:
+        if isinstance(exc, MentorguideError | OSError):
+            return fail(exc)
+        print(f"mentorguide: error: {exc}", file=sys.stderr)
+        return 2
+    store = ScenarioStore(args.store) if args.store is not None else None
+    try:
+        outcome = asyncio.run(_generate(args, source, params, profile, tour, prompts, store))
+    except (MentorguideError, OSError) as exc:
+        return fail(exc)
+    print(outcome.text)
+    if outcome.source == "generated":
+        if outcome.saved is not None:
+            print(f"saved: {outcome.saved.path}", file=sys.stderr)
+        else:
+            print("not saved (give --store DIR to keep it)", file=sys.stderr)
+        for note in outcome.result.notes if outcome.result is not None else ():
+            print(f"note: {note}", file=sys.stderr)
+        return 0
+    print(f"mentorguide: warning: {outcome.reason}", file=sys.stderr)
+    return EXIT_FALLBACK
+
+
+async def _generate(
+    args: argparse.Namespace,
+    source: CorpusExhibit | str,
+    params: GenerationParams,
+    profile: Profile,
+    tour: Tour | None,
+    prompts: PromptSet,
+    store: ScenarioStore | None,
+) -> GenerationOutcome:
+    async with contextlib.AsyncExitStack() as stack:
+        client: OpenAIChatClient | None = None
+        if args.llm == "openai":
+            if not os.environ.get(args.api_key_env) and "api.openai.com" in args.base_url:
+                _progress(f"note: {args.api_key_env} is not set; api.openai.com will refuse")
+            client = await stack.enter_async_context(
+                OpenAIChatClient(
+                    args.base_url,
+                    args.model,
+                    api_key_env=args.api_key_env,
+                    timeout=args.timeout,
+                    max_retries=args.retries,
+                    backoff=0.5,
+                    stream=args.stream,
+                )
+            )
+            _progress(f"llm: {client!r}")
+        return await generate_or_fallback(
+            source,
+            params,
+            client=client,
+            profile=profile,
+            tour=tour,
+            store=store,
+            exhibit_id=args.exhibit,
+            title=args.title,
+            prompts=prompts,
+            max_repair_rounds=args.repair_rounds,
+            progress=_progress,
+        )
