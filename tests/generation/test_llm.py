@@ -121,7 +121,7 @@ async def test_hang_past_timeout(key_env: str) -> None:
     with FakeChatServer([FakeReply.hanging(10.0)] * 3) as server:
         async with _client(server, key_env, timeout=0.3, max_retries=1) as llm:
             t0 = time.perf_counter()
-            with pytest.raises(LLMUnavailable, match="no answer within 0.3 s"):
+            with pytest.raises(LLMUnavailable, match=r"no answer within 0\.3 s"):
                 await llm.complete(MESSAGES)
             elapsed = time.perf_counter() - t0
     assert len(server.requests) == 2
