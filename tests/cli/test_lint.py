@@ -125,3 +125,20 @@ def test_console_script_reads_stdin() -> None:
     assert proc.returncode == 0, proc.stderr
     assert "<stdin>:1:9: warning[synonym]" in proc.stdout
     assert "warning[default-param]" in proc.stdout
+
+
+def test_paper_listing_lints_clean_with_warnings(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    paper = Path(__file__).resolve().parents[3] / "shared" / "paper" / "000_8b1df26e8d4c5b21.txt"
+    if not paper.is_file():
+        pytest.skip("the paper is not beside the repository")
+    listing = paper.read_text(encoding="utf-8").split("\\begin{lstlisting}")[1]
+    path = _write(tmp_path, listing.split("\\end{lstlisting}")[0])
+    assert main(["lint", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "11 valid tags, 0 errors, 14 warnings" in out  # 11 wrappers, 3 LaTeX escapes
+    assert main(["lint", "--json", str(path)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert len(data["tags"]) == 11
+    assert "textbf" not in data["text"] and "(*@" not in data["text"]

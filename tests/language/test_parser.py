@@ -113,3 +113,20 @@ def test_parse_never_raises_on_odd_input() -> None:
     ]:
         s = parse(text)
         assert isinstance(s.text, str)
+
+
+def test_every_code_is_documented_with_its_severity(profile: Profile) -> None:
+    from mentorguide.language import CODES
+
+    bag = (
+        "**<FACIAL:joy>** <anim:right_hand;wave> <pose:head;nodding> < eyes : warm > "
+        "<facail:joy;2> <pose:head\\_and\\_arms;proud> <dance:x> <anim:tail;w;1> "
+        "<facial:zzz> <pause:-1> <pause:x> <facial> <facial joy> <look:1.0,2,3> <exh:x>\n"
+        "<facial:joy"
+    )
+    s = parse(bag, profile)
+    seen = {d.code for d in s.diagnostics}
+    assert len(seen) >= 14
+    for d in s.diagnostics:
+        assert d.code in CODES, d
+        assert CODES[d.code][0] == d.severity, d
