@@ -1,0 +1,364 @@
+"""The simulated robot: mentorguide's default backend and its test double at once.
+
+:class:`SimRobot` implements :class:`~mentorguide.protocols.Actuator` without any
+hardware. Each :class:`~mentorguide.protocols.Command` runs for ``command.duration``
+seconds of *loop* time, in small ``asyncio.sleep`` steps so progress callbacks arrive
+along the way; on a :class:`~mentorguide.clock.VirtualEventLoop` a 70-second scenario
+therefore simulates in milliseconds. Cancelling ``perform`` stops the motion at once and
+leaves the body where it was cut. The same class is served over Zenoh and ROS by
+``mentorguide sim-robot``, so the distributed setup runs the very same simulation.
+
+For tests it records every command and its outcome (:attr:`SimRobot.log`), notices two
+commands holding one resource at once (:attr:`SimRobot.overlaps`), and injects
+:class:`Fault`\\ s: ``fail`` (raise :class:`~mentorguide.errors.ActuatorFailed`),
+``hang`` (never answer until cancelled) and ``slow`` (take ``factor`` × longer).
+"""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from mentorguide.errors import ActuatorFailed, BackendUnavailable
+from mentorguide.profile import Profile
+from mentorguide.protocols import Command, ProgressCallback
+
+__all__ = [
+    "COMMAND_KINDS",
+    "Fault",
+    "FaultKind",
+    "LogEntry",
+    "Outcome",
+    "SimRobot",
+    "SimState",
+]
+
+COMMAND_KINDS: frozenset[str] = frozenset(
+    {"pose", "anim", "facial", "brows", "eyes", "look", "turn", "point"}
+)
+"""Every ``Command.kind`` the simulated robot understands."""
+
+_EPSILON = 1e-9
+
+FaultKind = Literal["fail", "hang", "slow"]
+Outcome = Literal["running", "complete", "cancelled", "failed"]
+
+
+@dataclass(frozen=True)
+class Fault:
+    """A fault to inject into the commands it matches.
+
+    ``match`` selects commands: a predicate on the :class:`Command`, or a string that
+    matches a command's agent or kind, or ``None`` for every command. ``at`` is the
+    fraction of the motion after which a ``fail`` fires (0 = at once). ``factor`` is the
+    slow-down of ``slow``. ``times`` limits how many commands the fault hits (``None``:
+    all of them).
+    """
+
+    kind: FaultKind
+    match: Callable[[Command], bool] | str | None = None
+    factor: float = 3.0
+    at: float = 0.0
+    times: int | None = None
+    message: str = "injected fault"
+
+    def matches(self, command: Command) -> bool:
+        if self.match is None:
+            return True
+        if isinstance(self.match, str):
+            return self.match in (command.agent, command.kind)
+        return bool(self.match(command))
+
+
+@dataclass
+class LogEntry:
+    """One command the robot received, and what became of it."""
+
+    command: Command
+    started: float
+    outcome: Outcome = "running"
+    ended: float | None = None
+    fraction: float = 0.0
+    fault: FaultKind | None = None
+    error: str | None = None
+
+
+@dataclass
+class SimState:
+    """The simulated body, one field per kind of resource.
+
+    ``poses`` maps each limb leaf (right_arm, left_arm, head) to the last pose it
+    reached; a pose on a parent agent (both_arms, head_and_arms) sets all its limb
+    leaves. A limb cut mid-motion keeps its last pose and records
+    ``partial[limb] = (what, fraction)``; ``partial`` is cleared when a motion of that
+    limb completes. ``animating`` names the animation a limb is playing right now.
+    ``pointing`` holds the target of an arm that points. ``gaze`` (x, y, z) and
+    ``torso_deg`` are continuous and stop where a cut motion left them.
+    """
+
+    poses: dict[str, str] = field(default_factory=dict)
+    partial: dict[str, tuple[str, float]] = field(default_factory=dict)
+    animating: dict[str, str] = field(default_factory=dict)
+    pointing: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    expression: str = "neutral"
+    brows: str = "neutral"
+    eyes: str = "neutral"
+    gaze: tuple[float, float, float] | None = None
+    torso_deg: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready snapshot (used by the remote servers' state query)."""
+        return {
+            "poses": dict(self.poses),
+            "partial": {k: [w, f] for k, (w, f) in self.partial.items()},
+            "animating": dict(self.animating),
+            "pointing": {k: list(v) for k, v in self.pointing.items()},
+            "expression": self.expression,
+            "brows": self.brows,
+            "eyes": self.eyes,
+            "gaze": list(self.gaze) if self.gaze is not None else None,
+            "torso_deg": self.torso_deg,
+        }
+
+
+class SimRobot:
+    """A simulated robot body built from a profile; an :class:`Actuator`.
+
+    ``progress_interval`` is the loop-time step between progress callbacks.
+    """
+
+    def __init__(
+        self,
+        profile: Profile,
+        *,
+        faults: Sequence[Fault] = (),
+        progress_interval: float = 0.25,
+    ) -> None:
+        if progress_interval <= 0:
+            raise ValueError(f"SimRobot: progress_interval must be > 0 (got {progress_interval})")
+        self.profile = profile
+        self.progress_interval = progress_interval
+        self.faults: list[Fault] = list(faults)
+        self._fault_hits: dict[int, int] = {}
+        self.log: list[LogEntry] = []
+        self.overlaps: list[tuple[str, str, str]] = []
+        """(resource, holding action_id, newcomer action_id) whenever two overlap."""
+        self._busy: dict[str, str] = {}
+        self._closed = False
+        self.limbs: dict[str, tuple[str, ...]] = {
+            name: self._limb_leaves(name) for name in profile.agent_map
+        }
+        self.state = SimState(
+            poses={
+                leaf: (profile.agent(leaf).safe_pose or "neutral")
+                for leaf in sorted({x for v in self.limbs.values() for x in v})
+            }
+        )
+
+    # ------------------------------------------------------------------ helpers
+
+    def _limb_leaves(self, agent: str) -> tuple[str, ...]:
+        """The limb leaves (leaf agents with a pose catalog) under ``agent``, itself included."""
+        p = self.profile
+        names = (agent, *p.descendants[agent])
+        return tuple(n for n in names if not p.children[n] and p.agent(n).poses)
+
+    def _fault_for(self, command: Command) -> Fault | None:
+        for i, fault in enumerate(self.faults):
+            if not fault.matches(command):
+                continue
+            hits = self._fault_hits.get(i, 0)
+            if fault.times is not None and hits >= fault.times:
+                continue
+            self._fault_hits[i] = hits + 1
+            return fault
+        return None
+
+    def _validate(self, command: Command) -> None:
+        p = self.profile
+        where = f"sim robot '{p.name}', command {command.action_id!r}"
+        if command.kind not in COMMAND_KINDS:
+            raise ActuatorFailed(
+                f"{where}: kind must be one of {sorted(COMMAND_KINDS)} (got {command.kind!r})"
+            )
+        if command.agent not in p.agent_map:
+            raise ActuatorFailed(
+                f"{where}: no agent {command.agent!r} in the profile "
+                f"(agents: {', '.join(p.agent_map)})"
+            )
+        spec = p.agent(command.agent)
+        if command.kind == "pose" and command.name not in spec.poses:
+            raise ActuatorFailed(
+                f"{where}: agent {command.agent!r} has no pose {command.name!r} "
+                f"(poses: {', '.join(spec.poses) or 'none'})"
+            )
+        if command.kind == "anim" and command.name not in spec.animations:
+            raise ActuatorFailed(
+                f"{where}: agent {command.agent!r} has no animation {command.name!r} "
+                f"(animations: {', '.join(spec.animations) or 'none'})"
+            )
+        if command.kind in ("look", "point") and command.target is None:
+            raise ActuatorFailed(f"{where}: a {command.kind} command needs a target (got None)")
+        if command.kind == "turn" and command.angle_deg is None:
+            raise ActuatorFailed(f"{where}: a turn command needs angle_deg (got None)")
+
+    # ------------------------------------------------------------------ state
+
+    def _begin(self, command: Command) -> Callable[[float], None]:
+        """Start a motion; returns ``apply(fraction)`` that moves the body that far."""
+        st = self.state
+        leaves = self.limbs.get(command.agent, ())
+        kind = command.kind
+        if kind == "anim":
+            for leaf in leaves:
+                st.animating[leaf] = command.name or ""
+        if kind in ("pose", "anim", "point"):
+            for leaf in leaves:
+                st.pointing.pop(leaf, None)
+        gaze0 = st.gaze
+        torso0 = st.torso_deg
+
+        def apply(fraction: float) -> None:
+            done = fraction >= 1.0
+            if kind in ("pose", "anim", "point"):
+                what = f"{kind}:{command.name}" if kind != "point" else "point"
+                for leaf in leaves:
+                    if done:
+                        st.partial.pop(leaf, None)
+                        st.animating.pop(leaf, None)
+                        if kind == "pose":
+                            st.poses[leaf] = command.name or st.poses.get(leaf, "neutral")
+                        elif kind == "point":
+                            st.poses[leaf] = "point"
+                            assert command.target is not None
+                            st.pointing[leaf] = command.target
+                    else:
+                        st.partial[leaf] = (what, fraction)
+            elif kind == "facial":
+                if done:
+                    st.expression = command.name or "neutral"
+            elif kind == "brows":
+                if done:
+                    st.brows = command.name or "neutral"
+            elif kind == "eyes":
+                if done:
+                    st.eyes = command.name or "neutral"
+            elif kind == "look":
+                assert command.target is not None
+                if done or gaze0 is None:
+                    st.gaze = command.target if done else gaze0
+                else:
+                    st.gaze = _lerp3(gaze0, command.target, fraction)
+            elif kind == "turn":
+                assert command.angle_deg is not None
+                st.torso_deg = torso0 + (command.angle_deg - torso0) * min(fraction, 1.0)
+
+        return apply
+
+    def _cut(self, command: Command) -> None:
+        for leaf in self.limbs.get(command.agent, ()):
+            self.state.animating.pop(leaf, None)
+
+    # ------------------------------------------------------------------ Actuator
+
+    async def perform(self, command: Command, on_progress: ProgressCallback) -> None:
+        """Execute ``command`` over its duration (loop time), reporting progress."""
+        if self._closed:
+            raise BackendUnavailable(
+                f"sim robot '{self.profile.name}': perform({command.action_id!r}) after aclose(); "
+                "open a new SimRobot"
+            )
+        loop = asyncio.get_running_loop()
+        entry = LogEntry(command=command, started=loop.time())
+        self.log.append(entry)
+        try:
+            self._validate(command)
+        except ActuatorFailed as exc:
+            entry.outcome, entry.ended, entry.error = "failed", loop.time(), str(exc)
+            raise
+        fault = self._fault_for(command)
+        entry.fault = fault.kind if fault is not None else None
+        for res in command.resources:
+            holder = self._busy.get(res)
+            if holder is not None:
+                self.overlaps.append((res, holder, command.action_id))
+            self._busy[res] = command.action_id
+        apply = self._begin(command)
+        total = max(0.0, command.duration)
+        if fault is not None and fault.kind == "slow":
+            total *= fault.factor
+        fail_at = fault.at if fault is not None and fault.kind == "fail" else None
+        start = loop.time()
+        fraction = 0.0
+        try:
+            if fault is not None and fault.kind == "hang":
+                await loop.create_future()  # never resolves: only cancellation ends it
+            if fault is not None and fail_at is not None and fail_at <= 0:
+                raise ActuatorFailed(self._fail_message(command, fault, 0.0))
+            while fraction < 1.0:
+                elapsed = loop.time() - start
+                await asyncio.sleep(min(self.progress_interval, max(0.0, total - elapsed)))
+                elapsed = loop.time() - start
+                # _EPSILON: float time never quite reaches ``total`` on a virtual loop
+                fraction = 1.0 if elapsed >= total - _EPSILON else elapsed / total
+                if fault is not None and fail_at is not None and fraction >= fail_at:
+                    apply(min(fraction, fail_at, 0.999))
+                    entry.fraction = min(fraction, fail_at)
+                    raise ActuatorFailed(self._fail_message(command, fault, fraction))
+                apply(fraction)
+                entry.fraction = fraction
+                on_progress(fraction)
+        except asyncio.CancelledError:
+            if fault is None or fault.kind != "hang":
+                elapsed = loop.time() - start
+                cut = 1.0 if total <= 0 else min(elapsed / total, 0.999)
+                if cut > fraction:
+                    apply(cut)
+                    entry.fraction = fraction = cut
+            self._cut(command)
+            entry.outcome, entry.ended = "cancelled", loop.time()
+            raise
+        except ActuatorFailed as exc:
+            self._cut(command)
+            entry.outcome, entry.ended, entry.error = "failed", loop.time(), str(exc)
+            raise
+        finally:
+            for res in command.resources:
+                if self._busy.get(res) == command.action_id:
+                    del self._busy[res]
+        entry.outcome, entry.ended = "complete", loop.time()
+
+    def _fail_message(self, command: Command, fault: Fault, fraction: float) -> str:
+        return (
+            f"sim robot '{self.profile.name}': {command.kind} on agent {command.agent!r} "
+            f"(action {command.action_id!r}) failed at {fraction:.0%}: {fault.message}"
+        )
+
+    async def aclose(self) -> None:
+        """Close the robot; later ``perform`` calls raise ``BackendUnavailable``."""
+        self._closed = True
+
+    async def __aenter__(self) -> SimRobot:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+    # ------------------------------------------------------------------ test helpers
+
+    def entries(self, action_id: str) -> list[LogEntry]:
+        """Log entries of one action id (usually one)."""
+        return [e for e in self.log if e.command.action_id == action_id]
+
+    def outcome(self, action_id: str) -> Outcome | None:
+        """The outcome of the latest command with this action id, ``None`` if never received."""
+        found = self.entries(action_id)
+        return found[-1].outcome if found else None
+
+
+def _lerp3(
+    a: tuple[float, float, float], b: tuple[float, float, float], f: float
+) -> tuple[float, float, float]:
+    return (a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, a[2] + (b[2] - a[2]) * f)
