@@ -127,3 +127,18 @@ def test_round_trip_for_canonical_scenarios(parts: list[tuple[str, Action]], tai
     assert s.diagnostics == ()
     assert [t.action for t in s.tags] == [a for _, a in parts]
     assert s.render() == source
+
+
+_WORDS = ["facial", "anim", "pose", "look", "exh", "pause", "head", "right_arm", "joy"]
+_WORDS += ["nodding", "audience", "soft_gripper", "1e400", "nan", "Ж", "\r"]
+_pieces = st.sampled_from([*"<>:;*_@(){}\\ `,.-0123456789\n", *_WORDS])
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(_pieces, max_size=40).map("".join), st.booleans())
+def test_render_is_a_fixed_point(text: str, with_profile: bool) -> None:
+    profile = _PROFILE if with_profile else None
+    once = parse(text, profile).render()
+    again = parse(once, profile)
+    assert again.render() == once
+    assert not again.has_errors
