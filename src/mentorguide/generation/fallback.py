@@ -88,7 +88,7 @@ async def fallback_scenario(
             except OSError:
                 text = ""
             if text.strip():
-                scenario = parse(text, prof, tour)
+                scenario = parse(parse(text, prof, tour).render(), prof, tour)
                 reason = (
                     f"{why}; playing the stored scenario {stored.path} "
                     f"({describe_distance(par, stored.params)})"
@@ -105,7 +105,7 @@ async def fallback_scenario(
                     error=error,
                 )
     if base is not None and base.strip():
-        scenario = parse(base, prof, tour)
+        scenario = parse(parse(base, prof, tour).render(), prof, tour)
         where = (
             f"{source.folder / 'scenario.txt'}" if isinstance(source, CorpusExhibit) else "given"
         )
