@@ -5,8 +5,8 @@ from __future__ import annotations
 import socket
 from pathlib import Path
 
-from mentorguide.generation.fallback import fallback_scenario, generate_or_fallback
 from mentorguide.generation.fake_server import FakeChatServer, FakeReply
+from mentorguide.generation.fallback import fallback_scenario, generate_or_fallback
 from mentorguide.generation.llm import OpenAIChatClient
 from mentorguide.generation.store import ScenarioStore
 from mentorguide.profile import Profile

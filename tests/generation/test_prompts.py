@@ -9,6 +9,7 @@ import pytest
 
 from mentorguide.errors import GenerationError
 from mentorguide.generation.catalog import render_catalog
+from mentorguide.generation.llm import ScriptedChatClient
 from mentorguide.generation.prompts import (
     LANGUAGES,
     PROMPT_KEYS,
@@ -18,7 +19,6 @@ from mentorguide.generation.prompts import (
     bundled_prompts_path,
 )
 from mentorguide.generation.stages import LLMStages, StageContext
-from mentorguide.generation.llm import ScriptedChatClient
 from mentorguide.profile import Profile, profile_from_dict
 from mentorguide.tour import Corpus, GenerationParams
 
@@ -82,13 +82,13 @@ def test_missing_words_key(tmp_path: Path) -> None:
     words = folder / "words.en.txt"
     words.write_text(
         "\n".join(
-            l
-            for l in words.read_text(encoding="utf-8").splitlines()
-            if not l.startswith("style.formal")
+            line
+            for line in words.read_text(encoding="utf-8").splitlines()
+            if not line.startswith("style.formal")
         ),
         encoding="utf-8",
     )
-    with pytest.raises(GenerationError, match="style.formal"):
+    with pytest.raises(GenerationError, match=r"style\.formal"):
         PromptSet.load("en", folder)
 
 
