@@ -121,12 +121,12 @@ def main() -> None:
     rows.append(("parse (syntax only, cold cache)", mb / _best(cold(parse_docs()), args.repeat)))
 
     def no_cache() -> object:
-        saved = parser_module._read.__defaults__
-        parser_module._read.__defaults__ = (False,)
+        validate_module._VALIDATORS.clear()
+        validate_module.validator_for(profile, tour).caching = False
         try:
             return [parse(d, profile, tour) for d in docs]
         finally:
-            parser_module._read.__defaults__ = saved
+            validate_module._VALIDATORS.clear()
 
     rows.append(("parse + validate (no cache at all)", mb / _best(no_cache, 1)))
 

@@ -182,9 +182,10 @@ def _syntax_message(body: str, exc: UnexpectedInput) -> str:
     return f"cannot read {shown} as a tag <TYPE:PARAM;...> (at column {exc.column} of the tag)"
 
 
-def _read(body: str, validator: Validator, cache_ok: bool = True) -> _Reading:
+def _read(body: str, validator: Validator) -> _Reading:
     """Read the text between ``<`` and ``>`` and validate it (cached by text)."""
     cache_ = validator.readings
+    cache_ok = validator.caching
     if cache_ok:
         hit = cache_.get(body)
         if hit is not None:
@@ -224,11 +225,11 @@ def _transform(validator: Validator, text: str) -> Outcome:
 
 
 def read_tag(text: str, profile: Profile | None = None, tour: Tour | None = None) -> Outcome:
-    """Read one tag (``<type:params>`` or ``type:params``) without the cache."""
+    """Read one tag (``<type:params>`` or ``type:params``): its action or its error."""
     body = text.strip()
     if body.startswith("<") and body.endswith(">"):
         body = body[1:-1]
-    return _read(body, validator_for(profile, tour), cache_ok=False).outcome
+    return _read(body, validator_for(profile, tour)).outcome
 
 
 # ---------------------------------------------------------------------- the scenario

@@ -79,6 +79,8 @@ class Validator:
     def __init__(self, profile: Profile | None = None, tour: Tour | None = None) -> None:
         self.profile = profile
         self.tour = tour
+        self.caching = True
+        """Cache outcomes by tag text (off only to measure the cost of validation)."""
         self._cache: dict[RawTag, Outcome] = {}
         self.readings: dict[str, object] = {}
         """Cache of the parser: tag text → its reading (owned by the parser)."""
@@ -101,8 +103,9 @@ class Validator:
 
     # ------------------------------------------------------------------ entry point
 
-    def validate(self, raw: RawTag, cache: bool = True) -> Outcome:
+    def validate(self, raw: RawTag) -> Outcome:
         """The outcome for one raw tag (cached: the same text gives the same outcome)."""
+        cache = self.caching
         if cache:
             hit = self._cache.get(raw)
             if hit is not None:
