@@ -1,0 +1,122 @@
+"""``mentorguide generate``: offline, against a local server, and with the endpoint dead."""
+
+from __future__ import annotations
+
+import json
+import socket
+from pathlib import Path
+
+import pytest
+
+from mentorguide.cli import main
+from mentorguide.cli.generate import EXIT_FALLBACK
+from mentorguide.generation.fake_server import FakeChatServer, FakeReply
+from mentorguide.tour import Corpus
+
+NARRATIVE = (
+    "Hello and welcome! In front of you is our soft gripper. It has three silicone fingers "
+    "that bend when air is pumped in. It can pick up a potato chip without breaking it. "
+    "Would you like to try it yourself?"
+)
+TAGGED = (
+    "<anim:right_arm;wave;1> Hello and welcome! <exh:soft_gripper> In front of you is our soft "
+    "gripper. It has three silicone fingers that bend when air is pumped in. It can pick up a "
+    "potato chip without breaking it. <facial:question> Would you like to try it yourself?"
+)
+
+
+def test_offline_exhibit_folder(
+    corpus: Corpus, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = corpus.get("3d_printer_lab").folder
+    code = main(["generate", str(folder), "--length", "500", "--store", str(tmp_path)])
+    out, err = capsys.readouterr()
+    assert code == 0
+    assert "<exh:3d_printer_lab>" in out
+    saved = tmp_path / "3d_printer_lab" / "en-humorous-schoolchildren-500.txt"
+    assert f"saved: {saved}" in err
+    assert saved.read_text(encoding="utf-8").strip() == out.strip()
+    stages = [line[2:].split(":")[0] for line in err.splitlines() if line.startswith("· ")]
+    assert stages == ["narrative", "narrative", "tagging", "lint", "done"]
+
+
+def test_description_text_with_overrides(capsys: pytest.CaptureFixture[str]) -> None:
+    text = (
+        "Pixel is a robot dog. It walks on four legs. It can climb a small step. Children love it."
+    )
+    code = main(["generate", text, "--length", "120", "--style", "formal", "--exhibit", "pixel"])
+    out, err = capsys.readouterr()
+    assert code == 0 and "<exh:pixel>" in out
+    assert "not saved" in err
+
+
+def test_openai_against_local_server(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    corpus: Corpus,
+) -> None:
+    monkeypatch.setenv("MG_CLI_KEY", "sk-cli-SECRET")
+    replies = [FakeReply.answer(NARRATIVE), FakeReply.answer(TAGGED)]
+    with FakeChatServer(replies) as server:
+        code = main(
+            [
+                "generate",
+                str(corpus.get("soft_gripper").folder),
+                "--llm",
+                "openai",
+                "--base-url",
+                server.base_url,
+                "--model",
+                "local-model",
+                "--api-key-env",
+                "MG_CLI_KEY",
+                "--length",
+                "200",
+                "--store",
+                str(tmp_path),
+                "--retries",
+                "0",
+            ]
+        )
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert out.strip() == TAGGED
+    assert len(server.requests) == 2
+    sidecar = next(tmp_path.rglob("*.json"))
+    meta = json.loads(sidecar.read_text(encoding="utf-8"))
+    assert meta["model"] == "local-model" and meta["base_url"] == server.base_url
+    everything = out + err + "".join(p.read_text(encoding="utf-8") for p in tmp_path.rglob("*.*"))
+    assert "sk-cli-SECRET" not in everything
+    assert server.requests[0].headers["authorization"] == "Bearer sk-cli-SECRET"
+
+
+def test_dead_endpoint_prints_fallback(
+    corpus: Corpus, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    code = main(
+        [
+            "generate",
+            str(corpus.get("mentor1_robot").folder),
+            "--llm",
+            "openai",
+            "--base-url",
+            f"http://127.0.0.1:{port}/v1",
+            "--store",
+            str(tmp_path),
+        ]
+    )
+    out, err = capsys.readouterr()
+    assert code == EXIT_FALLBACK
+    assert "Shall we begin?" in out  # the hand-written base scenario
+    assert "connection failed" in err and "base scenario" in err
+    assert "scenario.txt" in err
+
+
+def test_not_an_exhibit_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["generate", str(tmp_path)])
+    assert code == 2
+    assert "no meta.toml" in capsys.readouterr().err
