@@ -21,14 +21,14 @@ import re
 from bisect import bisect_right
 from dataclasses import dataclass
 from functools import cache
-from typing import cast
+from typing import NamedTuple, cast
 
 from lark import Lark, LarkError, UnexpectedInput
 
 from mentorguide.errors import ScenarioError
 from mentorguide.language.actions import Action, Pause
 from mentorguide.language.diagnostics import Diagnostic
-from mentorguide.language.repair import find_wrapper, unescape_latex
+from mentorguide.language.repair import WRAPPERS, find_wrapper, unescape_latex
 from mentorguide.language.ssml import break_element, mark_element, render_ssml
 from mentorguide.language.transform import RawTag, TagTransformer
 from mentorguide.language.validate import Note, Outcome, Validator, validator_for
@@ -57,18 +57,20 @@ _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*:[^;<>\s\\]+(?:;[^;<>\s\\]+)*")
 """Tag text the grammar would read as type and params split at ``;`` (the shortcut)."""
 
 _SPACE = re.compile(r"\s")
+_NEWLINE = re.compile("\n")
+_WRAPPER_LAST_CHARS = frozenset(opening[-1] for opening, _, _ in WRAPPERS)
 
 
-@dataclass(frozen=True, slots=True)
-class Tag:
-    """A valid (possibly repaired) tag: its action and where it fires.
+class Tag(NamedTuple):
+    """A valid (possibly repaired) tag: its action and where it fires. Immutable.
 
     ``offset`` indexes :attr:`Scenario.text`: the tag fires at the speech time of the
     character there (the one that followed the tag). ``line``/``col`` (1-based) and
-    ``raw`` (wrappers included) are the tag as written in the source.
+    ``raw`` (wrappers included) are the tag as written in the source. (A named tuple
+    rather than a frozen dataclass: a scenario makes thousands, three times faster.)
     """
 
-    index: int
+    index: int  # type: ignore[assignment]  # the field hides tuple.index(), on purpose
     action: Action
     offset: int
     line: int
@@ -252,7 +254,10 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
     for m in _CANDIDATE.finditer(source):
         start, end = m.span()
         closed = source[end - 1] == ">"
-        wrapper = find_wrapper(source, start, end, prev) if closed else None
+        if closed and start and source[start - 1] in _WRAPPER_LAST_CHARS:
+            wrapper = find_wrapper(source, start, end, prev)
+        else:
+            wrapper = None
         span_start, span_end = (wrapper[0], wrapper[1]) if wrapper else (start, end)
         if span_start > prev:
             piece = source[prev:span_start]
@@ -261,10 +266,12 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
         prev = span_end
         spans.append((span_start, span_end))
         if line_starts is None:
-            line_starts = [0] + [i.end() for i in re.finditer("\n", source)]
-        line_i = bisect_right(line_starts, span_start) - 1
-        line = line_i + 1
-        line_start = line_starts[line_i]
+            line_starts = [0, *(i.end() for i in _NEWLINE.finditer(source))]
+        if len(line_starts) == 1:
+            line, line_start = 1, 0
+        else:
+            line = bisect_right(line_starts, span_start)
+            line_start = line_starts[line - 1]
         col = span_start - line_start + 1
         tag_col = start - line_start + 1
         raw = source[span_start:span_end]
@@ -302,29 +309,8 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
                 )
             )
             continue
-        canonical = outcome.action.render()
-        if wrapper is not None:
-            diagnostics.append(
-                Diagnostic(
-                    "warning",
-                    "wrapper",
-                    f"{wrapper[2]} around the tag removed; {raw} became {canonical}",
-                    line,
-                    col,
-                    canonical,
-                )
-            )
-        for note in sorted(outcome.notes, key=lambda n: _col_of(reading, n.param)):
-            diagnostics.append(
-                Diagnostic(
-                    "warning",
-                    note.code,
-                    f"{note.message}; the tag became {canonical}",
-                    line,
-                    tag_col + _col_of(reading, note.param),
-                    canonical,
-                )
-            )
+        if wrapper is not None or outcome.notes:
+            _report(diagnostics, outcome, reading, wrapper, raw, line, col, tag_col)
         tags.append(Tag(len(tags), outcome.action, out_len, line, col, raw))
     if prev == 0:
         spoken = source
@@ -332,6 +318,43 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
         pieces.append(source[prev:])
         spoken = "".join(pieces)
     return Scenario(source, spoken, tuple(tags), tuple(diagnostics), tuple(spans))
+
+
+def _report(
+    diagnostics: list[Diagnostic],
+    outcome: Outcome,
+    reading: _Reading,
+    wrapper: tuple[int, int, str] | None,
+    raw: str,
+    line: int,
+    col: int,
+    tag_col: int,
+) -> None:
+    """Warnings for a repaired tag: each repair, saying what the tag became."""
+    assert outcome.action is not None
+    canonical = outcome.action.render()
+    if wrapper is not None:
+        diagnostics.append(
+            Diagnostic(
+                "warning",
+                "wrapper",
+                f"{wrapper[2]} around the tag removed; {raw} became {canonical}",
+                line,
+                col,
+                canonical,
+            )
+        )
+    for note in sorted(outcome.notes, key=lambda n: _col_of(reading, n.param)):
+        diagnostics.append(
+            Diagnostic(
+                "warning",
+                note.code,
+                f"{note.message}; the tag became {canonical}",
+                line,
+                tag_col + _col_of(reading, note.param),
+                canonical,
+            )
+        )
 
 
 def _col_of(reading: _Reading, param: int) -> int:
