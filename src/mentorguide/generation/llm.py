@@ -17,8 +17,10 @@ untranslated (``raise ... from exc``).
 from __future__ import annotations
 
 import asyncio
+import functools
 import json
 import os
+import ssl
 from collections.abc import Callable, Sequence
 from types import TracebackType
 from typing import Any
@@ -140,11 +142,16 @@ class OpenAIChatClient:
 
     def _client(self) -> httpx.AsyncClient:
         if self._http is None:
+            # Building an SSL context costs ~50 ms; plain-http endpoints (local servers)
+            # need none, https ones share one per process. Redirects are not followed, so
+            # an http endpoint can never lead to an unverified https request.
+            https = self.base_url.lower().startswith("https:")
             self._http = httpx.AsyncClient(
                 timeout=httpx.Timeout(self.timeout),
                 transport=self._transport,
                 trust_env=False,
                 follow_redirects=False,
+                verify=_ssl_context() if https else False,
             )
         return self._http
 
@@ -286,6 +293,13 @@ class OpenAIChatClient:
 
     def _scrub(self, text: str) -> str:
         return text.replace(self._key, "***") if self._key else text
+
+
+@functools.cache
+def _ssl_context() -> ssl.SSLContext:
+    import certifi
+
+    return ssl.create_default_context(cafile=certifi.where())
 
 
 class _Retryable(Exception):
