@@ -159,8 +159,7 @@ class _Reading:
     """One tag text read and validated: the outcome plus text-level repairs."""
 
     outcome: Outcome
-    param_cols: tuple[int, ...]
-    end_col: int
+    body: str
 
 
 def _param_cols(body: str) -> tuple[int, ...]:
@@ -214,7 +213,7 @@ def _read(body: str, validator: Validator) -> _Reading:
         pre.append(Note("case", "upper case lowered"))
     if pre:
         outcome = Outcome(outcome.action, (*pre, *outcome.notes), outcome.error)
-    reading = _Reading(outcome, _param_cols(body), len(body) + 1)
+    reading = _Reading(outcome, body)
     if cache_ok and len(cache_) < 4096:
         cache_[body] = reading
     return reading
@@ -359,11 +358,10 @@ def _report(
 
 def _col_of(reading: _Reading, param: int) -> int:
     """Column of a param inside the tag; a missing param points at the closing ``>``."""
-    if 0 <= param < len(reading.param_cols):
-        return reading.param_cols[param]
-    if param >= 0:
-        return reading.end_col
-    return 0
+    if param < 0:
+        return 0
+    cols = _param_cols(reading.body)
+    return cols[param] if param < len(cols) else len(reading.body) + 1
 
 
 def parse_action(text: str, profile: Profile | None = None) -> Action:

@@ -180,7 +180,7 @@ class Validator:
             usage = "<pose:AGENT;NAME>" if type_ == "pose" else "<anim:AGENT;NAME;TIMES>"
             raise _Drop("missing-param", f"{usage} needs an agent and a name")
         agent = self._agent(params[0], notes)
-        name = normalize_name(params[1])
+        name = params[1] if _AGENT_ID.fullmatch(params[1]) else normalize_name(params[1])
         poses = self._poses.get(agent)
         anims = self._anims.get(agent)
         if self.profile is not None and poses is not None and anims is not None:
@@ -217,6 +217,8 @@ class Validator:
         return self._build("anim", {"agent": agent, "name": name, "times": times})
 
     def _agent(self, written: str, notes: list[Note]) -> str:
+        if written in self._agents:
+            return written
         name = normalize_name(written)
         if self.profile is None:
             if not _AGENT_ID.fullmatch(name):
@@ -243,6 +245,8 @@ class Validator:
         index: int,
         notes: list[Note],
     ) -> str:
+        if catalog is not None and written in catalog:
+            return written
         name = normalize_name(written)
         if catalog is None:
             if not _AGENT_ID.fullmatch(name):
