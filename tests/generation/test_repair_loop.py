@@ -150,6 +150,9 @@ async def test_hallucinated_tags_go_back_with_diagnostics(
     assert re.search(r"line 1, col \d+", feedback)
     assert result.repair_rounds == 1
     assert {d.code for d in result.llm_diagnostics if d.severity == "error"} == set()
+    first, second = result.lint_rounds
+    assert {d.code for d in first if d.severity == "error"} == {"unknown-name", "unknown-exhibit"}
+    assert not second
     assert "<exh:quadruped_robot>" in result.text
     assert any(line.startswith("repair: round 1/2") for line in lines)
 

@@ -69,6 +69,8 @@ class GenerationResult:
     llm_diagnostics: tuple[Diagnostic, ...]
     """Diagnostics of the tagging stage's last answer, before the local repair."""
     notes: tuple[str, ...] = ()
+    lint_rounds: tuple[tuple[Diagnostic, ...], ...] = ()
+    """Diagnostics of every tagging answer, in order (the first answer, then each repair)."""
     requests: int = 0
     seconds: float = 0.0
     created: float = field(default_factory=time.time)
@@ -93,6 +95,7 @@ class GenerationResult:
             "length_rounds": self.length_rounds,
             "repair_rounds": self.repair_rounds,
             "diagnostics": [d.to_dict() for d in self.llm_diagnostics],
+            "lint_rounds": [[d.to_dict() for d in r] for r in self.lint_rounds],
             "final_diagnostics": [d.to_dict() for d in self.scenario.diagnostics],
             "tags": len(self.scenario.tags),
             "notes": list(self.notes),
@@ -220,8 +223,10 @@ async def generate_scenario(
     repair_rounds = 0
     scenario: Scenario | None = None
     changed: str | None = None
+    lint_rounds: list[tuple[Diagnostic, ...]] = []
     while tagged is not None:
         scenario = parse(tagged, prof, lint_tour)
+        lint_rounds.append(scenario.diagnostics)
         changed = narrative_difference(narrative, scenario.text)
         errors = scenario.errors
         say(
@@ -286,6 +291,7 @@ async def generate_scenario(
         repair_rounds=repair_rounds,
         llm_diagnostics=tuple(llm_diagnostics),
         notes=tuple(notes),
+        lint_rounds=tuple(lint_rounds),
         requests=int(getattr(st, "requests", 0)),
         seconds=time.perf_counter() - started,
     )
