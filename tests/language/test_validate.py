@@ -132,3 +132,10 @@ def test_an_error_points_at_the_bad_parameter(profile: Profile) -> None:
     s = parse("ab <anim:head;nodding;12>", profile)
     (err,) = s.errors
     assert (err.line, err.col) == (1, 4 + len("<anim:head;nodding;"))
+
+
+def test_an_unknown_name_says_which_agent_has_it(profile: Profile) -> None:
+    (err,) = parse("<anim:head;wave;1>", profile).errors
+    assert "'wave' belongs to right_arm, left_arm" in err.message
+    (err,) = parse("<pose:head;sleepy>", profile).errors
+    assert "known: neutral, tilt_left" in err.message

@@ -193,7 +193,10 @@ class Validator:
                 type_ = new_type
             else:
                 kind = "pose" if type_ == "pose" else "animation"
-                name = self._catalog_name(f"{agent} {kind}", params[1], own, 1, notes)
+                try:
+                    name = self._catalog_name(f"{agent} {kind}", params[1], own, 1, notes)
+                except _Drop as drop:
+                    raise self._elsewhere(drop, name) from None
         elif not _AGENT_ID.fullmatch(name):
             raise _Drop("bad-param", f"'{params[1]}' is not a name", 1)
         if type_ == "pose":
@@ -215,6 +218,15 @@ class Validator:
                 extra = ";".join(params[3:])
                 notes.append(Note("extra-param", f"extra parameters '{extra}' ignored", 3))
         return self._build("anim", {"agent": agent, "name": name, "times": times})
+
+    def _elsewhere(self, drop: _Drop, name: str) -> _Drop:
+        """Add to an unknown-name error which agents do have that pose or animation."""
+        owners = [a for a in self._agents if name in self._poses[a] or name in self._anims[a]]
+        if not owners:
+            return drop
+        note = drop.note
+        hint = f" ('{name}' belongs to {', '.join(owners)})"
+        return _Drop(note.code, note.message.split("; known:")[0] + hint, note.param)
 
     def _agent(self, written: str, notes: list[Note]) -> str:
         if written in self._agents:
