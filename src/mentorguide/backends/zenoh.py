@@ -1,0 +1,526 @@
+"""The Zenoh backend, controller side: a robot in another process as an Actuator.
+
+:class:`ZenohRobot` sends each :class:`~mentorguide.protocols.Command` as a query on
+``mentorguide/<robot>/act/<agent>`` and reads the robot's progress as a stream of
+replies (``ConsolidationMode.NONE``: otherwise zenoh collapses them into the last one).
+Cancelling ``perform`` puts a message on the ``cancel`` key — a zenoh cancellation
+token would only end the local reply stream, the robot would carry on — and waits a
+bounded time for the robot to confirm. :class:`ZenohSpeech` is the robot's speech
+service seen as a :class:`~mentorguide.protocols.SpeechEngine` (marks reported by the
+robot), and :meth:`ZenohRobot.publish_trace` puts every trace event on the ``trace``
+key so another process can watch (:func:`watch_trace`).
+
+Zenoh calls back on its own threads; every callback is handed to the event loop with
+``call_soon_threadsafe`` (:class:`~mentorguide.backends._bridge.LoopBridge`). The
+session is always closed in :meth:`ZenohRobot.aclose` (an open session keeps the
+process from exiting). The controller opens a *client* session that connects to the
+robot's endpoint and listens nowhere; multicast and gossip scouting are off. An
+endpoint with nothing behind it, or with a zenoh node but no robot, raises
+:class:`~mentorguide.errors.BackendUnavailable` naming the endpoint and what to start.
+If the robot process dies, its liveliness token disappears and every pending
+``perform`` fails with :class:`~mentorguide.errors.ActuatorFailed` at once.
+
+This module runs on a real-time loop (``RealClock``): a remote robot moves in real time.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import uuid
+from collections.abc import AsyncIterator, Sequence
+from typing import TYPE_CHECKING, Any
+
+from mentorguide.backends._bridge import LoopBridge
+from mentorguide.backends.conversions.zenoh import (
+    ZenohKeys,
+    from_act_status,
+    from_speech_event,
+    from_speech_plan,
+    from_trace_event,
+    robot_id,
+    to_cancel,
+    to_command,
+    to_speech_request,
+    to_trace_event,
+    to_utterance,
+)
+from mentorguide.errors import ActuatorFailed, BackendError, BackendUnavailable
+from mentorguide.protocols import (
+    Clock,
+    Command,
+    ProgressCallback,
+    SpeechEvent,
+    SpeechListener,
+    Utterance,
+)
+from mentorguide.trace import Trace, TraceEvent
+
+if TYPE_CHECKING:
+    import zenoh as _zenoh
+
+    from mentorguide.player.speech.plan import SpeechPlan
+    from mentorguide.profile import Profile
+
+__all__ = [
+    "DEFAULT_ENDPOINT",
+    "INSTALL_HINT",
+    "ZenohRobot",
+    "ZenohSpeech",
+    "import_zenoh",
+    "open_actuator",
+    "watch_trace",
+    "zenoh_config",
+    "zenoh_error_text",
+]
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+"""Where the robot listens by default: loopback only."""
+
+INSTALL_HINT = "pip install 'mentorguide[zenoh]'"
+
+_ROBOT_HINT = "start the robot first: mentorguide sim-robot --zenoh {endpoint}"
+
+
+def import_zenoh() -> Any:
+    """The ``zenoh`` module, or :class:`BackendUnavailable` with the install line."""
+    try:
+        import zenoh
+    except ImportError as exc:
+        raise BackendUnavailable(
+            f"backend 'zenoh': the Python package eclipse-zenoh is not installed; "
+            f"install it with: {INSTALL_HINT}"
+        ) from exc
+    return zenoh
+
+
+def zenoh_config(
+    *, mode: str, listen: Sequence[str] = (), connect: Sequence[str] = ()
+) -> _zenoh.Config:
+    """A zenoh config: ``mode`` peer/client, explicit endpoints, no scouting at all.
+
+    A peer with no ``listen`` endpoints would listen on every interface; callers pass
+    loopback endpoints (the robot) or use client mode (the controller).
+    """
+    zenoh = import_zenoh()
+    cfg: dict[str, Any] = {
+        "mode": mode,
+        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
+        "listen": {"endpoints": list(listen)},
+        "connect": {"endpoints": list(connect)},
+    }
+    try:
+        return zenoh.Config.from_json5(json.dumps(cfg))  # type: ignore[no-any-return]
+    except Exception as exc:  # zenoh.ZError
+        raise BackendUnavailable(
+            f"zenoh config: endpoints must look like tcp/127.0.0.1:7447 "
+            f"(got listen={list(listen)}, connect={list(connect)}): {exc}"
+        ) from exc
+
+
+def zenoh_error_text(exc: BaseException) -> str:
+    """A zenoh error without its Rust source location."""
+    return str(exc).split("  at /")[0].strip()
+
+
+async def _open_client(endpoint: str) -> _zenoh.Session:
+    zenoh = import_zenoh()
+    config = zenoh_config(mode="client", connect=[endpoint])
+    try:
+        session: _zenoh.Session = await asyncio.to_thread(zenoh.open, config)
+    except Exception as exc:  # zenoh.ZError: nothing listens there
+        raise BackendUnavailable(
+            f"zenoh endpoint {endpoint}: nothing answers there ({zenoh_error_text(exc)}); "
+            + _ROBOT_HINT.format(endpoint=endpoint)
+        ) from exc
+    return session
+
+
+class ZenohRobot:
+    """A robot served over Zenoh (``mentorguide sim-robot --zenoh``), as an Actuator.
+
+    Build it with :meth:`connect`. ``cancel_timeout`` bounds the wait for the robot to
+    confirm a cancel; ``reply_slack`` is added to each query's zenoh timeout beyond the
+    command's own deadline (so the forest's deadline fires first).
+    """
+
+    def __init__(
+        self,
+        session: _zenoh.Session,
+        keys: ZenohKeys,
+        endpoint: str,
+        *,
+        cancel_timeout: float = 1.0,
+        reply_slack: float = 10.0,
+        timeout_factor: float = 2.0,
+        timeout_margin: float = 1.0,
+    ) -> None:
+        self.session = session
+        self.keys = keys
+        self.endpoint = endpoint
+        self.cancel_timeout = cancel_timeout
+        self.reply_slack = reply_slack
+        self.timeout_factor = timeout_factor
+        self.timeout_margin = timeout_margin
+        self._bridge = LoopBridge()
+        self._pending: dict[str, asyncio.Queue[tuple[str, bytes | None]]] = {}
+        self._alive = True
+        self._closed = False
+        self._live_sub: Any = None
+        self._trace_sinks: list[tuple[Trace, Any]] = []
+
+    # ------------------------------------------------------------------ opening
+
+    @classmethod
+    async def connect(
+        cls,
+        endpoint: str = DEFAULT_ENDPOINT,
+        *,
+        robot: str = "mentor_1",
+        timeout: float = 3.0,
+        **options: Any,
+    ) -> ZenohRobot:
+        """Connect to the robot at ``endpoint``; ``BackendUnavailable`` if it is not there."""
+        session = await _open_client(endpoint)
+        keys = ZenohKeys(robot)
+        try:
+            present = await asyncio.to_thread(_liveliness_present, session, keys.alive, timeout)
+            if not present:
+                raise BackendUnavailable(
+                    f"zenoh endpoint {endpoint}: a zenoh node answers but no robot "
+                    f"{robot!r} is alive there (no liveliness token {keys.alive} within "
+                    f"{timeout:g} s); "
+                    + _ROBOT_HINT.format(endpoint=endpoint)
+                    + (f" --robot {robot}" if robot != "mentor_1" else "")
+                )
+            self = cls(session, keys, endpoint, **options)
+            self._watch_liveliness()
+        except BaseException:
+            await asyncio.to_thread(session.close)
+            raise
+        return self
+
+    def _watch_liveliness(self) -> None:
+        zenoh = import_zenoh()
+
+        def on_sample(sample: Any) -> None:
+            alive = sample.kind == zenoh.SampleKind.PUT
+            self._bridge.call(self._set_alive, alive)
+
+        self._live_sub = self.session.liveliness().declare_subscriber(
+            self.keys.alive, on_sample, history=True
+        )
+
+    def _set_alive(self, alive: bool) -> None:
+        self._alive = alive
+        if not alive:
+            for queue in self._pending.values():
+                queue.put_nowait(("gone", None))
+
+    @property
+    def alive(self) -> bool:
+        """Whether the robot's liveliness token is present right now."""
+        return self._alive and not self._closed
+
+    def _where(self, command: Command) -> str:
+        return (
+            f"zenoh robot {self.keys.robot!r} at {self.endpoint}, {command.kind} on agent "
+            f"{command.agent!r} (action {command.action_id!r})"
+        )
+
+    # ------------------------------------------------------------------ Actuator
+
+    async def perform(self, command: Command, on_progress: ProgressCallback) -> None:
+        """Send ``command``, stream its progress, return on completion."""
+        zenoh = import_zenoh()
+        if self._closed:
+            raise BackendUnavailable(f"{self._where(command)}: the backend was closed")
+        if not self._alive:
+            raise BackendUnavailable(
+                f"{self._where(command)}: the robot process is gone (its liveliness token "
+                f"{self.keys.alive} disappeared); " + _ROBOT_HINT.format(endpoint=self.endpoint)
+            )
+        queue: asyncio.Queue[tuple[str, bytes | None]] = asyncio.Queue()
+        self._pending[command.action_id] = queue
+        bridge = self._bridge
+
+        def on_reply(reply: Any) -> None:
+            if reply.ok is not None:
+                bridge.call(queue.put_nowait, ("ok", reply.ok.payload.to_bytes()))
+            else:
+                bridge.call(queue.put_nowait, ("err", reply.err.payload.to_bytes()))
+
+        def on_drop() -> None:
+            bridge.call(queue.put_nowait, ("end", None))
+
+        deadline = command.duration * self.timeout_factor + self.timeout_margin
+        try:
+            try:
+                self.session.get(
+                    self.keys.act(command.agent),
+                    zenoh.handlers.Callback(on_reply, on_drop),
+                    payload=to_command(command),
+                    consolidation=zenoh.ConsolidationMode.NONE,
+                    timeout=deadline + self.reply_slack,
+                )
+            except Exception as exc:  # zenoh.ZError: session closed
+                raise BackendUnavailable(f"{self._where(command)}: cannot send ({exc})") from exc
+            try:
+                await self._follow(command, queue, on_progress)
+            except asyncio.CancelledError:
+                await self._cancel_remote(command, queue)
+                raise
+        finally:
+            self._pending.pop(command.action_id, None)
+
+    async def _follow(
+        self,
+        command: Command,
+        queue: asyncio.Queue[tuple[str, bytes | None]],
+        on_progress: ProgressCallback,
+    ) -> None:
+        while True:
+            what, data = await queue.get()
+            if what == "gone":
+                raise ActuatorFailed(
+                    f"{self._where(command)}: the robot process went away mid-command "
+                    f"(liveliness token {self.keys.alive} disappeared); "
+                    + _ROBOT_HINT.format(endpoint=self.endpoint)
+                )
+            if what == "end":
+                raise ActuatorFailed(
+                    f"{self._where(command)}: the reply stream ended without an outcome "
+                    "(robot gone, or the query timed out)"
+                )
+            assert data is not None
+            if what == "err":
+                raise ActuatorFailed(
+                    f"{self._where(command)}: robot error: {data.decode(errors='replace')}"
+                )
+            try:
+                status = from_act_status(data)
+            except BackendError as exc:
+                raise ActuatorFailed(f"{self._where(command)}: {exc}") from exc
+            if status.kind == "progress":
+                on_progress(status.fraction)
+            elif status.kind == "complete":
+                return
+            elif status.kind == "failed":
+                raise ActuatorFailed(f"{self._where(command)}: {status.error or 'failed'}")
+            elif status.kind == "cancelled":
+                raise ActuatorFailed(f"{self._where(command)}: cancelled on the robot side")
+
+    async def _cancel_remote(
+        self, command: Command, queue: asyncio.Queue[tuple[str, bytes | None]]
+    ) -> None:
+        """Tell the robot to stop, then wait (bounded) for its confirmation."""
+        with contextlib.suppress(Exception):
+            self.session.put(self.keys.cancel, to_cancel(command.action_id))
+        with contextlib.suppress(TimeoutError, asyncio.CancelledError):
+            async with asyncio.timeout(self.cancel_timeout):
+                while True:
+                    what, data = await queue.get()
+                    if what in ("gone", "end", "err"):
+                        return
+                    if data is not None and from_act_status(data).terminal:
+                        return
+
+    async def state(self, timeout: float = 2.0) -> dict[str, Any]:
+        """The remote robot's body and command log (``SimState.to_dict()`` and ``log``)."""
+        replies = await asyncio.to_thread(_get_one, self.session, self.keys.state, None, timeout)
+        if replies is None:
+            raise BackendUnavailable(
+                f"zenoh robot {self.keys.robot!r} at {self.endpoint}: no answer on "
+                f"{self.keys.state} within {timeout:g} s"
+            )
+        return dict(json.loads(replies))
+
+    # ------------------------------------------------------------------ speech & trace
+
+    def speech(self, clock: Clock) -> ZenohSpeech:
+        """The robot's speech service as a SpeechEngine whose events carry ``clock`` times."""
+        return ZenohSpeech(self, clock)
+
+    def publish_trace(self, trace: Trace) -> None:
+        """Put every event ``trace`` emits from now on, live, on the ``trace`` key."""
+        session, key = self.session, self.keys.trace
+
+        def sink(event: TraceEvent) -> None:
+            if not self._closed:
+                with contextlib.suppress(Exception):
+                    session.put(key, to_trace_event(event))
+
+        trace.add_sink(sink)
+        self._trace_sinks.append((trace, sink))
+
+    # ------------------------------------------------------------------ closing
+
+    async def aclose(self) -> None:
+        """Stop publishing, undeclare, close the session (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        for trace, sink in self._trace_sinks:
+            with contextlib.suppress(ValueError):
+                trace.remove_sink(sink)
+        self._trace_sinks.clear()
+        for queue in self._pending.values():
+            queue.put_nowait(("gone", None))
+        session: Any = self.session
+        sub = self._live_sub
+
+        def close() -> None:
+            if sub is not None:
+                with contextlib.suppress(Exception):
+                    sub.undeclare()
+            session.close()
+
+        await asyncio.to_thread(close)
+
+    async def __aenter__(self) -> ZenohRobot:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+
+class ZenohSpeech:
+    """The robot's speech service (``speech/say``), seen as a SpeechEngine.
+
+    Events are re-stamped with the local ``clock`` when they arrive: a mark's time is
+    when the controller learns it, which is when its action can start. ``prepare``
+    asks the robot for the timed plan (so the player can send long actions early).
+    """
+
+    def __init__(self, robot: ZenohRobot, clock: Clock, *, timeout: float = 120.0) -> None:
+        self.robot = robot
+        self.clock = clock
+        self.timeout = timeout
+
+    async def prepare(self, utterance: Utterance) -> SpeechPlan:
+        r = self.robot
+        data = await asyncio.to_thread(
+            _get_one, r.session, r.keys.speech_plan, to_utterance(utterance), 5.0
+        )
+        if data is None:
+            raise BackendUnavailable(
+                f"zenoh robot {r.keys.robot!r} at {r.endpoint}: no speech plan on "
+                f"{r.keys.speech_plan} within 5 s"
+            )
+        return from_speech_plan(data)
+
+    async def speak(self, utterance: Utterance, listener: SpeechListener) -> None:
+        zenoh = import_zenoh()
+        r = self.robot
+        request_id = uuid.uuid4().hex
+        queue: asyncio.Queue[tuple[str, bytes | None]] = asyncio.Queue()
+        bridge = LoopBridge()
+
+        def on_reply(reply: Any) -> None:
+            ok = reply.ok
+            bridge.call(
+                queue.put_nowait,
+                ("ok", ok.payload.to_bytes())
+                if ok is not None
+                else ("err", reply.err.payload.to_bytes()),
+            )
+
+        def on_drop() -> None:
+            bridge.call(queue.put_nowait, ("end", None))
+
+        try:
+            r.session.get(
+                r.keys.speech_say,
+                zenoh.handlers.Callback(on_reply, on_drop),
+                payload=to_speech_request(request_id, utterance),
+                consolidation=zenoh.ConsolidationMode.NONE,
+                timeout=self.timeout,
+            )
+        except Exception as exc:
+            raise BackendUnavailable(f"zenoh speech at {r.endpoint}: cannot send ({exc})") from exc
+        try:
+            while True:
+                what, data = await queue.get()
+                if what == "end":
+                    from mentorguide.errors import SpeechError
+
+                    raise SpeechError(
+                        f"zenoh speech at {r.endpoint}: the robot stopped answering before "
+                        "the end of speech (robot gone?)"
+                    )
+                assert data is not None
+                if what == "err":
+                    from mentorguide.errors import SpeechError
+
+                    raise SpeechError(
+                        f"zenoh speech at {r.endpoint}: {data.decode(errors='replace')}"
+                    )
+                ev = from_speech_event(data)
+                listener(SpeechEvent(ev.kind, self.clock.now(), ev.name, ev.offset, ev.length))
+                if ev.kind == "end":
+                    return
+        except asyncio.CancelledError:
+            with contextlib.suppress(Exception):
+                r.session.put(r.keys.speech_cancel, json.dumps({"v": 1, "id": request_id}))
+            raise
+
+
+async def open_actuator(
+    profile: Profile,
+    *,
+    endpoint: str = DEFAULT_ENDPOINT,
+    robot: str | None = None,
+    timeout: float = 3.0,
+    cancel_timeout: float = 1.0,
+) -> ZenohRobot:
+    """The entry point of :func:`mentorguide.backends.open_backend` for ``zenoh``."""
+    return await ZenohRobot.connect(
+        endpoint,
+        robot=robot or robot_id(profile.name),
+        timeout=timeout,
+        cancel_timeout=cancel_timeout,
+        timeout_factor=profile.control.timeout_factor,
+        timeout_margin=profile.control.timeout_margin,
+    )
+
+
+async def watch_trace(
+    endpoint: str = DEFAULT_ENDPOINT, *, robot: str = "mentor_1"
+) -> AsyncIterator[TraceEvent]:
+    """Trace events another process publishes for ``robot``, as they happen.
+
+    ``async for event in watch_trace(...)``; the session closes when the loop ends.
+    """
+    session: Any = await _open_client(endpoint)
+    queue: asyncio.Queue[TraceEvent] = asyncio.Queue()
+    bridge = LoopBridge()
+
+    def on_sample(sample: Any) -> None:
+        with contextlib.suppress(BackendError):
+            bridge.call(queue.put_nowait, from_trace_event(sample.payload.to_bytes()))
+
+    sub = session.declare_subscriber(ZenohKeys(robot).trace, on_sample)
+    try:
+        while True:
+            yield await queue.get()
+    finally:
+
+        def close() -> None:
+            with contextlib.suppress(Exception):
+                sub.undeclare()
+            session.close()
+
+        await asyncio.to_thread(close)
+
+
+def _liveliness_present(session: Any, key: str, timeout: float) -> bool:
+    return any(reply.ok is not None for reply in session.liveliness().get(key, timeout=timeout))
+
+
+def _get_one(session: Any, key: str, payload: bytes | None, timeout: float) -> bytes | None:
+    """A blocking query (run it in a thread): the first OK reply's payload, or None."""
+    for reply in session.get(key, payload=payload, timeout=timeout):
+        if reply.ok is not None:
+            return bytes(reply.ok.payload.to_bytes())
+    return None

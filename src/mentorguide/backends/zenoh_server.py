@@ -1,0 +1,298 @@
+"""The Zenoh backend, robot side: serves a simulated robot (and its voice) to controllers.
+
+:class:`ZenohRobotServer` opens a *peer* session listening on one endpoint (loopback by
+default, no scouting), declares the queryables and subscribers of
+:mod:`mentorguide.backends.conversions.zenoh`, and finally a liveliness token, so a
+controller that sees the token knows the robot is ready. Each action query runs
+``SimRobot.perform`` as an asyncio task that replies ``accepted``, one ``progress``
+per step and one terminal status, then drops the query (which ends the stream on the
+controller). A ``cancel`` message cancels that task: the simulated motion stops where it
+is and the query is answered ``cancelled``. Speech requests run a speech engine (the
+timing model by default) and stream its events as replies.
+
+Zenoh calls back on its own threads; each callback only hands its work to the loop.
+Used by ``mentorguide sim-robot --zenoh``; it runs in real time.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+from collections import deque
+from typing import Any
+
+from mentorguide.backends._bridge import LoopBridge
+from mentorguide.backends.conversions.zenoh import (
+    ActStatus,
+    ZenohKeys,
+    from_cancel,
+    from_command,
+    from_speech_request,
+    from_utterance,
+    robot_id,
+    to_act_status,
+    to_speech_event,
+    to_speech_plan,
+)
+from mentorguide.backends.sim import SimRobot
+from mentorguide.backends.zenoh import (
+    DEFAULT_ENDPOINT,
+    import_zenoh,
+    zenoh_config,
+    zenoh_error_text,
+)
+from mentorguide.errors import BackendError, BackendUnavailable
+from mentorguide.protocols import Command, SpeechEngine, SpeechEvent, Utterance
+
+__all__ = ["ZenohRobotServer"]
+
+
+class ZenohRobotServer:
+    """Serves ``robot`` (and ``speech``) over Zenoh on ``endpoint`` until closed.
+
+    ``async with ZenohRobotServer(robot, speech, endpoint=...) as server: ...``.
+    ``robot_id`` defaults to the profile name as a key-safe id (``mentor_1``).
+    """
+
+    def __init__(
+        self,
+        robot: SimRobot,
+        speech: SpeechEngine | None = None,
+        *,
+        endpoint: str = DEFAULT_ENDPOINT,
+        robot_id: str | None = None,
+    ) -> None:
+        self.robot = robot
+        self.speech = speech
+        self.endpoint = endpoint
+        self.keys = ZenohKeys(robot_id or _default_id(robot))
+        self._session: Any = None
+        self._declared: list[Any] = []
+        self._acts: dict[str, asyncio.Task[None]] = {}
+        self._speeches: dict[str, asyncio.Task[None]] = {}
+        self._early_cancels: deque[str] = deque(maxlen=256)
+        self._bridge: LoopBridge | None = None
+
+    # ------------------------------------------------------------------ lifecycle
+
+    async def start(self) -> None:
+        """Open the session, declare everything, then the liveliness token."""
+        zenoh = import_zenoh()
+        self._bridge = LoopBridge()
+        config = zenoh_config(mode="peer", listen=[self.endpoint])
+        try:
+            self._session = await asyncio.to_thread(zenoh.open, config)
+        except Exception as exc:  # zenoh.ZError: address in use, bad endpoint
+            raise BackendUnavailable(
+                f"zenoh robot server: cannot listen on {self.endpoint} ({zenoh_error_text(exc)}); is another "
+                "robot already running there? Pick a free port with --zenoh tcp/127.0.0.1:PORT"
+            ) from exc
+        s = self._session
+        k = self.keys
+        self._declared = [
+            s.declare_queryable(k.act_all, self._on_act),
+            s.declare_subscriber(k.cancel, self._on_cancel),
+            s.declare_queryable(k.state, self._on_state),
+            s.declare_queryable(k.speech_say, self._on_say),
+            s.declare_queryable(k.speech_plan, self._on_plan),
+            s.declare_subscriber(k.speech_cancel, self._on_speech_cancel),
+        ]
+        self._declared.append(s.liveliness().declare_token(k.alive))
+
+    async def aclose(self) -> None:
+        """Cancel running commands and speech, undeclare, close the session."""
+        tasks = [*self._acts.values(), *self._speeches.values()]
+        for task in tasks:
+            task.cancel()
+        if tasks:
+            await asyncio.gather(*tasks, return_exceptions=True)
+        session, declared = self._session, self._declared
+        self._session, self._declared = None, []
+        if session is None:
+            return
+
+        def close() -> None:
+            for entity in reversed(declared):
+                with contextlib.suppress(Exception):
+                    entity.undeclare()
+            session.close()
+
+        await asyncio.to_thread(close)
+
+    async def __aenter__(self) -> ZenohRobotServer:
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+    def _post(self, fn: Any, *args: Any) -> None:
+        assert self._bridge is not None
+        self._bridge.call(fn, *args)
+
+    # ------------------------------------------------------------------ actions
+
+    def _on_act(self, query: Any) -> None:  # zenoh thread
+        try:
+            command = from_command(query.payload.to_bytes() if query.payload else b"")
+        except BackendError as exc:
+            with contextlib.suppress(Exception):
+                query.reply_err(str(exc))
+            query.drop()
+            return
+        self._post(self._start_act, query, command)
+
+    def _start_act(self, query: Any, command: Command) -> None:
+        aid = command.action_id
+        if aid in self._early_cancels:
+            self._early_cancels.remove(aid)
+            _reply(query, to_act_status(ActStatus(aid, "cancelled")))
+            query.drop()
+            return
+        if aid in self._acts:
+            _reply(query, to_act_status(ActStatus(aid, "failed", error="duplicate action id")))
+            query.drop()
+            return
+        self._acts[aid] = asyncio.create_task(self._run_act(query, command), name=f"act {aid}")
+
+    async def _run_act(self, query: Any, command: Command) -> None:
+        aid = command.action_id
+        fraction = 0.0
+
+        def progress(f: float) -> None:
+            nonlocal fraction
+            fraction = f
+            _reply(query, to_act_status(ActStatus(aid, "progress", f)))
+
+        _reply(query, to_act_status(ActStatus(aid, "accepted")))
+        try:
+            await self.robot.perform(command, progress)
+            status = ActStatus(aid, "complete", 1.0)
+        except asyncio.CancelledError:
+            status = ActStatus(aid, "cancelled", fraction)
+        except Exception as exc:  # ActuatorFailed and anything the simulation raised
+            status = ActStatus(aid, "failed", fraction, error=str(exc))
+        finally:
+            self._acts.pop(aid, None)
+        _reply(query, to_act_status(status))
+        with contextlib.suppress(Exception):
+            query.drop()
+
+    def _on_cancel(self, sample: Any) -> None:  # zenoh thread
+        with contextlib.suppress(BackendError):
+            self._post(self._cancel, from_cancel(sample.payload.to_bytes()))
+
+    def _cancel(self, action_id: str) -> None:
+        task = self._acts.get(action_id)
+        if task is not None:
+            task.cancel()
+        else:  # the cancel overtook its command (different zenoh threads)
+            self._early_cancels.append(action_id)
+
+    def _on_state(self, query: Any) -> None:  # zenoh thread
+        self._post(self._reply_state, query)
+
+    def _reply_state(self, query: Any) -> None:
+        body = {
+            "robot": self.keys.robot,
+            "state": self.robot.state.to_dict(),
+            "log": [
+                {
+                    "action_id": e.command.action_id,
+                    "agent": e.command.agent,
+                    "kind": e.command.kind,
+                    "name": e.command.name,
+                    "outcome": e.outcome,
+                    "fraction": e.fraction,
+                }
+                for e in self.robot.log
+            ],
+        }
+        _reply(query, json.dumps(body).encode())
+        query.drop()
+
+    # ------------------------------------------------------------------ speech
+
+    def _on_say(self, query: Any) -> None:  # zenoh thread
+        try:
+            request_id, utterance = from_speech_request(
+                query.payload.to_bytes() if query.payload else b""
+            )
+        except BackendError as exc:
+            with contextlib.suppress(Exception):
+                query.reply_err(str(exc))
+            query.drop()
+            return
+        self._post(self._start_say, query, request_id, utterance)
+
+    def _start_say(self, query: Any, request_id: str, utterance: Utterance) -> None:
+        self._speeches[request_id] = asyncio.create_task(
+            self._run_say(query, request_id, utterance), name=f"speech {request_id}"
+        )
+
+    async def _run_say(self, query: Any, request_id: str, utterance: Utterance) -> None:
+        def listener(event: SpeechEvent) -> None:
+            _reply(query, to_speech_event(event))
+
+        try:
+            if self.speech is None:
+                raise BackendError("this robot was started without a speech engine")
+            await self.speech.speak(utterance, listener)
+        except asyncio.CancelledError:
+            pass
+        except Exception as exc:
+            with contextlib.suppress(Exception):
+                query.reply_err(f"speech failed on the robot: {exc}")
+        finally:
+            self._speeches.pop(request_id, None)
+            with contextlib.suppress(Exception):
+                query.drop()
+
+    def _on_plan(self, query: Any) -> None:  # zenoh thread
+        try:
+            utterance = from_utterance(query.payload.to_bytes() if query.payload else b"")
+        except BackendError as exc:
+            with contextlib.suppress(Exception):
+                query.reply_err(str(exc))
+            query.drop()
+            return
+        self._post(self._start_plan, query, utterance)
+
+    def _start_plan(self, query: Any, utterance: Utterance) -> None:
+        task = asyncio.create_task(self._run_plan(query, utterance))
+        self._speeches[f"plan-{id(task)}"] = task
+        task.add_done_callback(lambda _t: self._speeches.pop(f"plan-{id(task)}", None))
+
+    async def _run_plan(self, query: Any, utterance: Utterance) -> None:
+        try:
+            prepare = getattr(self.speech, "prepare", None)
+            if prepare is None:
+                raise BackendError("the robot's speech engine cannot plan ahead")
+            _reply(query, to_speech_plan(await prepare(utterance)))
+        except Exception as exc:
+            with contextlib.suppress(Exception):
+                query.reply_err(str(exc))
+        finally:
+            with contextlib.suppress(Exception):
+                query.drop()
+
+    def _on_speech_cancel(self, sample: Any) -> None:  # zenoh thread
+        with contextlib.suppress(Exception):
+            request_id = str(json.loads(sample.payload.to_bytes())["id"])
+            self._post(self._cancel_speech, request_id)
+
+    def _cancel_speech(self, request_id: str) -> None:
+        task = self._speeches.get(request_id)
+        if task is not None:
+            task.cancel()
+
+
+def _reply(query: Any, payload: bytes) -> None:
+    """Reply on the query's own key; a query the controller gave up on is ignored."""
+    with contextlib.suppress(Exception):
+        query.reply(query.key_expr, payload)
+
+
+def _default_id(robot: SimRobot) -> str:
+    return robot_id(robot.profile.name)

@@ -1,0 +1,119 @@
+"""``mentorguide sim-robot``: the simulated robot served as its own process, over Zenoh or ROS.
+
+The very same :class:`~mentorguide.backends.sim.SimRobot` as in-process, in real time,
+until SIGINT/SIGTERM; sessions are closed cleanly on the way out. A line starting with
+``ready:`` on stdout says the robot can be driven (scripts and tests wait for it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import signal
+import sys
+from typing import Any
+
+from mentorguide.backends.sim import Fault, SimRobot
+from mentorguide.cli._common import add_profile_args, fail, load_profile_and_tour
+from mentorguide.errors import MentorguideError
+from mentorguide.protocols import SpeechEngine
+
+__all__ = ["parse_fault", "register"]
+
+_DEFAULT_ZENOH = "tcp/127.0.0.1:7447"
+
+
+def register(subparsers: Any) -> None:
+    p: argparse.ArgumentParser = subparsers.add_parser(
+        "sim-robot",
+        help="serve the simulated robot over Zenoh or ROS (a separate robot process)",
+        description=(
+            "Serve the simulated robot over middleware, in real time, until Ctrl-C. "
+            "Controllers connect with: mentorguide play ... --backend zenoh "
+            "--zenoh-endpoint ENDPOINT (or --backend ros)."
+        ),
+    )
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument(
+        "--zenoh",
+        metavar="ENDPOINT",
+        nargs="?",
+        const=_DEFAULT_ZENOH,
+        help=f"listen on this zenoh endpoint (default {_DEFAULT_ZENOH}; loopback only)",
+    )
+    where.add_argument(
+        "--ros", action="store_true", help="serve MENTOR-1's ROS 1 interfaces (ROS_MASTER_URI)"
+    )
+    add_profile_args(p)
+    p.add_argument("--robot", default=None, help="robot id in key names (default: from profile)")
+    p.add_argument(
+        "--speech",
+        default="model",
+        choices=("model", "espeak"),
+        help="the robot's speech engine (default: the timing model, silent)",
+    )
+    p.add_argument(
+        "--progress-interval", type=float, default=0.1, help="seconds between progress reports"
+    )
+    p.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="KIND[:MATCH[:FACTOR]]",
+        help="inject a fault: fail|hang|slow, on an agent or command kind (repeatable)",
+    )
+    p.set_defaults(func=_run)
+
+
+def parse_fault(text: str) -> Fault:
+    """``hang:left_arm``, ``slow:anim:3``, ``fail`` → a :class:`Fault`."""
+    parts = text.split(":")
+    kind = parts[0]
+    if kind not in ("fail", "hang", "slow"):
+        raise ValueError(f"--fault {text!r}: kind must be fail, hang or slow (got {kind!r})")
+    match = parts[1] if len(parts) > 1 and parts[1] else None
+    factor = float(parts[2]) if len(parts) > 2 else 3.0
+    return Fault(kind, match=match, factor=factor)  # type: ignore[arg-type]
+
+
+def _run(args: argparse.Namespace) -> int:
+    try:
+        profile, _tour = load_profile_and_tour(args)
+        faults = [parse_fault(f) for f in args.fault]
+    except (MentorguideError, ValueError) as exc:
+        print(f"mentorguide: error: {exc}", file=sys.stderr)
+        return 2
+    robot = SimRobot(profile, faults=faults, progress_interval=args.progress_interval)
+    try:
+        return asyncio.run(_serve(args, robot))
+    except MentorguideError as exc:
+        return fail(exc)
+
+
+async def _serve(args: argparse.Namespace, robot: SimRobot) -> int:
+    from mentorguide.clock import RealClock
+    from mentorguide.player.speech import open_speech
+
+    speech: SpeechEngine = open_speech(args.speech, RealClock())
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        with contextlib.suppress(NotImplementedError, RuntimeError):
+            loop.add_signal_handler(sig, stop.set)
+    server: Any
+    if args.zenoh is not None:
+        from mentorguide.backends.zenoh_server import ZenohRobotServer
+
+        server = ZenohRobotServer(robot, speech, endpoint=args.zenoh, robot_id=args.robot)
+        where = f"zenoh {args.zenoh} as {server.keys.root}"
+    else:
+        from mentorguide.backends.ros_server import RosRobotServer
+
+        server = RosRobotServer(robot, speech, namespace=args.robot)
+        where = f"ROS master {server.master_uri} under {server.namespace or '/'}"
+    async with server:
+        print(f"ready: simulated {robot.profile.name} on {where} (Ctrl-C to stop)", flush=True)
+        await stop.wait()
+    print("sim-robot: stopped, sessions closed", flush=True)
+    return 0
