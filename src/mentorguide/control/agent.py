@@ -1,0 +1,94 @@
+"""Agents: plain classes with a tiny lifecycle, one per profile agent.
+
+Only the forest calls an agent's lifecycle methods, in this order: :meth:`Agent.setup`
+once when the forest is built, then for every action that starts on the agent
+:meth:`Agent.begin` and, exactly once, :meth:`Agent.end` with its :class:`Outcome`
+(whether it completed, was cancelled or failed). An agent subclass can observe or
+extend behaviour there; the conflict policy itself lives in
+:mod:`mentorguide.control.policy`, and a new robot is a new profile, not a subclass.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import TYPE_CHECKING
+
+from mentorguide.control.policy import Entry
+from mentorguide.profile.model import AgentSpec, Profile
+
+if TYPE_CHECKING:
+    from mentorguide.control.android import ExhibitPlan
+    from mentorguide.language.actions import Action
+    from mentorguide.protocols import Command
+
+__all__ = ["Agent", "Outcome", "Run"]
+
+
+class Outcome(StrEnum):
+    """How an action ended, in the trace's words."""
+
+    COMPLETE = "complete"
+    """The actuator reported completion."""
+    CANCEL = "cancel"
+    """Pre-empted by a higher-priority action, or by stop/preempt."""
+    FAIL = "fail"
+    """The actuator failed or did not answer before the deadline."""
+
+
+@dataclass(slots=True, eq=False)
+class Run(Entry):
+    """One requested action inside the forest: the policy's :class:`Entry` plus what the
+    forest needs to execute and trace it."""
+
+    action: Action | None = None
+    tag: str = ""
+    trace_resources: list[str] = field(default_factory=list)
+    override_duration: float | None = None
+    from_parent: bool = False
+    command: Command | None = None
+    task: asyncio.Task[None] | None = None
+    plan: ExhibitPlan | None = None
+    parts: list[Run] = field(default_factory=list)
+    open_parts: int = 0
+    part_failed: bool = False
+    waiting: list[Run] = field(default_factory=list)
+    waits_for: Run | None = None
+    next_mark: float = 0.25
+    ended: bool = False
+
+
+class Agent:
+    """One agent of the forest: its spec, whether it is stopped, its pending action.
+
+    ``placed`` is the tag of the last action that completed on this agent while nothing
+    has moved its resources since (a default "already in place" is not re-sent).
+    """
+
+    def __init__(self, spec: AgentSpec, profile: Profile) -> None:
+        self.spec = spec
+        self.name = spec.name
+        self.profile = profile
+        self.stopped = True
+        self.pending: Run | None = None
+        self.running: dict[str, Run] = {}
+        self.placed: str | None = None
+
+    def setup(self) -> None:
+        """Called once when the forest is built (connect hardware, read calibration)."""
+
+    def begin(self, run: Run) -> None:
+        """Called when ``run`` starts executing on this agent."""
+        self.running[run.action_id] = run
+        self.placed = None
+
+    def end(self, run: Run, outcome: Outcome) -> None:
+        """Called exactly once for every action that began, however it ended."""
+        self.running.pop(run.action_id, None)
+        if outcome is Outcome.COMPLETE and run.parent is None:
+            self.placed = run.tag
+
+    def __repr__(self) -> str:
+        state = "stopped" if self.stopped else "active"
+        return f"<{type(self).__name__} {self.name} {state} running={list(self.running)}>"

@@ -1,0 +1,228 @@
+"""From a typed action to a :class:`~mentorguide.protocols.Command` a backend can execute.
+
+Targets are resolved here, so a backend needs no tour knowledge: ``look:listener`` picks
+a random listener of the tour's audience (another one than the last time), an exhibit id
+becomes the exhibit's position (``look``, ``point``) or the bearing to it (``turn``),
+``turn:audience`` becomes the bearing of the audience centre. Durations come from the
+profile's catalog; a turn lasts as long as the angle change takes at ``speed_deg_s``.
+The multi-agent forest and the baseline system both build their commands here.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+from mentorguide.errors import ScenarioError
+from mentorguide.language.actions import (
+    Action,
+    Anim,
+    Brows,
+    Exh,
+    Eyes,
+    Facial,
+    Look,
+    Pause,
+    Point,
+    Pose,
+    Turn,
+)
+from mentorguide.profile.model import Profile
+from mentorguide.protocols import Command
+from mentorguide.tour import Tour, Vec3
+
+__all__ = [
+    "CommandBuilder",
+    "action_agent",
+    "action_tag",
+    "build_command",
+    "exhibit_plan",
+    "wrap_deg",
+]
+
+
+def wrap_deg(angle: float) -> float:
+    """An angle in degrees brought into (-180, 180]."""
+    a = math.fmod(angle, 360.0)
+    if a <= -180.0:
+        a += 360.0
+    elif a > 180.0:
+        a -= 360.0
+    return a
+
+
+def action_tag(action: Action) -> str:
+    """The canonical tag without brackets, as the trace writes it: ``anim:right_arm;wave;1``."""
+    return action.render()[1:-1]
+
+
+def action_agent(action: Action, profile: Profile) -> str:
+    """The agent an action acts on: named in pose/anim/point, else the tag type's agent."""
+    if isinstance(action, Pose | Anim | Point):
+        return action.agent
+    agent = profile.tag_agent(action.type)
+    if agent is None:
+        raise ScenarioError(
+            f"profile {profile.source}: tag type '{action.type}' has no agent "
+            f"(key 'tags.{action.type}.agent'); add one to play {action.render()}"
+        )
+    return agent
+
+
+class CommandBuilder:
+    """Resolves targets and durations for one tour; remembers the last listener looked at
+    and the torso heading, so turn durations follow the angle actually changed.
+
+    ``seed`` makes the random listener choice reproducible.
+    """
+
+    def __init__(self, profile: Profile, tour: Tour | None = None, *, seed: int = 0) -> None:
+        self.profile = profile
+        self.tour = tour if tour is not None else Tour()
+        self.rng = random.Random(seed)
+        self.heading_deg = 0.0
+        self._last_listener: int | None = None
+
+    # ------------------------------------------------------------------ targets
+
+    def listener(self) -> Vec3:
+        """A random listener's head position, another one than the previous pick."""
+        audience = self.tour.audience
+        choices = [i for i in range(len(audience)) if i != self._last_listener] or [0]
+        pick = self.rng.choice(choices)
+        self._last_listener = pick
+        return audience[pick]
+
+    def exhibit_position(self, exhibit_id: str) -> Vec3:
+        exhibit = self.tour.exhibit(exhibit_id)
+        if exhibit is None:
+            raise ScenarioError(
+                f"tour '{self.tour.name}': no exhibit '{exhibit_id}'; it has "
+                f"{list(self.tour.exhibit_ids)}; fix the tag or add the exhibit to the tour file"
+            )
+        return exhibit.position
+
+    def look_target(self, target: str) -> Vec3:
+        if target == "audience":
+            return self.tour.audience_centre
+        if target == "listener":
+            return self.listener()
+        xyz = Look(target=target).point
+        if xyz is not None:
+            return xyz
+        return self.exhibit_position(target)
+
+    def turn_angle(self, target: str) -> float:
+        if target == "audience":
+            return self.tour.bearing_deg(self.tour.audience_centre)
+        try:
+            return float(target)
+        except ValueError:
+            return self.tour.bearing_deg(self.exhibit_position(target))
+
+    def turn_duration(self, angle: float) -> float:
+        spec = self.profile.tags["turn"]
+        speed = spec.speed_deg_s or 60.0
+        change = abs(wrap_deg(angle - self.heading_deg))
+        return max(spec.min_duration or 0.0, change / speed)
+
+    # ------------------------------------------------------------------ commands
+
+    def duration(self, action: Action, agent: str) -> float:
+        """The catalog duration of an action (a turn: from the current heading)."""
+        tags = self.profile.tags
+        if isinstance(action, Anim):
+            return self.profile.animation_duration(agent, action.name) * action.times
+        if isinstance(action, Turn):
+            return self.turn_duration(self.turn_angle(action.target))
+        if isinstance(action, Point):
+            return tags["exh"].point_duration or 2.5 if "exh" in tags else 2.5
+        if isinstance(action, Pause):
+            return action.seconds
+        spec = tags.get(action.type)
+        if spec is None or spec.duration is None:
+            return 0.0
+        return spec.duration
+
+    def build(
+        self,
+        action_id: str,
+        action: Action,
+        *,
+        agent: str | None = None,
+        duration: float | None = None,
+        resources: tuple[str, ...] | None = None,
+    ) -> Command:
+        """The command for ``action``; ``duration`` overrides the catalog's (defaults)."""
+        name = agent if agent is not None else action_agent(action, self.profile)
+        res = (
+            resources
+            if resources is not None
+            else tuple(sorted(self.profile.subtree_resources[name]))
+        )
+        dur = self.duration(action, name) if duration is None else duration
+        if isinstance(action, Pose | Anim):
+            times = action.times if isinstance(action, Anim) else 1
+            return Command(
+                action_id, name, action.type, action.name, times, duration=dur, resources=res
+            )
+        if isinstance(action, Facial):
+            return Command(action_id, name, "facial", action.emotion, duration=dur, resources=res)
+        if isinstance(action, Brows):
+            return Command(action_id, name, "brows", action.position, duration=dur, resources=res)
+        if isinstance(action, Eyes):
+            return Command(action_id, name, "eyes", action.tint, duration=dur, resources=res)
+        if isinstance(action, Look):
+            target = self.look_target(action.target)
+            return Command(
+                action_id, name, "look", action.target, target=target, duration=dur, resources=res
+            )
+        if isinstance(action, Turn):
+            angle = self.turn_angle(action.target)
+            self.heading_deg = wrap_deg(angle)
+            return Command(
+                action_id, name, "turn", action.target, angle_deg=angle, duration=dur, resources=res
+            )
+        if isinstance(action, Point):
+            target = self.look_target(action.target)
+            return Command(
+                action_id, name, "point", action.target, target=target, duration=dur, resources=res
+            )
+        raise ScenarioError(
+            f"control: {action.render()} is not a command for one agent "
+            f"({'a composite of the android' if isinstance(action, Exh) else 'speech only'}); "
+            "request it through the dispatcher"
+        )
+
+
+def build_command(
+    action_id: str,
+    action: Action,
+    profile: Profile,
+    tour: Tour | None = None,
+    *,
+    builder: CommandBuilder | None = None,
+    duration: float | None = None,
+) -> Command:
+    """One-shot :meth:`CommandBuilder.build`; pass ``builder`` to keep listener and heading
+    state across calls (the forest and the baseline do)."""
+    b = builder if builder is not None else CommandBuilder(profile, tour)
+    return b.build(action_id, action, duration=duration)
+
+
+def exhibit_plan(profile: Profile, tour: Tour, exhibit_id: str) -> tuple[float, str, str]:
+    """Geometry of ``<exh:ID>`` (SPEC §4 rule 4): the carriage heading halfway between the
+    audience centre and the exhibit, the preferred pointing arm (the one on the exhibit's
+    side of that heading, a tie goes right) and the mirror arm."""
+    exhibit = tour.exhibit(exhibit_id)
+    if exhibit is None:
+        raise ScenarioError(
+            f"tour '{tour.name}': no exhibit '{exhibit_id}'; it has {list(tour.exhibit_ids)}"
+        )
+    audience = tour.bearing_deg(tour.audience_centre)
+    target = tour.bearing_deg(exhibit.position)
+    heading = wrap_deg(audience + wrap_deg(target - audience) / 2.0)
+    arms = profile.tags["exh"].pointing_arms
+    right, left = arms.get("right", "right_arm"), arms.get("left", "left_arm")
+    side = wrap_deg(target - heading)
+    return (heading, left, right) if side > 0 else (heading, right, left)

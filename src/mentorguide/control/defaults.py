@@ -1,0 +1,193 @@
+"""Default and background behaviour (SPEC §5), scheduled on the clock's loop timers.
+
+An agent with a ``default`` starts it at priority 0 once nothing has run on its
+resources (its subtree, and ancestors holding them) for ``default_delay`` seconds. A
+default is one action per activation: a default already in place (the arm already
+neutral) is not re-sent, but eye contact (``look:listener``) is: each activation is a
+short gaze shift to another random listener, then the head holds it. After
+``background_delay`` seconds in default, an agent with a ``background`` list plays one
+of them at random (seeded) at priority 1. Any scenario action pre-empts both at once
+(the policy's rule 3); when it ends, the quiet period starts again.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import random
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from mentorguide.control.agent import Run
+from mentorguide.control.commands import action_agent, action_tag
+from mentorguide.control.forest import AgentForest
+from mentorguide.language import parse_action
+from mentorguide.language.actions import Action, Look
+
+__all__ = ["Defaults"]
+
+
+@dataclass(eq=False)
+class _AgentDefaults:
+    agent: str
+    resources: frozenset[str]
+    default: Action | None
+    default_tag: str | None
+    delay: float
+    duration: float | None
+    background: tuple[Action, ...]
+    background_delay: float
+    resent: bool
+    placed: str | None = None
+    in_default: bool = False
+    default_timer: asyncio.TimerHandle | None = None
+    background_timer: asyncio.TimerHandle | None = None
+
+
+class Defaults:
+    """Schedules each agent's default and background actions; a forest listener."""
+
+    def __init__(self, forest: AgentForest, *, seed: int = 0) -> None:
+        self.forest = forest
+        self.rng = random.Random(f"mentorguide-background-{seed}")
+        self.active = False
+        profile = forest.profile
+        self._states: list[_AgentDefaults] = []
+        by_resource: dict[str, list[_AgentDefaults]] = {r: [] for r in profile.resources}
+        for spec in profile.agents:
+            if spec.default is None and not spec.background:
+                continue
+            default = parse_action(spec.default, profile) if spec.default is not None else None
+            background = tuple(parse_action(text, profile) for text in spec.background)
+            agent = action_agent(default, profile) if default is not None else spec.name
+            state = _AgentDefaults(
+                agent=agent,
+                resources=profile.subtree_resources[agent],
+                default=default,
+                default_tag=action_tag(default) if default is not None else None,
+                delay=spec.default_delay or 0.0,
+                duration=spec.default_duration,
+                background=background,
+                background_delay=spec.background_delay or 0.0,
+                resent=isinstance(default, Look) and default.target == "listener",
+            )
+            self._states.append(state)
+            for r in sorted(state.resources):
+                by_resource[r].append(state)
+        self._by_resource = {r: tuple(s) for r, s in by_resource.items()}
+        forest.listeners.append(self)
+
+    # ------------------------------------------------------------------ control
+
+    def activate(self) -> None:
+        """Start the quiet periods (called when speech starts)."""
+        self.active = True
+        for state in self._states:
+            self._schedule_default(state)
+
+    def deactivate(self) -> None:
+        """Cancel every pending default or background timer (called on stop)."""
+        self.active = False
+        for state in self._states:
+            self._cancel_timers(state)
+            state.in_default = False
+
+    # ------------------------------------------------------------------ listener
+
+    def on_start(self, run: Run) -> None:
+        for state in self._affected(run):
+            own = run.agent == state.agent and run.source in ("default", "background")
+            state.placed = None
+            if own and run.source == "default":
+                self._cancel(state, "default_timer")
+                continue
+            self._cancel_timers(state)
+            state.in_default = False
+
+    def on_end(self, run: Run, outcome: str) -> None:
+        if not self.active:
+            return
+        if run.started is None:  # ignored, superseded or cancelled while pending
+            if run.source in ("default", "background"):
+                for state in self._affected(run):
+                    if state.agent == run.agent and state.default_timer is None:
+                        self._schedule_default(state)
+            return
+        for state in self._affected(run):
+            if run.agent == state.agent and outcome == "complete":
+                state.placed = run.tag
+                if run.source == "default":
+                    state.in_default = True
+                    self._schedule_background(state)
+            if not self.forest.busy(state.resources):
+                self._schedule_default(state)
+
+    # ------------------------------------------------------------------ timers
+
+    def _affected(self, run: Run) -> list[_AgentDefaults]:
+        resources = run.trace_resources  # sorted: timers are set in a fixed order
+        if len(resources) == 1:
+            return list(self._by_resource.get(resources[0], ()))
+        seen: list[_AgentDefaults] = []
+        for r in resources:
+            for s in self._by_resource.get(r, ()):
+                if s not in seen:
+                    seen.append(s)
+        return seen
+
+    def _fire_default(self, state: _AgentDefaults) -> None:
+        state.default_timer = None
+        if not self._may_run(state) or state.default is None:
+            return
+        if state.placed == state.default_tag and not state.resent:
+            state.in_default = True
+            self._schedule_background(state)
+            return
+        self.forest.request(state.default, source="default", duration=state.duration)
+
+    def _fire_background(self, state: _AgentDefaults) -> None:
+        state.background_timer = None
+        if not self._may_run(state, above=self.forest.priorities.default):
+            return
+        if not state.in_default and state.default is not None:
+            return
+        choice = self.rng.choice(state.background)
+        self.forest.request(choice, source="background")
+
+    def _may_run(self, state: _AgentDefaults, above: int | None = None) -> bool:
+        agent = self.forest.agents[state.agent]
+        return self.active and not agent.stopped and not self.forest.busy(state.resources, above)
+
+    def _schedule_default(self, state: _AgentDefaults) -> None:
+        if state.default is None:
+            if state.background and state.background_timer is None:
+                state.in_default = True
+                self._schedule_background(state)
+            return
+        self._cancel(state, "default_timer")
+        state.default_timer = self._call_later(state.delay, lambda: self._fire_default(state))
+
+    def _schedule_background(self, state: _AgentDefaults) -> None:
+        if not state.background or state.background_timer is not None:
+            return
+        state.background_timer = self._call_later(
+            state.background_delay, lambda: self._fire_background(state)
+        )
+
+    def _call_later(self, delay: float, callback: Callable[[], None]) -> asyncio.TimerHandle:
+        clock = self.forest.clock
+        call_at = getattr(clock, "call_at", None)
+        if call_at is not None:
+            handle: asyncio.TimerHandle = call_at(clock.now() + delay, callback)
+            return handle
+        return asyncio.get_running_loop().call_later(delay, callback)
+
+    @staticmethod
+    def _cancel(state: _AgentDefaults, which: str) -> None:
+        handle: asyncio.TimerHandle | None = getattr(state, which)
+        if handle is not None:
+            handle.cancel()
+            setattr(state, which, None)
+
+    def _cancel_timers(self, state: _AgentDefaults) -> None:
+        self._cancel(state, "default_timer")
+        self._cancel(state, "background_timer")

@@ -1,0 +1,543 @@
+"""The agent forest: agents built from a profile, the policy applied, actions executed.
+
+:class:`AgentForest` owns one :class:`~mentorguide.control.agent.Agent` per profile agent
+(the exhibit agent is an :class:`~mentorguide.control.android.AndroidAgent`), an index of
+running and pending actions *by resource*, and one asyncio task per executing action.
+Every request goes through :func:`~mentorguide.control.policy.resolve`; the forest only
+carries the decision out and writes the trace (SPEC §7). An actuator call runs under
+``asyncio.timeout(duration × timeout_factor + timeout_margin)`` from the profile's
+``[control]``: a failing or silent actuator fails that one action, nothing else.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from collections import deque
+from collections.abc import Callable
+from typing import Any, Protocol
+
+from mentorguide.control.agent import Agent, Outcome, Run
+from mentorguide.control.android import AndroidAgent, ExhibitPlan
+from mentorguide.control.commands import CommandBuilder, action_agent, action_tag
+from mentorguide.control.policy import Request, resolve
+from mentorguide.errors import ActuatorFailed, ScenarioError
+from mentorguide.language.actions import (
+    Action,
+    Anim,
+    Brows,
+    Exh,
+    Eyes,
+    Facial,
+    Look,
+    Pause,
+    Point,
+    Pose,
+    Turn,
+)
+from mentorguide.profile.model import Profile
+from mentorguide.protocols import Actuator, Clock
+from mentorguide.tour import Tour
+from mentorguide.trace import Trace
+
+__all__ = ["AgentForest", "ForestListener"]
+
+
+class ForestListener(Protocol):
+    """Observes the forest (the default/background scheduler is one)."""
+
+    def on_start(self, run: Run) -> None: ...
+
+    def on_end(self, run: Run, outcome: str) -> None: ...
+
+
+class AgentForest:
+    """The agents of one robot and the actions running on them.
+
+    ``request`` decides synchronously and returns the new action's id (``a1``, ``a2``, …,
+    so traces are deterministic); execution happens in tasks on the running loop.
+    """
+
+    def __init__(
+        self,
+        profile: Profile,
+        actuator: Actuator,
+        *,
+        clock: Clock,
+        trace: Trace,
+        tour: Tour | None = None,
+        seed: int = 0,
+    ) -> None:
+        self.profile = profile
+        self.actuator = actuator
+        self.clock = clock
+        self.trace = trace
+        self.tour = tour if tour is not None else Tour()
+        self.builder = CommandBuilder(profile, self.tour, seed=seed)
+        control = profile.control
+        self.threshold = control.delay_threshold
+        self.timeout_factor = control.timeout_factor
+        self.timeout_margin = control.timeout_margin
+        self.priorities = profile.priorities
+        exh_agent = profile.tags["exh"].agent if "exh" in profile.tags else None
+        self.agents: dict[str, Agent] = {}
+        for spec in profile.agents:
+            agent: Agent
+            if spec.name == exh_agent:
+                agent = AndroidAgent(spec, profile, self.tour)
+            else:
+                agent = Agent(spec, profile)
+            agent.setup()
+            self.agents[spec.name] = agent
+        self._ancestors = {a: frozenset(anc) for a, anc in profile.ancestors.items()}
+        self._scope = {
+            a: frozenset((a, *profile.ancestors[a], *profile.descendants[a]))
+            for a in profile.agent_map
+        }
+        self._resources = profile.subtree_resources
+        self._sorted_resources = {a: sorted(r) for a, r in self._resources.items()}
+        self.holders: dict[str, list[Run]] = {r: [] for r in profile.resources}
+        self.alive: dict[str, Run] = {}
+        self.listeners: list[ForestListener] = []
+        self._count = 0
+        self._tasks: set[asyncio.Task[None]] = set()
+        self._queue: deque[Run] = deque()
+        self._draining = False
+        self._waiters: list[asyncio.Future[None]] = []
+
+    # ------------------------------------------------------------------ public
+
+    def request(
+        self,
+        action: Action,
+        *,
+        source: str = "scenario",
+        priority: int | None = None,
+        offset: int | None = None,
+        planned_t: float | None = None,
+        from_parent: bool = False,
+        parent: str | None = None,
+        agent: str | None = None,
+        duration: float | None = None,
+    ) -> str:
+        """Decide one action now (SPEC §4) and return its id; see the trace for the rest."""
+        run = self._request(
+            action, source, priority, offset, planned_t, from_parent, parent, agent, duration
+        )
+        self._drain()
+        return run.action_id
+
+    def set_stopped(self, stopped: bool) -> None:
+        for a in self.agents.values():
+            a.stopped = stopped
+
+    def cancel_all(self, by: str) -> None:
+        """Cancel every running and pending action, naming ``by`` as the cause."""
+        for run in list(self.alive.values()):
+            if run.parent is None:
+                self._cancel(run, by)
+        for run in list(self.alive.values()):
+            self._cancel(run, by)
+        self._drain()
+
+    def busy(self, resources: frozenset[str], above: int | None = None) -> bool:
+        """Whether an action (of priority > ``above``, if given) holds one of ``resources``."""
+        for r in resources:
+            for e in self.holders.get(r, ()):
+                if above is None or e.priority > above:
+                    return True
+        return False
+
+    async def wait_until(self, condition: Callable[[], bool]) -> None:
+        """Wait (on forest events, not on time) until ``condition()`` holds."""
+        loop = asyncio.get_running_loop()
+        while not condition():
+            fut: asyncio.Future[None] = loop.create_future()
+            self._waiters.append(fut)
+            try:
+                await fut
+            finally:
+                if fut in self._waiters:
+                    self._waiters.remove(fut)
+
+    async def join(self) -> None:
+        """Wait until every actuator task has returned (after a cancel, a stop)."""
+        while self._tasks:
+            await asyncio.gather(*list(self._tasks), return_exceptions=True)
+
+    # ------------------------------------------------------------------ requests
+
+    def _request(
+        self,
+        action: Action,
+        source: str,
+        priority: int | None,
+        offset: int | None,
+        planned_t: float | None,
+        from_parent: bool,
+        parent: str | None,
+        agent: str | None,
+        duration: float | None,
+    ) -> Run:
+        self._count += 1
+        aid = f"a{self._count}"
+        tag = action_tag(action)
+        problem: str | None = None
+        try:
+            name = agent if agent is not None else action_agent(action, self.profile)
+            self._check(action, name)
+        except ScenarioError as exc:
+            name, problem = agent or "", str(exc)
+        if priority is None:
+            priority = self._priority(action, source)
+        resources = self._resources.get(name, frozenset())
+        run = Run(
+            aid,
+            name,
+            priority,
+            resources,
+            source,
+            0.0,
+            parent=parent,
+            action=action,
+            tag=tag,
+            trace_resources=self._sorted_resources.get(name, []),
+            override_duration=duration,
+            from_parent=from_parent,
+        )
+        plan = (
+            self._plan_exhibit(run, action) if problem is None and isinstance(action, Exh) else None
+        )
+        self._emit("request", run, offset=offset, planned_t=planned_t)
+        if problem is not None:
+            self._emit("ignore", run, reason=f"invalid: {problem}")
+            return run
+        if plan is not None and plan.delegated:
+            self._emit(
+                "delegate",
+                run,
+                delegate=plan.arm,
+                reason=f"{plan.preferred} busy with {plan.busy_with}; {plan.arm} is free",
+            )
+        self._handle(run)
+        return run
+
+    def _plan_exhibit(self, run: Run, action: Exh) -> ExhibitPlan:
+        android = self.agents[run.agent]
+        assert isinstance(android, AndroidAgent)
+        arms = {
+            arm: self._resources[arm] for arm in self.profile.tags["exh"].pointing_arms.values()
+        }
+        plan = android.plan(action, run.priority, self.holders, arms)
+        resources: set[str] = set()
+        for part_agent in plan.agents:
+            resources |= self._resources[part_agent]
+        run.resources = frozenset(resources)
+        run.trace_resources = sorted(resources)
+        run.plan = plan
+        return plan
+
+    def _handle(self, run: Run) -> None:
+        agent = self.agents[run.agent]
+        request = Request(
+            run.agent,
+            run.priority,
+            run.trace_resources,
+            run.source,
+            self._scope[run.agent],
+            self._ancestors[run.agent],
+            run.from_parent,
+        )
+        d = resolve(
+            request,
+            self.holders,
+            now=self.clock.now(),
+            stopped=agent.stopped,
+            pending=agent.pending,
+            threshold=self.threshold,
+        )
+        if d.kind == "ignore":
+            self._emit("ignore", run, reason=d.reason, rule=d.rule)
+            self._ended(run, "ignore")
+        elif d.kind == "delay":
+            assert d.waits_for is not None
+            if d.supersedes is not None:
+                old = d.supersedes
+                assert isinstance(old, Run)
+                self._unpark(old)
+                old.ended = True
+                self._emit("ignore", old, reason="superseded", by=run.action_id)
+                self._ended(old, "ignore")
+            waits_for = d.waits_for
+            assert isinstance(waits_for, Run)
+            run.waits_for = waits_for
+            waits_for.waiting.append(run)
+            agent.pending = run
+            self._hold(run)
+            self._emit("delay", run, waits_for=waits_for.action_id, rule=d.rule)
+        else:
+            for victim in d.cancel:
+                assert isinstance(victim, Run)
+                self._cancel(victim, run.action_id)
+            self._start(run)
+
+    # ------------------------------------------------------------------ execution
+
+    def _start(self, run: Run) -> None:
+        action = run.action
+        assert action is not None
+        run.started = self.clock.now()
+        agent = self.agents[run.agent]
+        plan = run.plan
+        if plan is not None:
+            run.duration = self._plan_duration(plan)
+            self._hold(run)
+            self._emit("start", run, duration=round(run.duration, 6))
+            agent.begin(run)
+            self._notify_start(run)
+            for part_agent, part_action in plan.parts:
+                part = self._request(
+                    part_action,
+                    run.source,
+                    run.priority,
+                    None,
+                    None,
+                    True,
+                    run.action_id,
+                    part_agent,
+                    None,
+                )
+                if part.started is not None and not part.ended:
+                    run.parts.append(part)
+                    run.open_parts += 1
+            if run.open_parts == 0 and not run.ended:
+                self._finish(run, Outcome.COMPLETE)
+            return
+        if run.override_duration is not None:
+            run.duration = run.override_duration
+        else:
+            run.duration = self.builder.duration(action, run.agent)
+        command = self.builder.build(
+            run.action_id,
+            action,
+            agent=run.agent,
+            duration=run.duration,
+            resources=tuple(run.trace_resources),
+        )
+        run.command = command
+        self._hold(run)
+        self._emit("start", run, duration=round(run.duration, 6))
+        agent.begin(run)
+        self._notify_start(run)
+        task = asyncio.get_running_loop().create_task(self._perform(run))
+        run.task = task
+        self._tasks.add(task)
+        task.add_done_callback(self._tasks.discard)
+
+    def _plan_duration(self, plan: ExhibitPlan) -> float:
+        longest = 0.0
+        for part_agent, part_action in plan.parts:
+            longest = max(longest, self.builder.duration(part_action, part_agent))
+        return longest
+
+    async def _perform(self, run: Run) -> None:
+        command = run.command
+        assert command is not None
+        deadline = run.duration * self.timeout_factor + self.timeout_margin
+        try:
+            async with asyncio.timeout(deadline):
+                await self.actuator.perform(command, lambda f: self._progress(run, f))
+        except asyncio.CancelledError:
+            if not run.ended:  # cancelled from outside the forest (loop shutdown)
+                self._finish(run, Outcome.FAIL, reason="cancelled outside the forest")
+                raise
+            return
+        except TimeoutError:  # asyncio.timeout's deadline passed
+            self._finish(
+                run,
+                Outcome.FAIL,
+                reason=f"timeout: the actuator did not answer within {deadline:.2f} s",
+            )
+        except ActuatorFailed as exc:
+            self._finish(run, Outcome.FAIL, reason=f"actuator failed: {exc}")
+        except Exception as exc:  # a broken backend fails its action, not the forest
+            self._finish(run, Outcome.FAIL, reason=f"actuator error: {type(exc).__name__}: {exc}")
+        else:
+            self._finish(run, Outcome.COMPLETE)
+        self._drain()
+
+    def _progress(self, run: Run, fraction: float) -> None:
+        if run.ended or fraction < run.next_mark:
+            return
+        while run.next_mark <= fraction and run.next_mark < 1.0:
+            run.next_mark += 0.25
+        self._emit("progress", run, progress=round(min(fraction, 1.0), 3))
+
+    def _finish(self, run: Run, outcome: Outcome, reason: str | None = None) -> None:
+        if run.ended:
+            return
+        run.ended = True  # first, so that ending parts does not end the composite again
+        for part in run.parts:
+            if not part.ended:
+                self._finish(part, outcome, reason=f"composite {run.action_id} ended: {reason}")
+        self._release(run)
+        self._emit(outcome.value, run, reason=reason)
+        self.agents[run.agent].end(run, outcome)
+        self._after_end(run, outcome.value)
+
+    def _cancel(self, run: Run, by: str) -> None:
+        if run.ended:
+            return
+        if run.started is None:  # pending: it never started, so no end()
+            self._unpark(run)
+            run.ended = True
+            self._emit("cancel", run, by=by)
+            self._ended(run, "cancel")
+            return
+        run.ended = True  # first, so that cancelling parts does not finish the composite
+        for part in run.parts:
+            self._cancel(part, by)
+        self._release(run)
+        self._emit("cancel", run, by=by)
+        self.agents[run.agent].end(run, Outcome.CANCEL)
+        if run.task is not None:
+            run.task.cancel()
+        self._after_end(run, "cancel")
+
+    def _after_end(self, run: Run, outcome: str) -> None:
+        """Bookkeeping shared by every end of a started action."""
+        if run.waiting:
+            self._queue.extend(run.waiting)
+            run.waiting.clear()
+        parent = self.alive.get(run.parent) if run.parent is not None else None
+        if parent is not None and not parent.ended:
+            parent.open_parts -= 1
+            if outcome == "fail":
+                parent.part_failed = True
+            if parent.open_parts <= 0:
+                self._finish(
+                    parent,
+                    Outcome.FAIL if parent.part_failed else Outcome.COMPLETE,
+                    reason="a part failed" if parent.part_failed else None,
+                )
+        self._ended(run, outcome)
+
+    def _ended(self, run: Run, outcome: str) -> None:
+        self.alive.pop(run.action_id, None)
+        for listener in self.listeners:
+            listener.on_end(run, outcome)
+        if self._waiters:
+            waiters, self._waiters = self._waiters, []
+            for fut in waiters:
+                if not fut.done():
+                    fut.set_result(None)
+
+    def _notify_start(self, run: Run) -> None:
+        for listener in self.listeners:
+            listener.on_start(run)
+
+    def _drain(self) -> None:
+        """Handle again the delayed actions whose blocker ended (outside any decision)."""
+        if self._draining:
+            return
+        self._draining = True
+        try:
+            while self._queue:
+                run = self._queue.popleft()
+                if run.ended:
+                    continue
+                self._unpark(run)
+                self._handle(run)
+        finally:
+            self._draining = False
+
+    # ------------------------------------------------------------------ index
+
+    def _hold(self, run: Run) -> None:
+        self.alive[run.action_id] = run
+        for r in run.trace_resources:
+            self.holders[r].append(run)
+
+    def _release(self, run: Run) -> None:
+        for r in run.resources:
+            lst = self.holders[r]
+            if run in lst:
+                lst.remove(run)
+
+    def _unpark(self, run: Run) -> None:
+        """Take a pending action out of the index and of its agent's pending slot."""
+        self._release(run)
+        agent = self.agents[run.agent]
+        if agent.pending is run:
+            agent.pending = None
+        if run.waits_for is not None:
+            waiting = run.waits_for.waiting
+            if run in waiting:
+                waiting.remove(run)
+            run.waits_for = None
+
+    # ------------------------------------------------------------------ helpers
+
+    def _emit(self, event: str, run: Run, **extra: Any) -> None:
+        self.trace.emit(
+            event,
+            t=self.clock.now(),
+            agent=run.agent,
+            action_id=run.action_id,
+            action=run.tag,
+            priority=run.priority,
+            resources=run.trace_resources,
+            source=run.source,
+            parent=run.parent,
+            **extra,
+        )
+
+    def _priority(self, action: Action, source: str) -> int:
+        p = self.priorities
+        if source == "default":
+            return p.default
+        if source == "background":
+            return p.background
+        if source == "stop":
+            return p.safety
+        kind = "exh" if isinstance(action, Point) else action.type
+        spec = self.profile.tags.get(kind)
+        return spec.priority if spec is not None else p.none
+
+    def _check(self, action: Action, agent: str) -> None:
+        """Raise :class:`ScenarioError` when ``action`` cannot run on ``agent``."""
+        where = f"{action.render()} on agent '{agent}'"
+        spec = self.profile.agent_map.get(agent)
+        if spec is None:
+            raise ScenarioError(f"{where}: no such agent in profile {self.profile.source}")
+        if isinstance(action, Pause):
+            raise ScenarioError(f"{where}: a pause is speech, not an action")
+        if isinstance(action, Pose) and action.name not in spec.poses:
+            raise ScenarioError(f"{where}: no pose '{action.name}'; it has {list(spec.poses)}")
+        if isinstance(action, Anim) and action.name not in spec.animations:
+            raise ScenarioError(
+                f"{where}: no animation '{action.name}'; it has {list(spec.animations)}"
+            )
+        if isinstance(action, Facial | Brows | Eyes):
+            values = self.profile.tags[action.type].values
+            value = action.params()[0]
+            if values and value not in values:
+                raise ScenarioError(f"{where}: '{value}' is not one of {list(values)}")
+        if isinstance(action, Look):
+            self._check_target(where, action.target, numbers=action.point is not None)
+        if isinstance(action, Point):
+            self._check_target(where, action.target, numbers=False)
+        if isinstance(action, Turn):
+            self._check_target(where, action.target, numbers=action.angle is not None)
+        if isinstance(action, Exh):
+            if not isinstance(self.agents[agent], AndroidAgent):
+                raise ScenarioError(f"{where}: only the exhibit agent runs exh composites")
+            self._check_target(where, action.exhibit, numbers=False)
+
+    def _check_target(self, where: str, target: str, *, numbers: bool) -> None:
+        if numbers or target in ("audience", "listener"):
+            return
+        if self.tour.exhibit(target) is None:
+            raise ScenarioError(
+                f"{where}: the tour '{self.tour.name}' has no exhibit '{target}' "
+                f"(it has {list(self.tour.exhibit_ids)})"
+            )

@@ -1,0 +1,199 @@
+"""Algorithm 1 (SPEC §4) as one pure, synchronous function: :func:`resolve`.
+
+The forest asks :func:`resolve` what to do with every request and then carries the
+:class:`Decision` out (cancel, start, park as delayed, or ignore). Nothing here awaits,
+reads a clock or touches the trace, so the policy can be read against the SPEC rule by
+rule, tested branch by branch, and called 50 000 times a second.
+
+The conflicting set is read from an index *by resource*: for every resource the request
+needs, the running or pending actions that hold it. Because only leaves own resources,
+an action holding a resource the request needs is always on the request's agent, one of
+its ancestors or one of its descendants; the scope check below makes that explicit and
+drops ancestors for ``from_parent`` requests. The cost of a decision is therefore bounded
+by the tree's depth, never by the number of agents.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+__all__ = [
+    "PREEMPTIBLE_SOURCES",
+    "Decision",
+    "Entry",
+    "Request",
+    "Rule",
+    "conflicting",
+    "resolve",
+]
+
+PREEMPTIBLE_SOURCES: frozenset[str] = frozenset({"default", "background"})
+"""Sources whose actions any scenario action pre-empts at once (SPEC §4 rule 3)."""
+
+Rule = Literal[
+    "stopped",
+    "no_conflict",
+    "preempt_default",
+    "higher_priority_holds",
+    "delay_nearly_done",
+    "cancel_lower",
+    "equal_priority_holds",
+]
+"""The rule of SPEC §4 a decision applied (named in tests and docs)."""
+
+
+@dataclass(slots=True, eq=False)
+class Entry:
+    """A running or pending (delayed) action as the policy sees it.
+
+    ``started`` is the clock time it started executing, ``None`` while it is pending.
+    """
+
+    action_id: str
+    agent: str
+    priority: int
+    resources: frozenset[str]
+    source: str
+    duration: float
+    started: float | None = None
+    parent: str | None = None
+
+    def done(self, now: float) -> float:
+        """Fraction completed at ``now`` (0 while pending, or without a duration)."""
+        if self.started is None or self.duration <= 0.0:
+            return 0.0
+        return (now - self.started) / self.duration
+
+
+@dataclass(frozen=True, slots=True)
+class Request:
+    """What is asked: an action on ``agent`` at ``priority`` needing ``resources``
+    (in a fixed order, so that decisions do not depend on hashing).
+
+    ``scope`` is the agent itself with its ancestors and descendants, and ``ancestors``
+    its ancestors alone (both precomputed from the profile by the forest).
+    """
+
+    agent: str
+    priority: int
+    resources: Sequence[str]
+    source: str
+    scope: frozenset[str]
+    ancestors: frozenset[str]
+    from_parent: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    """The policy's answer: ``execute`` (after cancelling ``cancel``), ``ignore`` or ``delay``.
+
+    ``reason`` names the conflicting action for an ignore (or ``stopped``); ``waits_for``
+    is the action a delayed request waits for; ``supersedes`` is the agent's older
+    pending action that the delay replaces (ignored with reason ``superseded``).
+    """
+
+    kind: Literal["execute", "ignore", "delay"]
+    rule: Rule
+    reason: str | None = None
+    cancel: tuple[Entry, ...] = field(default=())
+    waits_for: Entry | None = None
+    supersedes: Entry | None = None
+
+
+_NO_CONFLICT = Decision("execute", "no_conflict")
+_STOPPED = Decision("ignore", "stopped", reason="stopped")
+
+
+def conflicting(request: Request, holders: Mapping[str, Iterable[Entry]]) -> list[Entry]:
+    """The conflicting set: running or pending actions on the request's agent, its
+    ancestors (unless ``from_parent``) and its descendants that hold a resource it needs."""
+    found: list[Entry] = []
+    seen: set[int] = set()
+    scope = request.scope
+    skip = request.ancestors if request.from_parent else frozenset()
+    for resource in request.resources:
+        for e in holders.get(resource, ()):
+            if id(e) in seen or e.agent not in scope or e.agent in skip:
+                continue
+            seen.add(id(e))
+            found.append(e)
+    return found
+
+
+def resolve(
+    request: Request,
+    holders: Mapping[str, Iterable[Entry]],
+    *,
+    now: float,
+    stopped: bool,
+    pending: Entry | None = None,
+    threshold: float = 0.75,
+) -> Decision:
+    """Decide one request (SPEC §4). ``holders`` maps each resource to the running or
+    pending actions holding it; ``pending`` is the agent's own delayed action, if any;
+    ``threshold`` is the profile's ``delay_threshold`` (75 %)."""
+    # 1. A stopped agent ignores everything but the safe-pose move of a stop.
+    if stopped and request.source != "stop":
+        return _STOPPED
+
+    found = conflicting(request, holders)
+    if not found:
+        return _NO_CONFLICT
+    if pending is not None and pending not in found:
+        found.append(pending)  # an own pending action always competes for the slot
+
+    # 3. Default and background actions are pre-empted at once by any scenario action and
+    #    never make it wait: they are set aside before C is chosen, and cancelled if the
+    #    request executes.
+    if request.source in PREEMPTIBLE_SOURCES:
+        blocking, preempted = found, ()
+    else:
+        blocking = [e for e in found if e.source not in PREEMPTIBLE_SOURCES]
+        preempted = tuple(e for e in found if e.source in PREEMPTIBLE_SOURCES)
+        if not blocking:
+            return Decision("execute", "preempt_default", cancel=preempted)
+
+    # 2. The highest-priority conflicting action C; among equals the running one that is
+    #    furthest along (a pending action only when nothing of its priority runs).
+    c = max(blocking, key=lambda e: (e.priority, e.started is not None, e.done(now)))
+    p_a = request.priority
+    p_c = c.priority
+
+    if p_c > p_a:
+        return Decision("ignore", "higher_priority_holds", reason=c.action_id)
+
+    if p_c == p_a and not _nearly_done(c, now, threshold):
+        return Decision("ignore", "equal_priority_holds", reason=c.action_id)
+
+    # P_C ≤ P_a and a long-running conflicting action is ≥ 75 % done: wait for it. C
+    # itself when it is that far; otherwise a lower one that is (cancelling it would
+    # break invariant I5), the one that ends last.
+    nearly = c if _nearly_done(c, now, threshold) else _last_nearly_done(blocking, now, threshold)
+    if nearly is not None:
+        supersedes = pending if pending is not None and pending is not nearly else None
+        return Decision("delay", "delay_nearly_done", waits_for=nearly, supersedes=supersedes)
+
+    lower = tuple(e for e in blocking if e.priority < p_a)
+    return Decision("execute", "cancel_lower", cancel=preempted + lower)
+
+
+def _nearly_done(e: Entry, now: float, threshold: float) -> bool:
+    """Long-running, started, not a default/background, and at least ``threshold`` done."""
+    return (
+        e.started is not None
+        and e.duration > 0.0
+        and e.source not in PREEMPTIBLE_SOURCES
+        and e.done(now) >= threshold
+    )
+
+
+def _last_nearly_done(entries: Iterable[Entry], now: float, threshold: float) -> Entry | None:
+    best: Entry | None = None
+    for e in entries:
+        if _nearly_done(e, now, threshold) and (
+            best is None or e.started + e.duration > best.started + best.duration  # type: ignore[operator]
+        ):
+            best = e
+    return best
