@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import asyncio
 import re
 from collections.abc import Iterator
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from mentorguide.errors import LLMResponseError, LLMUnavailable
 from mentorguide.generation.fake_server import FakeChatServer, FakeReply, RecordedRequest
@@ -295,3 +298,69 @@ def test_narrative_difference() -> None:
     assert narrative_difference("a  b\nc", " a b c ") is None
     diff = narrative_difference("the quick fox", "the slow fox")
     assert diff is not None and "character 5" in diff
+
+
+_TAG_TYPES = st.sampled_from(
+    ["pose", "anim", "facial", "brows", "eyes", "look", "turn", "exh", "pause", "dance", "Anim"]
+)
+_PARAM = st.one_of(
+    st.sampled_from(
+        [
+            "right_arm",
+            "left_hand",
+            "head",
+            "wave",
+            "noding",
+            "nodding",
+            "50",
+            "0",
+            "-1",
+            "3",
+            "joy",
+            "excited",
+            "audience",
+            "moon_rover",
+            "quadruped_robot",
+            "1,2,3",
+            "bow",
+            "x y",
+        ]
+    ),
+    st.text(alphabet="abcxyz_019;:", min_size=0, max_size=6),
+)
+_TAG = st.builds(
+    lambda t, ps: f"<{t}:{';'.join(ps)}>", _TAG_TYPES, st.lists(_PARAM, min_size=0, max_size=4)
+)
+
+
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(tags=st.lists(st.tuples(st.integers(min_value=0, max_value=60), _TAG), max_size=12))
+def test_any_tag_soup_ends_as_catalog_actions(
+    tags: list[tuple[int, str]], profile: Profile, corpus: Corpus
+) -> None:
+    words = NARRATIVE.split(" ")
+    soup = list(words)
+    for position, tag in sorted(tags, reverse=True):
+        soup.insert(min(position, len(soup)), tag)
+    answer = " ".join(soup)
+    client = ScriptedChatClient([NARRATIVE, answer, answer, answer])
+    result = asyncio.run(
+        generate_scenario(
+            NARRATIVE,
+            PARAMS,
+            client=client,
+            profile=profile,
+            tour=corpus.tour,
+            exhibit_id="quadruped_robot",
+        )
+    )
+    again = parse(result.text, profile, corpus.tour)
+    assert not again.diagnostics
+    assert normalise(again.text) == normalise(NARRATIVE)
+    for tag in again.tags:
+        action = tag.action
+        if isinstance(action, Anim):
+            assert action.name in profile.agent_map[action.agent].animations
+            assert 1 <= action.times <= 10

@@ -82,6 +82,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument("--store", type=Path, default=None, help="scenario store folder")
     parser.add_argument("--exhibit", default=None, help="exhibit id (for a description text)")
     parser.add_argument("--title", default=None, help="exhibit title (for a description text)")
+    parser.add_argument(
+        "--location", default=None, help="where the tour is (default: the tour's name)"
+    )
     parser.add_argument("--prompts", type=Path, default=None, help="folder of prompt files")
     add_profile_args(parser)
     parser.set_defaults(func=_run)
@@ -221,6 +224,7 @@ async def _generate(
             store=store,
             exhibit_id=args.exhibit,
             title=args.title,
+            location=args.location,
             prompts=prompts,
             max_repair_rounds=args.repair_rounds,
             progress=_progress,
