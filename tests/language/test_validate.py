@@ -139,3 +139,19 @@ def test_an_unknown_name_says_which_agent_has_it(profile: Profile) -> None:
     assert "'wave' belongs to right_arm, left_arm" in err.message
     (err,) = parse("<pose:head;sleepy>", profile).errors
     assert "known: neutral, tilt_left" in err.message
+
+
+@pytest.mark.parametrize(
+    ("written", "fix"),
+    [
+        ("<anim:head;wave;2>", "<anim:right_arm;wave;2>"),
+        ("<pose:head;open_arms>", "<pose:both_arms;open_arms>"),
+        ("<anim:head;nodding;12>", "<anim:head;nodding;10>"),
+        ("<anim:head;nodding;0>", "<anim:head;nodding;1>"),
+        ("<turn:listener>", "<look:listener>"),
+    ],
+)
+def test_some_errors_suggest_a_fix(profile: Profile, written: str, fix: str) -> None:
+    (err,) = parse(written, profile).errors
+    assert err.fix == fix
+    assert parse(fix, profile).diagnostics == ()

@@ -304,7 +304,7 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
                     f"{err.message}; the tag {raw} is dropped",
                     line,
                     tag_col + _col_of(reading, err.param),
-                    None,
+                    err.fix,
                 )
             )
             continue

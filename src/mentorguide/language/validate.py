@@ -53,6 +53,7 @@ class Note:
     code: str
     message: str
     param: int = -1
+    fix: str | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,8 +68,7 @@ class Outcome:
 class _Drop(Exception):
     def __init__(self, code: str, message: str, param: int = -1, fix: str | None = None) -> None:
         super().__init__(message)
-        self.note = Note(code, message, param)
-        self.fix = fix
+        self.note = Note(code, message, param, fix)
 
 
 class Validator:
@@ -196,7 +196,8 @@ class Validator:
                 try:
                     name = self._catalog_name(f"{agent} {kind}", params[1], own, 1, notes)
                 except _Drop as drop:
-                    raise self._elsewhere(drop, name) from None
+                    reps = params[2] if len(params) > 2 and params[2].isdigit() else "1"
+                    raise self._elsewhere(drop, name, reps) from None
         elif not _AGENT_ID.fullmatch(name):
             raise _Drop("bad-param", f"'{params[1]}' is not a name", 1)
         if type_ == "pose":
@@ -213,20 +214,30 @@ class Validator:
                 raise _Drop("bad-param", f"repetitions must be a whole number (got {params[2]})", 2)
             times = int(value)
             if not 1 <= times <= 10:
-                raise _Drop("out-of-range", f"repetitions must be 1..10 (got {params[2]})", 2)
+                clamped = min(10, max(1, times))
+                raise _Drop(
+                    "out-of-range",
+                    f"repetitions must be 1..10 (got {params[2]})",
+                    2,
+                    f"<anim:{agent};{name};{clamped}>",
+                )
             if len(params) > 3:
                 extra = ";".join(params[3:])
                 notes.append(Note("extra-param", f"extra parameters '{extra}' ignored", 3))
         return self._build("anim", {"agent": agent, "name": name, "times": times})
 
-    def _elsewhere(self, drop: _Drop, name: str) -> _Drop:
+    def _elsewhere(self, drop: _Drop, name: str, reps: str) -> _Drop:
         """Add to an unknown-name error which agents do have that pose or animation."""
         owners = [a for a in self._agents if name in self._poses[a] or name in self._anims[a]]
         if not owners:
             return drop
         note = drop.note
         hint = f" ('{name}' belongs to {', '.join(owners)})"
-        return _Drop(note.code, note.message.split("; known:")[0] + hint, note.param)
+        kind = "pose" if name in self._poses[owners[0]] else "anim"
+        fix = (
+            f"<pose:{owners[0]};{name}>" if kind == "pose" else f"<anim:{owners[0]};{name};{reps}>"
+        )
+        return _Drop(note.code, note.message.split("; known:")[0] + hint, note.param, fix)
 
     def _agent(self, written: str, notes: list[Note]) -> str:
         if written in self._agents:
@@ -323,6 +334,7 @@ class Validator:
                     "the torso turns to the audience, an exhibit or an angle, not to one "
                     "listener (use <turn:audience> or <look:listener>)",
                     0,
+                    "<look:listener>",
                 )
             try:
                 angle = float(written.replace(" ", ""))
