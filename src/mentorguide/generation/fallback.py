@@ -58,7 +58,7 @@ def _parts(
 ) -> tuple[str, GenerationParams, str | None]:
     if isinstance(source, CorpusExhibit):
         return exhibit_id or source.id, params or source.generation, source.scenario
-    ex_id = exhibit_id or (tour.exhibit_ids[0] if tour is not None and tour.exhibits else "exhibit")
+    ex_id = exhibit_id or "exhibit"
     return ex_id, params or GenerationParams(), None
 
 

@@ -153,9 +153,7 @@ async def generate_scenario(
         par = params if params is not None else source.generation
     else:
         description = source
-        ex_id = exhibit_id or (
-            tour.exhibit_ids[0] if tour is not None and tour.exhibits else "exhibit"
-        )
+        ex_id = exhibit_id or "exhibit"
         ex_title = title or ""
         par = params if params is not None else GenerationParams()
     if not normalise(description):

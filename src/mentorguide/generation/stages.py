@@ -43,8 +43,10 @@ class StageContext:
 
     @property
     def exhibit_ids(self) -> tuple[str, ...]:
-        ids = self.tour.exhibit_ids if self.tour is not None else ()
-        return ids if self.exhibit_id in ids or not self.exhibit_id else (*ids, self.exhibit_id)
+        """Exhibit ids a tag may name: the tour's, or only this exhibit's without a tour."""
+        if self.tour is not None:
+            return self.tour.exhibit_ids
+        return (self.exhibit_id,) if self.exhibit_id else ()
 
     def prompt_set(self) -> PromptSet:
         return self.prompts if self.prompts is not None else PromptSet.load(self.params.language)
