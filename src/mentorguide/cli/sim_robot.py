@@ -54,6 +54,12 @@ def register(subparsers: Any) -> None:
         help="the robot's speech engine (default: the timing model, silent)",
     )
     p.add_argument(
+        "--speech-speed",
+        type=float,
+        default=1.0,
+        help="speed factor of the timing-model voice (2 = twice as fast; for quick tests)",
+    )
+    p.add_argument(
         "--progress-interval", type=float, default=0.1, help="seconds between progress reports"
     )
     p.add_argument(
@@ -95,7 +101,13 @@ async def _serve(args: argparse.Namespace, robot: SimRobot) -> int:
     from mentorguide.clock import RealClock
     from mentorguide.player.speech import open_speech
 
-    speech: SpeechEngine = open_speech(args.speech, RealClock())
+    speech: SpeechEngine
+    if args.speech == "model":
+        from mentorguide.player.speech import TimingModel
+
+        speech = TimingModel(RealClock(), speed=args.speech_speed)
+    else:
+        speech = open_speech(args.speech, RealClock())
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):

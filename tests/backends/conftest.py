@@ -1,0 +1,86 @@
+"""Fixtures for backend tests: free loopback ports and a real ``sim-robot`` subprocess."""
+
+from __future__ import annotations
+
+import os
+import select
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import pytest
+
+_MAIN = "import sys; from mentorguide.cli import main; sys.exit(main())"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@dataclass
+class RobotProcess:
+    """A ``mentorguide sim-robot`` child process and the first line it printed."""
+
+    proc: subprocess.Popen[str]
+    ready_line: str
+
+    def terminate(self, timeout: float = 10.0) -> str:
+        """SIGTERM, wait, and return what it printed afterwards (kill on timeout)."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+        try:
+            out, _ = self.proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            out, _ = self.proc.communicate()
+            raise AssertionError("sim-robot did not exit within 10 s of SIGTERM") from None
+        return out
+
+
+def start_sim_robot(
+    *args: str, timeout: float = 20.0, env: dict[str, str] | None = None
+) -> RobotProcess:
+    """Start ``mentorguide sim-robot ARGS`` and wait for its ``ready:`` line."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _MAIN, "sim-robot", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, **(env or {})},
+    )
+    assert proc.stdout is not None
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([proc.stdout], [], [], 0.2)
+        if ready:
+            line = proc.stdout.readline()
+            if line.startswith("ready:"):
+                return RobotProcess(proc, line)
+            if not line and proc.poll() is not None:
+                break
+    proc.kill()
+    _, err = proc.communicate()
+    raise AssertionError(f"sim-robot {' '.join(args)} never became ready; stderr:\n{err}")
+
+
+@pytest.fixture
+def sim_robot_process() -> Iterator[Callable[..., RobotProcess]]:
+    """Factory: start sim-robot processes, all terminated at teardown."""
+    started: list[RobotProcess] = []
+
+    def start(*args: str, **kw: object) -> RobotProcess:
+        rp = start_sim_robot(*args, **kw)  # type: ignore[arg-type]
+        started.append(rp)
+        return rp
+
+    yield start
+    for rp in started:
+        if rp.proc.poll() is None:
+            rp.proc.kill()
+            rp.proc.communicate()

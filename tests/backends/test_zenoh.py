@@ -1,0 +1,200 @@
+"""The Zenoh backend for real: a ``sim-robot --zenoh`` process and this test as controller.
+
+Every test uses its own loopback port and bounds its waits.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import Callable
+
+import pytest
+
+pytest.importorskip(
+    "zenoh", reason="eclipse-zenoh is not installed (pip install 'mentorguide[zenoh]')"
+)
+
+from mentorguide.backends import backend_speech, open_backend, publish_trace
+from mentorguide.backends.zenoh import ZenohRobot, import_zenoh, watch_trace, zenoh_config
+from mentorguide.clock import RealClock
+from mentorguide.errors import ActuatorFailed, BackendUnavailable
+from mentorguide.profile import Profile
+from mentorguide.protocols import Command, SpeechEvent, SpeechMark, Utterance
+from mentorguide.trace import Trace
+
+from .conftest import RobotProcess, free_port
+
+pytestmark = pytest.mark.zenoh
+
+StartRobot = Callable[..., RobotProcess]
+
+
+def _endpoint() -> str:
+    return f"tcp/127.0.0.1:{free_port()}"
+
+
+def _cmd(action_id: str, **kw: object) -> Command:
+    base: dict[str, object] = {
+        "agent": "head",
+        "kind": "anim",
+        "name": "nodding",
+        "duration": 0.8,
+        "resources": ("head",),
+    }
+    base.update(kw)
+    return Command(action_id=action_id, **base)  # type: ignore[arg-type]
+
+
+async def test_command_completes_with_streamed_progress(
+    profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    ep = _endpoint()
+    sim_robot_process("--zenoh", ep)
+    seen: list[float] = []
+    async with asyncio.timeout(15), open_backend("zenoh", profile, endpoint=ep) as robot:
+        t0 = time.perf_counter()
+        await robot.perform(
+            _cmd(
+                "a1",
+                kind="pose",
+                agent="right_arm",
+                name="raised",
+                duration=0.5,
+                resources=("right_arm",),
+            ),
+            seen.append,
+        )
+        elapsed = time.perf_counter() - t0
+        assert isinstance(robot, ZenohRobot)
+        state = await robot.state()
+    assert 0.45 < elapsed < 2.0
+    assert len(seen) >= 3 and seen == sorted(seen) and seen[-1] == 1.0
+    assert state["state"]["poses"]["right_arm"] == "raised"
+    assert state["log"][0]["outcome"] == "complete"
+
+
+async def test_cancel_reaches_the_remote_actuator(
+    profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    ep = _endpoint()
+    sim_robot_process("--zenoh", ep)
+    async with asyncio.timeout(15), open_backend("zenoh", profile, endpoint=ep) as robot:
+        assert isinstance(robot, ZenohRobot)
+        task = asyncio.create_task(
+            robot.perform(_cmd("long", name="look_around", duration=2.4), lambda f: None)
+        )
+        await asyncio.sleep(0.6)
+        task.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await task
+        state = await robot.state()
+        # the robot is free again: a new command on the same agent runs to the end
+        await robot.perform(_cmd("next", duration=0.3), lambda f: None)
+    entry = next(e for e in state["log"] if e["action_id"] == "long")
+    assert entry["outcome"] == "cancelled"
+    assert 0.1 < entry["fraction"] < 0.6
+
+
+async def test_robot_failure_is_reported(profile: Profile, sim_robot_process: StartRobot) -> None:
+    ep = _endpoint()
+    sim_robot_process("--zenoh", ep, "--fault", "fail:left_arm")
+    async with asyncio.timeout(15), open_backend("zenoh", profile, endpoint=ep) as robot:
+        with pytest.raises(ActuatorFailed, match="left_arm.*injected fault"):
+            await robot.perform(
+                _cmd("f", agent="left_arm", kind="pose", name="raised", resources=("left_arm",)),
+                lambda f: None,
+            )
+        with pytest.raises(ActuatorFailed, match="no pose 'moonwalk'"):
+            await robot.perform(_cmd("g", kind="pose", name="moonwalk"), lambda f: None)
+
+
+async def test_killing_the_robot_mid_command_fails_quickly(
+    profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    ep = _endpoint()
+    rp = sim_robot_process("--zenoh", ep)
+    async with asyncio.timeout(15), open_backend("zenoh", profile, endpoint=ep) as robot:
+        task = asyncio.create_task(
+            robot.perform(_cmd("k", name="look_around", duration=5.0), lambda f: None)
+        )
+        await asyncio.sleep(0.5)
+        rp.proc.kill()
+        t0 = time.perf_counter()
+        with pytest.raises(ActuatorFailed, match="robot"):
+            await task
+        assert time.perf_counter() - t0 < 3.0
+        await asyncio.sleep(0.2)
+        with pytest.raises((BackendUnavailable, ActuatorFailed), match="gone|went away"):
+            await robot.perform(_cmd("after"), lambda f: None)
+
+
+async def test_nothing_at_the_endpoint_is_reported(profile: Profile) -> None:
+    ep = _endpoint()
+    t0 = time.perf_counter()
+    with pytest.raises(BackendUnavailable, match=rf"{ep}.*sim-robot --zenoh {ep}"):
+        async with open_backend("zenoh", profile, endpoint=ep):
+            pass
+    assert time.perf_counter() - t0 < 5.0
+
+
+async def test_a_zenoh_node_without_a_robot_is_reported(profile: Profile) -> None:
+    zenoh = import_zenoh()
+    ep = _endpoint()
+    node = zenoh.open(zenoh_config(mode="peer", listen=[ep]))
+    try:
+        with pytest.raises(BackendUnavailable, match="no robot 'mentor_1' is alive"):
+            async with open_backend("zenoh", profile, endpoint=ep, timeout=0.5):
+                pass
+    finally:
+        node.close()
+
+
+async def test_remote_speech_reports_marks(profile: Profile, sim_robot_process: StartRobot) -> None:
+    ep = _endpoint()
+    sim_robot_process("--zenoh", ep, "--speech-speed", "4")
+    utterance = Utterance(
+        "Hello, this is the robot lab.", marks=(SpeechMark("t0", 7), SpeechMark("t1", 20))
+    )
+    async with asyncio.timeout(15), open_backend("zenoh", profile, endpoint=ep) as robot:
+        speech = backend_speech(robot, RealClock())
+        assert speech is not None
+        plan = await speech.prepare(utterance)  # type: ignore[attr-defined]
+        events: list[SpeechEvent] = []
+        await speech.speak(utterance, events.append)
+    kinds = [e.kind for e in events]
+    assert kinds[0] == "start" and kinds[-1] == "end"
+    assert [e.name for e in events if e.kind == "mark"] == ["t0", "t1"]
+    assert set(plan.mark_times()) == {"t0", "t1"}
+    assert [e.t for e in events] == sorted(e.t for e in events)
+
+
+async def test_trace_is_published_live_for_a_watcher(
+    profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    ep = _endpoint()
+    sim_robot_process("--zenoh", ep)
+    got: list[dict[str, object]] = []
+
+    async def watch() -> None:
+        async for event in watch_trace(ep):
+            got.append(event)
+            if event["event"] == "done":
+                return
+
+    async with asyncio.timeout(15), open_backend("zenoh", profile, endpoint=ep) as robot:
+        watcher = asyncio.create_task(watch())
+        await asyncio.sleep(0.5)  # let the watcher's subscription propagate
+        trace = Trace(clock=lambda: 0.0)
+        assert publish_trace(robot, trace)
+        trace.emit("start", agent="head", action_id="x")
+        trace.emit("done")
+        await watcher
+    assert [e["event"] for e in got] == ["start", "done"]
+
+
+def test_sigterm_closes_the_robot_cleanly(sim_robot_process: StartRobot) -> None:
+    rp = sim_robot_process("--zenoh", _endpoint())
+    out = rp.terminate()
+    assert rp.proc.returncode == 0
+    assert "sessions closed" in out
