@@ -104,3 +104,25 @@ async def test_llm_failures_mid_way_fall_back(
             )
     assert outcome.source == "base" and "401" in outcome.reason
     assert not list(tmp_path.rglob("*.txt"))  # a fallback is not saved as a new scenario
+
+
+async def test_hanging_endpoint_falls_back_after_the_timeout(
+    profile: Profile, corpus: Corpus, tmp_path: Path
+) -> None:
+    store = ScenarioStore(tmp_path)
+    store.save(
+        "soft_gripper", "<facial:joy> Stored.", GenerationParams(length=800, style="humorous")
+    )
+    with FakeChatServer([FakeReply.hanging(10.0)] * 2) as server:
+        async with OpenAIChatClient(
+            server.base_url, "m", timeout=0.2, max_retries=1, backoff=0.01
+        ) as llm:
+            outcome = await generate_or_fallback(
+                corpus.get("soft_gripper"),
+                client=llm,
+                profile=profile,
+                tour=corpus.tour,
+                store=store,
+            )
+    assert outcome.source == "stored" and "no answer within 0.2 s" in outcome.reason
+    assert len(server.requests) == 2
