@@ -100,7 +100,7 @@ async def test_robot_failure_is_reported(profile: Profile, sim_robot_process: St
     ep = _endpoint()
     sim_robot_process("--zenoh", ep, "--fault", "fail:left_arm")
     async with asyncio.timeout(15), open_backend("zenoh", profile, endpoint=ep) as robot:
-        with pytest.raises(ActuatorFailed, match="left_arm.*injected fault"):
+        with pytest.raises(ActuatorFailed, match=r"left_arm.*injected fault"):
             await robot.perform(
                 _cmd("f", agent="left_arm", kind="pose", name="raised", resources=("left_arm",)),
                 lambda f: None,
@@ -125,7 +125,7 @@ async def test_killing_the_robot_mid_command_fails_quickly(
             await task
         assert time.perf_counter() - t0 < 3.0
         await asyncio.sleep(0.2)
-        with pytest.raises((BackendUnavailable, ActuatorFailed), match="gone|went away"):
+        with pytest.raises((BackendUnavailable, ActuatorFailed), match=r"gone|went away"):
             await robot.perform(_cmd("after"), lambda f: None)
 
 
