@@ -107,7 +107,7 @@ def summarize(events: Iterable[Mapping[str, Any]]) -> PlaySummary:
             completed += 1
         elif kind == "ignore" and source == "scenario":
             ignored += 1
-            key = _short_reason(e.get("reason"))
+            key = str(e.get("rule") or _short_reason(e.get("reason")))
             reasons[key] = reasons.get(key, 0) + 1
         elif kind == "delay" and source == "scenario":
             delayed += 1
