@@ -142,6 +142,7 @@ class Validator:
         seconds = self._number(value, 0, "pause seconds", notes)
         if seconds < 0:
             raise _Drop("out-of-range", f"a pause cannot be negative (got {value})", 0)
+        self._renumbered(value, format_number(seconds), 0, notes)
         return self._build("pause", {"seconds": seconds})
 
     # ------------------------------------------------------------------ pieces
@@ -213,6 +214,7 @@ class Validator:
             if value != int(value):
                 raise _Drop("bad-param", f"repetitions must be a whole number (got {params[2]})", 2)
             times = int(value)
+            self._renumbered(params[2], str(times), 2, notes)
             if not 1 <= times <= 10:
                 clamped = min(10, max(1, times))
                 raise _Drop(
@@ -297,6 +299,12 @@ class Validator:
             raise _Drop("bad-param", f"{what} must be a finite number (got '{written}')", index)
         return value
 
+    def _renumbered(self, written: str, canonical: str, index: int, notes: list[Note]) -> None:
+        """Note a number written otherwise than its canonical text (``0.50`` → ``0.5``)."""
+        plain = "".join(written.split())
+        if plain != canonical:
+            notes.append(Note("number-format", f"'{plain}' written as '{canonical}'", index))
+
     def _exhibit(self, written: str, index: int, notes: list[Note]) -> str:
         name = normalize_name(written)
         if self._exhibits is None:
@@ -326,7 +334,9 @@ class Validator:
             if len(parts) != 3:
                 raise _Drop("bad-param", f"a look point is x,y,z in metres (got '{written}')", 0)
             xyz = [self._number(p, 0, "a look coordinate", notes) for p in parts]
-            return ",".join(format_number(v) for v in xyz)
+            point = ",".join(format_number(v) for v in xyz)
+            self._renumbered(written, point, 0, notes)
+            return point
         if type_ == "turn":
             if name == "listener":
                 raise _Drop(
@@ -343,7 +353,9 @@ class Validator:
             else:
                 if not math.isfinite(angle):
                     raise _Drop("bad-param", f"a turn angle must be finite (got '{written}')", 0)
-                return format_number(angle)
+                degrees = format_number(angle)
+                self._renumbered(written, degrees, 0, notes)
+                return degrees
         if self._exhibits is not None and name in self._exhibits:
             return name
         hit = nearest(name, keywords)
