@@ -1,0 +1,179 @@
+"""Algorithm 1 (SPEC §4), one test per rule, on the pure policy function."""
+
+from __future__ import annotations
+
+import pytest
+
+from mentorguide.control.policy import Entry, Request, conflicting, resolve
+from mentorguide.profile import Profile
+
+
+def _request(
+    profile: Profile, agent: str, priority: int, *, source: str = "scenario", from_parent: bool = False
+) -> Request:
+    return Request(
+        agent,
+        priority,
+        sorted(profile.subtree_resources[agent]),
+        source,
+        frozenset((agent, *profile.ancestors[agent], *profile.descendants[agent])),
+        frozenset(profile.ancestors[agent]),
+        from_parent,
+    )
+
+
+def _entry(
+    profile: Profile,
+    aid: str,
+    agent: str,
+    priority: int,
+    *,
+    started: float | None = 0.0,
+    duration: float = 2.0,
+    source: str = "scenario",
+) -> Entry:
+    return Entry(aid, agent, priority, profile.subtree_resources[agent], source, duration, started)
+
+
+def _holders(*entries: Entry) -> dict[str, list[Entry]]:
+    index: dict[str, list[Entry]] = {}
+    for e in entries:
+        for r in sorted(e.resources):
+            index.setdefault(r, []).append(e)
+    return index
+
+
+def test_stopped_agent_ignores_with_reason_stopped(profile: Profile) -> None:
+    d = resolve(_request(profile, "right_arm", 3), {}, now=0.0, stopped=True)
+    assert (d.kind, d.reason, d.rule) == ("ignore", "stopped", "stopped")
+
+
+def test_stop_source_passes_a_stopped_agent(profile: Profile) -> None:
+    d = resolve(_request(profile, "right_arm", 100, source="stop"), {}, now=0.0, stopped=True)
+    assert d.kind == "execute"
+
+
+def test_no_conflict_executes(profile: Profile) -> None:
+    left = _entry(profile, "a1", "left_arm", 3)
+    d = resolve(_request(profile, "right_arm", 3), _holders(left), now=0.5, stopped=False)
+    assert (d.kind, d.rule, d.cancel) == ("execute", "no_conflict", ())
+
+
+def test_conflicting_set_is_restricted_to_shared_resources(profile: Profile) -> None:
+    brows = _entry(profile, "a1", "brows", 5)
+    arm = _entry(profile, "a2", "left_arm", 5)
+    found = conflicting(_request(profile, "right_arm", 3), _holders(brows, arm))
+    assert found == []
+    found = conflicting(_request(profile, "both_arms", 3), _holders(brows, arm))
+    assert found == [arm]
+
+
+def test_higher_priority_conflict_ignores_naming_it(profile: Profile) -> None:
+    c = _entry(profile, "a1", "right_arm", 4)
+    d = resolve(_request(profile, "right_arm", 3), _holders(c), now=1.9, stopped=False)
+    assert (d.kind, d.rule, d.reason) == ("ignore", "higher_priority_holds", "a1")
+
+
+def test_higher_priority_ancestor_ignores_a_child(profile: Profile) -> None:
+    c = _entry(profile, "a1", "both_arms", 3)
+    d = resolve(_request(profile, "right_arm", 2), _holders(c), now=0.1, stopped=False)
+    assert (d.kind, d.reason) == ("ignore", "a1")
+
+
+@pytest.mark.parametrize("p_a", [3, 4])
+def test_nearly_done_conflict_delays(profile: Profile, p_a: int) -> None:
+    c = _entry(profile, "a1", "right_arm", 3, started=0.0, duration=2.0)
+    d = resolve(_request(profile, "right_arm", p_a), _holders(c), now=1.5, stopped=False)
+    assert (d.kind, d.rule, d.waits_for) == ("delay", "delay_nearly_done", c)
+
+
+def test_delay_threshold_is_the_profiles(profile: Profile) -> None:
+    c = _entry(profile, "a1", "right_arm", 3, started=0.0, duration=2.0)
+    d = resolve(_request(profile, "right_arm", 3), _holders(c), now=1.2, stopped=False, threshold=0.5)
+    assert d.kind == "delay"
+    d = resolve(_request(profile, "right_arm", 3), _holders(c), now=1.2, stopped=False)
+    assert d.kind == "ignore"
+
+
+def test_newer_delay_supersedes_older_pending(profile: Profile) -> None:
+    c = _entry(profile, "a1", "right_arm", 3, started=0.0, duration=2.0)
+    old = _entry(profile, "a2", "right_arm", 3, started=None)
+    d = resolve(
+        _request(profile, "right_arm", 3), _holders(c, old), now=1.8, stopped=False, pending=old
+    )
+    assert (d.kind, d.waits_for, d.supersedes) == ("delay", c, old)
+
+
+def test_lower_priority_conflict_is_cancelled_with_every_other_lower(profile: Profile) -> None:
+    right = _entry(profile, "a1", "right_arm", 2, duration=1.0)
+    left = _entry(profile, "a2", "left_arm", 3, started=0.1)
+    head = _entry(profile, "a3", "head", 2)
+    d = resolve(_request(profile, "head_and_arms", 4), _holders(right, left, head), now=0.5, stopped=False)
+    assert (d.kind, d.rule) == ("execute", "cancel_lower")
+    assert {e.action_id for e in d.cancel} == {"a1", "a2", "a3"}
+
+
+def test_lower_priority_nearly_done_delays_instead_of_being_cancelled(profile: Profile) -> None:
+    right = _entry(profile, "a1", "right_arm", 2, started=0.0, duration=1.0)  # 90 % at t=0.9
+    left = _entry(profile, "a2", "left_arm", 3, started=0.8, duration=2.0)  # 5 %
+    d = resolve(_request(profile, "both_arms", 4), _holders(right, left), now=0.9, stopped=False)
+    assert (d.kind, d.waits_for) == ("delay", right)
+
+
+def test_equal_priority_under_threshold_ignores(profile: Profile) -> None:
+    c = _entry(profile, "a1", "right_arm", 3)
+    d = resolve(_request(profile, "right_arm", 3), _holders(c), now=1.0, stopped=False)
+    assert (d.kind, d.rule, d.reason) == ("ignore", "equal_priority_holds", "a1")
+
+
+@pytest.mark.parametrize("source,priority", [("default", 0), ("background", 1)])
+def test_default_and_background_preempted_at_once_never_delay(
+    profile: Profile, source: str, priority: int
+) -> None:
+    c = _entry(profile, "a1", "right_arm", priority, started=0.0, duration=1.0, source=source)
+    d = resolve(_request(profile, "right_arm", 2), _holders(c), now=0.95, stopped=False)
+    assert (d.kind, d.rule, d.cancel) == ("execute", "preempt_default", (c,))
+
+
+def test_scenario_action_preempts_default_even_at_lower_override_priority(profile: Profile) -> None:
+    c = _entry(profile, "a1", "head", 1, source="background")
+    d = resolve(_request(profile, "head", 0), _holders(c), now=0.1, stopped=False)
+    assert d.kind == "execute" and d.cancel == (c,)
+
+
+def test_default_request_never_delays_for_a_default(profile: Profile) -> None:
+    c = _entry(profile, "a1", "head", 0, started=0.0, duration=0.5, source="default")
+    d = resolve(_request(profile, "head", 0, source="default"), _holders(c), now=0.45, stopped=False)
+    assert (d.kind, d.rule) == ("ignore", "equal_priority_holds")
+
+
+def test_background_request_replaces_default(profile: Profile) -> None:
+    c = _entry(profile, "a1", "left_arm", 0, source="default")
+    d = resolve(_request(profile, "left_arm", 1, source="background"), _holders(c), now=0.2, stopped=False)
+    assert (d.kind, d.rule, d.cancel) == ("execute", "cancel_lower", (c,))
+
+
+def test_override_priority_decides_like_the_tag_priority(profile: Profile) -> None:
+    c = _entry(profile, "a1", "right_arm", 3)
+    d = resolve(_request(profile, "right_arm", 5), _holders(c), now=0.1, stopped=False)
+    assert (d.kind, d.cancel) == ("execute", (c,))
+
+
+def test_from_parent_skips_ancestors(profile: Profile) -> None:
+    composite = Entry("a1", "android", 4, frozenset({"right_arm", "head"}), "scenario", 2.5, 0.0)
+    req = _request(profile, "right_arm", 4, from_parent=True)
+    assert resolve(req, _holders(composite), now=0.0, stopped=False).kind == "execute"
+    req = _request(profile, "right_arm", 4)
+    assert resolve(req, _holders(composite), now=0.0, stopped=False).kind == "ignore"
+
+
+def test_descendants_are_in_the_conflicting_set(profile: Profile) -> None:
+    child = _entry(profile, "a1", "left_arm", 3)
+    d = resolve(_request(profile, "both_arms", 3), _holders(child), now=0.2, stopped=False)
+    assert (d.kind, d.reason) == ("ignore", "a1")
+
+
+def test_pending_higher_priority_action_holds_its_slot(profile: Profile) -> None:
+    pending = _entry(profile, "a2", "right_arm", 4, started=None)
+    d = resolve(_request(profile, "right_arm", 3), _holders(pending), now=0.2, stopped=False)
+    assert (d.kind, d.reason) == ("ignore", "a2")
