@@ -21,6 +21,7 @@ from mentorguide.clock import RealClock
 from mentorguide.errors import ActuatorFailed, BackendUnavailable
 from mentorguide.profile import Profile
 from mentorguide.protocols import Command, SpeechEvent, SpeechMark, Utterance
+from mentorguide.tour import Corpus
 from mentorguide.trace import Trace
 
 from .conftest import RobotProcess, free_port
@@ -198,3 +199,57 @@ def test_sigterm_closes_the_robot_cleanly(sim_robot_process: StartRobot) -> None
     out = rp.terminate()
     assert rp.proc.returncode == 0
     assert "sessions closed" in out
+
+
+async def test_corpus_scenario_over_zenoh_to_done(
+    profile: Profile, corpus: Corpus, sim_robot_process: StartRobot
+) -> None:
+    from mentorguide.control import check_trace
+
+    from .e2e import play_scenario
+
+    ep = _endpoint()
+    sim_robot_process("--zenoh", ep, "--speech-speed", "8")
+    clock = RealClock()
+    async with asyncio.timeout(60), open_backend("zenoh", profile, endpoint=ep) as robot:
+        speech = backend_speech(robot, clock)
+        assert speech is not None and isinstance(robot, ZenohRobot)
+        result = await play_scenario(robot, speech, profile, corpus, clock)
+        state = await robot.state()
+    events = result.trace.events
+    assert events[-1]["event"] == "done" and not result.preempted
+    assert check_trace(events, profile) == []
+    assert sum(e["event"] == "complete" for e in events) >= 5
+    assert [e for e in events if e["event"] == "fail"] == []
+    assert set(state["state"]["poses"].values()) == {"neutral"}  # stop sent every limb to safe
+
+
+async def test_killing_the_robot_mid_scenario_ends_without_a_hang(
+    profile: Profile, corpus: Corpus, sim_robot_process: StartRobot
+) -> None:
+    from mentorguide.backends.sim import SimRobot
+
+    from .e2e import play_scenario
+
+    ep = _endpoint()
+    rp = sim_robot_process("--zenoh", ep)
+    clock = RealClock()
+    async with asyncio.timeout(60), open_backend("zenoh", profile, endpoint=ep) as robot:
+        # local voice, remote body: the scenario keeps talking while the body dies
+        from mentorguide.player.speech import TimingModel
+
+        async def kill_soon() -> None:
+            await asyncio.sleep(1.5)
+            rp.proc.kill()
+
+        killer = asyncio.create_task(kill_soon())
+        t0 = time.perf_counter()
+        result = await play_scenario(robot, TimingModel(clock, speed=8), profile, corpus, clock)
+        await killer
+    events = result.trace.events
+    assert events[-1]["event"] == "done"
+    fails = [e for e in events if e["event"] == "fail"]
+    assert fails, "actions after the kill must fail"
+    assert any("went away" in str(e.get("reason")) or "gone" in str(e.get("reason")) for e in fails)
+    assert time.perf_counter() - t0 < 45
+    assert SimRobot  # the same simulation served remotely (imported for the reader)
