@@ -20,6 +20,16 @@ INSTANT_SECONDS = 1.0
 """Actions shorter than this are *instant*: they go right before their word."""
 
 
+_SIGNATURES = {
+    "pose": "AGENT;NAME",
+    "anim": "AGENT;NAME;TIMES",
+    "look": "TARGET",
+    "turn": "TARGET",
+    "exh": "EXHIBIT",
+    "pause": "SECONDS",
+}
+
+
 def action_duration(
     profile: Profile, tag_type: str, agent: str | None = None, name: str = ""
 ) -> float:
@@ -50,7 +60,10 @@ def render_catalog(
     example_exhibit = exhibit_ids[0] if exhibit_ids else "EXHIBIT_ID"
     for tag_type, spec in profile.tags.items():
         meaning = words.get(f"catalog.meaning.{tag_type}", tag_type)
-        head = f"- <{tag_type}:...> — {meaning}; {words['catalog.priority']} {spec.priority}"
+        signature = _SIGNATURES.get(tag_type, "VALUE" if spec.values else "...")
+        head = (
+            f"- <{tag_type}:{signature}> — {meaning}; {words['catalog.priority']} {spec.priority}"
+        )
         if tag_type in ("pose", "anim"):
             lines.append(head)
             for agent in profile.agents:
