@@ -158,7 +158,8 @@ def _speech_words(
                 off = int(e["offset"])
                 anchors.append((off, float(e["t"])))
                 tags = tag_at_offset.get(off, [])
-                marks.append((float(e["t"]), str(e.get("name", "")), "; ".join(tags)))
+                name = e.get("mark", e.get("name", ""))
+                marks.append((float(e["t"]), str(name), "; ".join(tags)))
     words: list[tuple[float, str]] = []
     if text is None:
         return words, marks
