@@ -38,7 +38,9 @@ class Harness:
 
     def of(self, aid: str, *kinds: str) -> list[dict[str, Any]]:
         return [
-            e for e in self.trace.events if e.get("action_id") == aid and (not kinds or e["event"] in kinds)
+            e
+            for e in self.trace.events
+            if e.get("action_id") == aid and (not kinds or e["event"] in kinds)
         ]
 
     def outcome(self, aid: str) -> dict[str, Any]:

@@ -9,7 +9,12 @@ from mentorguide.profile import Profile
 
 
 def _request(
-    profile: Profile, agent: str, priority: int, *, source: str = "scenario", from_parent: bool = False
+    profile: Profile,
+    agent: str,
+    priority: int,
+    *,
+    source: str = "scenario",
+    from_parent: bool = False,
 ) -> Request:
     return Request(
         agent,
@@ -89,7 +94,9 @@ def test_nearly_done_conflict_delays(profile: Profile, p_a: int) -> None:
 
 def test_delay_threshold_is_the_profiles(profile: Profile) -> None:
     c = _entry(profile, "a1", "right_arm", 3, started=0.0, duration=2.0)
-    d = resolve(_request(profile, "right_arm", 3), _holders(c), now=1.2, stopped=False, threshold=0.5)
+    d = resolve(
+        _request(profile, "right_arm", 3), _holders(c), now=1.2, stopped=False, threshold=0.5
+    )
     assert d.kind == "delay"
     d = resolve(_request(profile, "right_arm", 3), _holders(c), now=1.2, stopped=False)
     assert d.kind == "ignore"
@@ -108,7 +115,9 @@ def test_lower_priority_conflict_is_cancelled_with_every_other_lower(profile: Pr
     right = _entry(profile, "a1", "right_arm", 2, duration=1.0)
     left = _entry(profile, "a2", "left_arm", 3, started=0.1)
     head = _entry(profile, "a3", "head", 2)
-    d = resolve(_request(profile, "head_and_arms", 4), _holders(right, left, head), now=0.5, stopped=False)
+    d = resolve(
+        _request(profile, "head_and_arms", 4), _holders(right, left, head), now=0.5, stopped=False
+    )
     assert (d.kind, d.rule) == ("execute", "cancel_lower")
     assert {e.action_id for e in d.cancel} == {"a1", "a2", "a3"}
 
@@ -143,13 +152,17 @@ def test_scenario_action_preempts_default_even_at_lower_override_priority(profil
 
 def test_default_request_never_delays_for_a_default(profile: Profile) -> None:
     c = _entry(profile, "a1", "head", 0, started=0.0, duration=0.5, source="default")
-    d = resolve(_request(profile, "head", 0, source="default"), _holders(c), now=0.45, stopped=False)
+    d = resolve(
+        _request(profile, "head", 0, source="default"), _holders(c), now=0.45, stopped=False
+    )
     assert (d.kind, d.rule) == ("ignore", "equal_priority_holds")
 
 
 def test_background_request_replaces_default(profile: Profile) -> None:
     c = _entry(profile, "a1", "left_arm", 0, source="default")
-    d = resolve(_request(profile, "left_arm", 1, source="background"), _holders(c), now=0.2, stopped=False)
+    d = resolve(
+        _request(profile, "left_arm", 1, source="background"), _holders(c), now=0.2, stopped=False
+    )
     assert (d.kind, d.rule, d.cancel) == ("execute", "cancel_lower", (c,))
 
 

@@ -1,0 +1,85 @@
+"""The Controller protocol: activate, request, settle, stop (safe poses), preempt."""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Any
+
+from mentorguide.control import Dispatcher
+from mentorguide.protocols import Controller
+
+
+def test_dispatcher_is_a_controller(make: Any, run: Any) -> None:
+    async def body() -> None:
+        assert isinstance(make().dispatcher, Dispatcher)
+        assert isinstance(make().dispatcher, Controller)
+
+    run(body)
+
+
+def test_settle_waits_for_scenario_actions_only(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        h.req("anim:right_arm;count_on_fingers;2")  # 6 s
+        await h.at(1.0)
+        await h.dispatcher.settle()
+        assert h.clock.now() == 6.0
+        await h.at(40.0)  # background running now
+        t = h.clock.now()
+        await h.dispatcher.settle()
+        assert h.clock.now() == t
+
+    run(body)
+
+
+def test_stop_sends_limbs_to_safe_pose_and_stops_agents(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        anim = h.req("anim:right_arm;wave;1")
+        await h.at(0.5)
+        await h.dispatcher.stop()
+        assert h.outcome(anim)["by"] == "stop"
+        safe = {e["action"] for e in h.events("complete", source="stop")}
+        assert safe == {"pose:right_arm;neutral", "pose:left_arm;neutral", "pose:head;neutral"}
+        assert all(e["priority"] == 100 for e in h.events("start", source="stop"))
+        assert h.robot.state.poses["right_arm"] == "neutral"
+        late = h.req("facial:joy")
+        assert h.outcome(late)["reason"] == "stopped"
+        await h.at(60.0)
+        assert not [e for e in h.events("start") if e["t"] > 2.0]  # no defaults after stop
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_preempt_cancels_everything_at_once(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        a = h.req("anim:right_arm;wave;1")
+        b = h.req("exh:quadruped_robot")
+        c = h.req("facial:joy")
+        await h.at(0.1)
+        await h.dispatcher.preempt()
+        for aid in (a, b, c):
+            cancel = h.outcome(aid)
+            assert (cancel["event"], cancel["by"], cancel["t"]) == ("cancel", "preempt", 0.1)
+        assert len(h.events("cancel", by="preempt")) == 6  # three actions and exh's three parts
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_dispatcher_can_run_a_second_scenario_after_stop(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        h.req("anim:right_arm;wave;1")
+        await h.dispatcher.settle()
+        await h.dispatcher.stop()
+        h.trace.emit("speech_start", t=h.clock.now())
+        h.dispatcher.activate()
+        again = h.req("anim:right_arm;wave;1")
+        await asyncio.sleep(2.5)
+        assert h.outcome(again)["event"] == "complete"
+        assert h.problems() == []
+
+    run(body)

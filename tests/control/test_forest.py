@@ -1,0 +1,243 @@
+"""The forest on the simulated robot: the paper's conflicts, delays, failures, the trace."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from mentorguide.backends.sim import Fault
+
+
+def test_two_gestures_on_the_same_arm(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        first = h.req("anim:right_arm;wave;1")
+        await h.at(0.5)
+        second = h.req("anim:right_arm;show_space;1")
+        await h.at(3.0)
+        assert h.outcome(first)["event"] == "complete"
+        ignored = h.outcome(second)
+        assert (ignored["event"], ignored["reason"]) == ("ignore", first)
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_higher_priority_gesture_cancels_and_names_its_cause(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        pose = h.req("pose:right_arm;raised")
+        await h.at(0.2)
+        anim = h.req("anim:right_arm;wave;1")
+        cancel = h.outcome(pose)
+        assert (cancel["event"], cancel["by"]) == ("cancel", anim)
+        assert h.of(anim, "start")[0]["t"] == pytest.approx(0.2)
+        await h.at(3.0)
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_animation_using_the_head_during_eye_contact(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        await h.at(3.1)  # head default delay 3 s: the eye-contact gaze shift is running
+        (gaze,) = h.events("start", agent="head", source="default")
+        nod = h.req("anim:head;nodding;2")
+        assert h.outcome(gaze["action_id"])["by"] == nod
+        assert h.of(nod, "start")
+        await h.at(5.0)
+        assert h.outcome(nod)["event"] == "complete"
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_pointing_during_another_animation_uses_the_mirror_arm(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        gesture = h.req("anim:right_arm;count_on_fingers;1")
+        await h.at(0.5)
+        exh = h.req("exh:soft_gripper")  # y < 0: on the right
+        (delegate,) = h.of(exh, "delegate")
+        assert delegate["delegate"] == "left_arm"
+        assert gesture in delegate["reason"]
+        (point,) = h.events("start", parent=exh, agent="left_arm")
+        assert point["action"] == "point:left_arm;soft_gripper"
+        assert {e["agent"] for e in h.events("start", parent=exh)} == {
+            "carriage",
+            "head",
+            "left_arm",
+        }
+        await h.at(6.0)
+        assert h.outcome(gesture)["event"] == "complete"  # nothing interrupted
+        assert h.outcome(exh)["event"] == "complete"
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_pointing_with_both_arms_busy_cancels_the_preferred_arms_gesture(
+    make: Any, run: Any
+) -> None:
+    async def body() -> None:
+        h = make()
+        right = h.req("anim:right_arm;count_on_fingers;1")
+        left = h.req("anim:left_arm;wave;1")
+        await h.at(0.5)
+        exh = h.req("exh:soft_gripper")
+        assert not h.of(exh, "delegate")
+        assert h.outcome(right)["by"] == exh
+        await h.at(1.0)
+        assert not h.of(left, "cancel")
+        (point,) = h.events("start", parent=exh, agent="right_arm")
+        assert point["action"] == "point:right_arm;soft_gripper"
+        await h.at(6.0)
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_exhibit_on_the_left_points_with_the_left_arm(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        exh = h.req("exh:quadruped_robot")
+        assert h.events("start", parent=exh, agent="left_arm")
+        (turn,) = h.events("start", parent=exh, agent="carriage")
+        assert turn["resources"] == ["carriage"]
+        await h.at(5.0)
+        assert h.outcome(exh)["event"] == "complete"
+
+    run(body)
+
+
+def test_delayed_request_starts_when_its_blocker_completes(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        wave = h.req("anim:right_arm;wave;1")  # 2.0 s
+        await h.at(1.6)  # 80 %
+        late = h.req("anim:right_arm;beckon;1")
+        (delay,) = h.of(late, "delay")
+        assert delay["waits_for"] == wave
+        await h.at(2.5)
+        assert h.of(late, "start")[0]["t"] == pytest.approx(2.0)
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_newer_delayed_request_supersedes_the_older(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        h.req("anim:right_arm;wave;1")
+        await h.at(1.6)
+        older = h.req("anim:right_arm;beckon;1")
+        await h.at(1.7)
+        newer = h.req("anim:right_arm;point_self;1")
+        assert h.outcome(older)["reason"] == "superseded"
+        await h.at(2.1)
+        assert h.of(newer, "start")
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_override_priority_from_the_request(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        anim = h.req("anim:right_arm;wave;1")
+        await h.at(0.2)
+        pose = h.req("pose:right_arm;raised", priority=5)
+        assert h.outcome(anim)["by"] == pose
+        assert h.of(pose, "request")[0]["priority"] == 5
+
+    run(body)
+
+
+def test_request_carries_offset_and_planned_time(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        aid = h.req("facial:joy", offset=17, planned_t=1.25)
+        (request,) = h.of(aid, "request")
+        assert (request["offset"], request["planned_t"]) == (17, 1.25)
+        assert request["action"] == "facial:joy"
+        assert request["resources"] == ["brows", "eyes"]
+
+    run(body)
+
+
+def test_invalid_action_is_ignored_with_a_reason(make: Any, run: Any) -> None:
+    async def body() -> None:
+        from mentorguide.language.actions import Exh, Pose
+
+        h = make()
+        bad = h.dispatcher.request(Exh(exhibit="no_such_thing"))
+        assert h.outcome(bad)["reason"].startswith("invalid")
+        bad = h.dispatcher.request(Pose(agent="right_arm", name="moonwalk"))
+        assert "moonwalk" in h.outcome(bad)["reason"]
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_failing_actuator_fails_that_action_only(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make(faults=[Fault("fail", match="right_arm", at=0.5, times=1)])
+        bad = h.req("anim:right_arm;wave;1")
+        good = h.req("anim:left_arm;wave;1")
+        await h.at(2.5)
+        failed = h.outcome(bad)
+        assert failed["event"] == "fail" and "failed" in failed["reason"]
+        assert h.outcome(good)["event"] == "complete"
+        await h.at(12.0)  # right arm back to default after its 10 s quiet period
+        assert h.events("start", agent="right_arm", source="default")
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_hanging_actuator_fails_by_timeout(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make(faults=[Fault("hang", match="head", times=1)])
+        nod = h.req("anim:head;nodding;1")  # 0.8 s → deadline 0.8 × 2 + 1 = 2.6 s
+        other = h.req("facial:joy")
+        await h.at(3.0)
+        failed = h.outcome(nod)
+        assert failed["event"] == "fail" and "timeout" in failed["reason"]
+        assert failed["t"] == pytest.approx(2.6)
+        assert h.outcome(other)["event"] == "complete"
+        await h.at(6.0)  # the head's default (3 s) comes back
+        assert h.events("start", agent="head", source="default")
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_progress_is_traced_sparingly(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        aid = h.req("anim:right_arm;count_on_fingers;1")
+        await h.at(4.0)
+        marks = [e["progress"] for e in h.of(aid, "progress")]
+        assert 1 <= len(marks) <= 4
+        assert marks == sorted(marks)
+
+    run(body)
+
+
+def test_every_request_ends_once_and_composite_parts_name_their_parent(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        exh = h.req("exh:mentor1_robot")
+        await h.at(0.3)
+        h.req("anim:both_arms;clap;1")
+        await h.at(6.0)
+        await h.dispatcher.stop()
+        parts = h.events("request", parent=exh)
+        assert len(parts) == 3
+        for e in h.events("request"):
+            h.outcome(e["action_id"])
+        assert h.problems() == []
+
+    run(body)
