@@ -1,0 +1,262 @@
+"""``mentorguide play FILE``: play a scenario on a robot, in sync with speech.
+
+The file is linted first (against the profile and the tour) and refused when it has
+errors, unless ``--repair`` (then the repaired scenario plays, bad tags dropped, and the
+changes are listed). In real time a live view shows the sentence being spoken and what
+each body part does; ``--fast`` runs in virtual time instead. A summary closes the run
+and ``--trace OUT.jsonl`` keeps every decision.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from mentorguide.cli._common import add_profile_args, fail
+from mentorguide.clock import LoopClock, RealClock, VirtualClock
+from mentorguide.errors import MentorguideError
+from mentorguide.language import Scenario, parse
+from mentorguide.player.live import LiveView
+from mentorguide.player.player import PlayResult
+from mentorguide.player.session import SYSTEMS, available_systems, default_tour, play_on
+from mentorguide.player.speech import SPEECH_ENGINES, open_speech
+from mentorguide.player.summary import summarize
+from mentorguide.profile import Profile, load_profile
+from mentorguide.tour import Tour, load_tour
+from mentorguide.trace import Trace
+
+__all__ = ["Item", "add_run_args", "describe_changes", "play_items", "register"]
+
+
+def add_run_args(parser: argparse.ArgumentParser) -> None:
+    """Flags shared by ``play`` and ``demo``: clock, speech, system, seed, backend."""
+    parser.add_argument(
+        "--fast", action="store_true", help="virtual time: run at once, no live view"
+    )
+    parser.add_argument(
+        "--speech",
+        choices=SPEECH_ENGINES,
+        default="model",
+        help="speech engine: the timing model (silent) or espeak-ng (default: model)",
+    )
+    parser.add_argument(
+        "--system",
+        choices=tuple(SYSTEMS),
+        default="multiagent",
+        help="controlling system: the multi-agent forest or the paper's baseline",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed for every random choice")
+    parser.add_argument(
+        "--lead",
+        type=float,
+        default=0.0,
+        help="send long actions (anim, exh) this many seconds before their word",
+    )
+    parser.add_argument(
+        "--backend",
+        default="sim",
+        choices=("sim", "zenoh", "ros"),
+        help="robot backend (default: sim, the in-process simulated robot)",
+    )
+    parser.add_argument(
+        "--zenoh-endpoint", default=None, help="Zenoh endpoint, e.g. tcp/127.0.0.1:7447"
+    )
+    parser.add_argument("--wav", type=Path, default=None, help="write espeak-ng audio to FILE")
+    parser.add_argument("--quiet", action="store_true", help="no live view, only the summary")
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = subparsers.add_parser(
+        "play",
+        help="play a scenario on the robot in sync with speech",
+        description=(
+            "Lint a scenario file, then play it: each tag goes to the controller when "
+            "its word is spoken. Real time with a live view by default; --fast for "
+            "virtual time. Reference: docs/player.md."
+        ),
+    )
+    parser.add_argument("file", metavar="FILE", help="scenario text file ('-' for stdin)")
+    add_profile_args(parser)
+    add_run_args(parser)
+    parser.add_argument("--trace", type=Path, default=None, help="write the trace (JSONL) here")
+    parser.add_argument(
+        "--repair",
+        action="store_true",
+        help="play a file with errors: drop the bad tags (and say what changed)",
+    )
+    parser.add_argument("--language", default=None, help="speech language (default: detected)")
+    parser.set_defaults(func=_run)
+
+
+@dataclass(frozen=True)
+class Item:
+    """One scenario to play, with a title for the live view."""
+
+    title: str
+    scenario: Scenario
+    language: str | None = None
+
+
+def describe_changes(scenario: Scenario) -> list[str]:
+    """What lint repaired (warnings) and dropped (errors), one line each."""
+    out = []
+    for d in scenario.diagnostics:
+        if d.severity == "info":
+            continue
+        verb = "dropped " if d.severity == "error" else "repaired"
+        fix = f" → {d.fix}" if d.fix else ""
+        out.append(f"  {verb} line {d.line}:{d.col}  {d.message}{fix}")
+    return out
+
+
+def _say(text: str) -> None:
+    print(text, file=sys.stderr)
+
+
+def _backend_options(args: argparse.Namespace) -> dict[str, Any]:
+    options: dict[str, Any] = {}
+    if args.backend == "zenoh" and args.zenoh_endpoint:
+        options["endpoint"] = args.zenoh_endpoint
+    return options
+
+
+def play_items(
+    items: Sequence[Item],
+    *,
+    profile: Profile,
+    tour: Tour,
+    args: argparse.Namespace,
+    trace_path: Callable[[int, Item], Path | None],
+    out: Callable[[str], None] = print,
+) -> list[PlayResult]:
+    """Play scenarios one after another on one robot (real or virtual time)."""
+    clock: VirtualClock | RealClock = VirtualClock() if args.fast else RealClock()
+    return clock.run(_play_items(items, profile, tour, args, trace_path, out))
+
+
+async def _play_items(
+    items: Sequence[Item],
+    profile: Profile,
+    tour: Tour,
+    args: argparse.Namespace,
+    trace_path: Callable[[int, Item], Path | None],
+    out: Callable[[str], None],
+) -> list[PlayResult]:
+    from mentorguide.backends import open_backend
+
+    clock = LoopClock()
+    speech = open_speech(args.speech, clock, wav=args.wav, notice=_say)
+    results: list[PlayResult] = []
+    live = not args.fast and not args.quiet
+    async with open_backend(args.backend, profile, **_backend_options(args)) as actuator:
+        for i, item in enumerate(items):
+            trace = Trace(clock.now)
+            view = LiveView(profile, title=item.title) if live else None
+            if view is not None:
+                trace.add_sink(view.on_trace)
+            elif item.title:
+                out(item.title)
+            try:
+                if view is not None:
+                    async with view:
+                        result = await _play_one(
+                            actuator, item, profile, tour, args, trace, clock, speech, view
+                        )
+                else:
+                    result = await _play_one(
+                        actuator, item, profile, tour, args, trace, clock, speech, None
+                    )
+            finally:
+                path = trace_path(i, item)
+                if path is not None:
+                    trace.write(path)
+            results.append(result)
+    return results
+
+
+async def _play_one(
+    actuator: Any,
+    item: Item,
+    profile: Profile,
+    tour: Tour,
+    args: argparse.Namespace,
+    trace: Trace,
+    clock: LoopClock,
+    speech: Any,
+    view: LiveView | None,
+) -> PlayResult:
+    return await play_on(
+        actuator,
+        item.scenario,
+        profile=profile,
+        tour=tour,
+        speech=speech,
+        system=args.system,
+        seed=args.seed,
+        language=item.language,
+        lead=args.lead,
+        trace=trace,
+        clock=clock,
+        on_speech=view.on_speech if view is not None else None,
+    )
+
+
+def _run(args: argparse.Namespace) -> int:
+    try:
+        if args.file == "-":
+            source, name = sys.stdin.read(), "<stdin>"
+        else:
+            path = Path(args.file)
+            if not path.is_file():
+                print(f"mentorguide play: error: {path}: no such file", file=sys.stderr)
+                return 2
+            source, name = path.read_text(encoding="utf-8"), str(path)
+        profile = load_profile(args.profile)
+        tour = load_tour(args.tour) if args.tour else default_tour()
+    except (MentorguideError, OSError) as exc:
+        return fail(exc)
+    if args.system not in available_systems():
+        print(
+            f"mentorguide play: error: system '{args.system}' is not available in this build; "
+            f"available: {', '.join(available_systems()) or 'none'}",
+            file=sys.stderr,
+        )
+        return 2
+    scenario = parse(source, profile, tour)
+    if scenario.has_errors and not args.repair:
+        from mentorguide.cli.lint import format_diagnostic
+
+        lines = source.splitlines()
+        for d in scenario.errors:
+            print(format_diagnostic(d, name, lines), file=sys.stderr)
+        print(
+            f"mentorguide play: refusing {name}: {len(scenario.errors)} error(s) "
+            "(tags that would be dropped). Fix them (see `mentorguide lint`), or pass "
+            "--repair to play the repaired scenario without those tags.",
+            file=sys.stderr,
+        )
+        return 1
+    changes = describe_changes(scenario)
+    if changes:
+        print(f"{name}: {len(changes)} tag(s) changed before playing:")
+        for line in changes:
+            print(line)
+    item = Item(title=f"▶ {name}", scenario=scenario, language=args.language)
+    try:
+        results = play_items(
+            [item], profile=profile, tour=tour, args=args, trace_path=lambda i, it: args.trace
+        )
+    except MentorguideError as exc:
+        return fail(exc)
+    result = results[0]
+    print()
+    print("summary" + (" (preempted)" if result.preempted else ""))
+    for line in summarize(result.trace.events).lines():
+        print("  " + line)
+    if args.trace is not None:
+        print(f"trace written to {args.trace}")
+    return 0

@@ -1,0 +1,219 @@
+"""A live view of a scenario in the terminal: what is said, what each body part does.
+
+In a terminal (stdout is a TTY) it redraws a small block in place with plain ANSI codes:
+the sentence being spoken (the current word in bold) and one line per resource with the
+action running on it, its source and progress. Elsewhere (a pipe, a log file, CI) it
+prints plain lines instead: each sentence when it starts and each action when it starts.
+It only watches: it is a trace sink plus a speech listener and never changes a run.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import re
+import sys
+from dataclasses import dataclass
+from typing import Any, TextIO
+
+from mentorguide.profile import Profile
+from mentorguide.protocols import SpeechEvent
+
+__all__ = ["LiveView"]
+
+_SENTENCE = re.compile(r"[^.!?…]+[.!?…]*[\"»”')]*")
+_BOLD, _DIM, _RESET, _CYAN, _YELLOW = "\x1b[1m", "\x1b[2m", "\x1b[0m", "\x1b[36m", "\x1b[33m"
+_CLEAR_LINE = "\x1b[2K"
+
+
+@dataclass
+class _Running:
+    action_id: str
+    action: str
+    source: str
+    progress: float = 0.0
+
+
+class LiveView:
+    """Shows one run live. Use as ``async with LiveView(profile) as view:`` and pass
+    ``view.on_trace`` to ``Trace.add_sink`` and ``view.on_speech`` to the player.
+
+    ``tty`` forces in-place (True) or plain-line (False) output; ``refresh`` is the
+    redraw period in seconds (in-place mode only).
+    """
+
+    def __init__(
+        self,
+        profile: Profile,
+        *,
+        stream: TextIO | None = None,
+        tty: bool | None = None,
+        refresh: float = 0.1,
+        title: str = "",
+        width: int = 100,
+    ) -> None:
+        self.stream = stream or sys.stdout
+        self.tty = self.stream.isatty() if tty is None else tty
+        self.refresh = refresh
+        self.title = title
+        self.width = width
+        self.resources: tuple[str, ...] = profile.resources
+        self.running: dict[str, _Running] = {}
+        self.text = ""
+        self.word: tuple[int, int] | None = None
+        self.t = 0.0
+        self.speaking = False
+        self._sentence: tuple[int, int] | None = None
+        self._drawn_lines = 0
+        self._dirty = False
+        self._task: asyncio.Task[None] | None = None
+
+    # ------------------------------------------------------------------ inputs
+
+    def on_speech(self, event: SpeechEvent) -> None:
+        """Speech listener: follow the words."""
+        if event.kind == "start":
+            self.speaking = True
+        elif event.kind == "end":
+            self.speaking = False
+        elif event.kind == "word" and event.offset is not None:
+            self.word = (event.offset, event.offset + (event.length or 0))
+            sentence = self._sentence_at(event.offset)
+            if sentence != self._sentence:
+                self._sentence = sentence
+                if not self.tty and sentence is not None:
+                    self._line(
+                        f"[{event.t:6.1f} s] “{self._clip(self.text[sentence[0] : sentence[1]].strip())}”"
+                    )
+        self._dirty = True
+
+    def on_trace(self, event: dict[str, Any]) -> None:
+        """Trace sink: follow actions starting and ending on each resource."""
+        kind = event.get("event")
+        self.t = float(event.get("t", self.t))
+        if kind == "speech_start":
+            self.text = str(event.get("text", ""))
+        elif kind == "start":
+            running = _Running(
+                str(event.get("action_id", "")),
+                str(event.get("action", "")),
+                str(event.get("source", "")),
+            )
+            for resource in event.get("resources", ()):
+                self.running[resource] = running
+            if not self.tty:
+                where = ",".join(event.get("resources", ())) or str(event.get("agent", ""))
+                self._line(
+                    f"[{self.t:6.1f} s]   {where:<22} ▸ {running.action}  ({running.source})"
+                )
+        elif kind == "progress":
+            action_id = event.get("action_id")
+            for running in self.running.values():
+                if running.action_id == action_id:
+                    running.progress = float(event.get("progress", 0.0))
+        elif kind in ("complete", "cancel", "fail"):
+            action_id = event.get("action_id")
+            for resource in [r for r, x in self.running.items() if x.action_id == action_id]:
+                del self.running[resource]
+            if not self.tty and kind != "complete":
+                self._line(
+                    f"[{self.t:6.1f} s]   {event.get('agent', '')!s:<22} ✕ {event.get('action', '')} {kind}"
+                )
+        elif kind == "ignore" and not self.tty and event.get("source") == "scenario":
+            self._line(
+                f"[{self.t:6.1f} s]   {event.get('agent', '')!s:<22} · {event.get('action', '')} ignored"
+            )
+        self._dirty = True
+
+    # ------------------------------------------------------------------ drawing
+
+    async def __aenter__(self) -> LiveView:
+        if self.tty:
+            if self.title:
+                self.stream.write(f"{_BOLD}{self.title}{_RESET}\n")
+            self._task = asyncio.get_running_loop().create_task(self._redraw_loop())
+        elif self.title:
+            self._line(self.title)
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        if self._task is not None:
+            self._task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._task
+            self._task = None
+            self.draw()
+        self.stream.flush()
+
+    async def _redraw_loop(self) -> None:
+        while True:
+            if self._dirty:
+                self.draw()
+            await asyncio.sleep(self.refresh)
+
+    def frame(self) -> list[str]:
+        """The block shown in place: sentence, then one line per resource."""
+        lines = [self._sentence_line()]
+        for resource in self.resources:
+            running = self.running.get(resource)
+            if running is None:
+                lines.append(f"  {resource:<10} {_DIM}idle{_RESET}")
+                continue
+            colour = _CYAN if running.source == "scenario" else _DIM
+            bar = _bar(running.progress)
+            lines.append(
+                f"  {resource:<10} {colour}{running.action:<34}{_RESET} {bar} {_DIM}{running.source}{_RESET}"
+            )
+        return lines
+
+    def draw(self) -> None:
+        self._dirty = False
+        lines = self.frame()
+        out = []
+        if self._drawn_lines:
+            out.append(f"\x1b[{self._drawn_lines}F")
+        for line in lines:
+            out.append(f"{_CLEAR_LINE}{line}\n")
+        self.stream.write("".join(out))
+        self.stream.flush()
+        self._drawn_lines = len(lines)
+
+    def _sentence_line(self) -> str:
+        head = f"{_YELLOW}{self.t:6.1f} s{_RESET} "
+        if self._sentence is None or self.word is None:
+            return head + (_DIM + "(silence)" + _RESET if not self.speaking else "")
+        s0, s1 = self._sentence
+        w0, w1 = self.word
+        before = self.text[s0:w0].lstrip()
+        word = self.text[w0:w1]
+        after = self.text[w1:s1].rstrip()
+        room = self.width - 12
+        if len(before) + len(word) + len(after) > room:
+            keep = max(0, room - len(word) - len(after) - 1)
+            before = (
+                ("…" + before[-keep:])
+                if keep and len(before) > keep
+                else before[-keep:]
+                if keep
+                else ""
+            )
+            after = after[: max(0, room - len(before) - len(word) - 1)] + ("…" if after else "")
+        return f"{head}“{before}{_BOLD}{word}{_RESET}{after}”"
+
+    def _sentence_at(self, offset: int) -> tuple[int, int] | None:
+        for m in _SENTENCE.finditer(self.text):
+            if m.start() <= offset < m.end():
+                return (m.start(), m.end())
+        return None
+
+    def _clip(self, text: str) -> str:
+        text = " ".join(text.split())
+        return text if len(text) <= self.width else text[: self.width - 1] + "…"
+
+    def _line(self, text: str) -> None:
+        self.stream.write(text + "\n")
+
+
+def _bar(fraction: float, width: int = 10) -> str:
+    filled = max(0, min(width, round(fraction * width)))
+    return "▕" + "█" * filled + "·" * (width - filled) + "▏"
