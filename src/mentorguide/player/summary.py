@@ -30,16 +30,23 @@ class PlaySummary:
     delegated: int = 0
     defaults: int = 0
     background: int = 0
+    safe_moves: int = 0
     cue_latency_mean: float | None = None
     cue_latency_max: float | None = None
     ignore_reasons: Mapping[str, int] = field(default_factory=dict)
+
+    @property
+    def from_tags(self) -> int:
+        """Actions started for scenario tags (composite parts included)."""
+        return self.started - self.defaults - self.background - self.safe_moves
 
     def lines(self) -> list[str]:
         """The summary as short lines for a terminal."""
         out = [
             f"scenario duration  {self.duration:7.2f} s",
             f"tags sent          {self.tags:7d}",
-            f"actions run        {self.started:7d}   (of them default {self.defaults}, background {self.background})",
+            f"actions run        {self.started:7d}   ({self.from_tags} from tags, {self.defaults} default, "
+            f"{self.background} background, {self.safe_moves} safe-pose)",
             f"ignored            {self.ignored:7d}" + _reasons(self.ignore_reasons),
             f"delayed            {self.delayed:7d}",
             f"interrupted        {self.interrupted:7d}",
@@ -78,7 +85,7 @@ def summarize(events: Iterable[Mapping[str, Any]]) -> PlaySummary:
     planned: dict[str, float] = {}
     started_ids: set[str] = set()
     tags = started = completed = ignored = delayed = interrupted = failed = 0
-    delegated = defaults = background = 0
+    delegated = defaults = background = safe_moves = 0
     latencies: list[float] = []
     reasons: dict[str, int] = {}
     for e in events:
@@ -99,6 +106,8 @@ def summarize(events: Iterable[Mapping[str, Any]]) -> PlaySummary:
                 defaults += 1
             elif source == "background":
                 background += 1
+            elif source == "stop":
+                safe_moves += 1
             if action_id is not None:
                 started_ids.add(action_id)
                 if action_id in planned:
@@ -130,6 +139,7 @@ def summarize(events: Iterable[Mapping[str, Any]]) -> PlaySummary:
         delegated=delegated,
         defaults=defaults,
         background=background,
+        safe_moves=safe_moves,
         cue_latency_mean=sum(latencies) / len(latencies) if latencies else None,
         cue_latency_max=max(latencies) if latencies else None,
         ignore_reasons=reasons,
