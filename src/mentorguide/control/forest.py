@@ -376,11 +376,11 @@ class AgentForest:
         if run.ended:
             return
         run.ended = True  # first, so that ending parts does not end the composite again
+        self._release(run)
+        self._emit(outcome.value, run, reason=reason)
         for part in run.parts:
             if not part.ended:
                 self._finish(part, outcome, reason=f"composite {run.action_id} ended: {reason}")
-        self._release(run)
-        self._emit(outcome.value, run, reason=reason)
         self.agents[run.agent].end(run, outcome)
         self._after_end(run, outcome.value)
 
@@ -394,10 +394,10 @@ class AgentForest:
             self._ended(run, "cancel")
             return
         run.ended = True  # first, so that cancelling parts does not finish the composite
-        for part in run.parts:
-            self._cancel(part, by)
         self._release(run)
         self._emit("cancel", run, by=by)
+        for part in run.parts:  # a cancel runs down the composite's parts
+            self._cancel(part, by)
         self.agents[run.agent].end(run, Outcome.CANCEL)
         if run.task is not None:
             run.task.cancel()

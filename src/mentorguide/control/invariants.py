@@ -111,8 +111,6 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
             if a.source == "stop":
                 begin_stop(t)
                 stop_requests.add(a.action)
-            elif stopped and a.parent is None:
-                pass  # checked at its terminal event (I7)
             continue
         if a is None:
             problems.append(f"I4: {kind} for {aid} at t={t} without a request")
@@ -163,11 +161,16 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
                 _check_cancel(a, by, acts, t, threshold, problems)
         elif kind == "ignore":
             reason = str(ev.get("reason", ""))
-            if stopped and a.source != "stop" and a.parent is None and reason != "stopped":
-                if not reason.startswith("invalid"):
-                    problems.append(
-                        f"I7: {aid} requested while stopped was ignored for {reason!r}, not 'stopped'"
-                    )
+            if (
+                stopped
+                and a.source != "stop"
+                and a.parent is None
+                and reason != "stopped"
+                and not reason.startswith("invalid")
+            ):
+                problems.append(
+                    f"I7: {aid} requested while stopped was ignored for {reason!r}, not 'stopped'"
+                )
             _check_ignore(a, reason, acts, t, problems)
     _close_stop(stop_starts, acts, profile, stop_requests, problems)
     for a in acts.values():

@@ -147,8 +147,9 @@ def resolve(
     # 3. Default and background actions are pre-empted at once by any scenario action and
     #    never make it wait: they are set aside before C is chosen, and cancelled if the
     #    request executes.
+    preempted: tuple[Entry, ...] = ()
     if request.source in PREEMPTIBLE_SOURCES:
-        blocking, preempted = found, ()
+        blocking = found
     else:
         blocking = [e for e in found if e.source not in PREEMPTIBLE_SOURCES]
         preempted = tuple(e for e in found if e.source in PREEMPTIBLE_SOURCES)

@@ -1,0 +1,192 @@
+"""The trace checker catches each invariant's violation, and passes a clean trace."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from mentorguide.control import check_trace
+from mentorguide.profile import Profile
+
+
+def _ev(
+    t: float, event: str, aid: str, action: str, priority: int, resources: list[str], **kw: Any
+) -> dict[str, Any]:
+    agent = kw.pop("agent", action.split(":")[1].split(";")[0] if ";" in action else "emotion")
+    return {
+        "t": t,
+        "event": event,
+        "agent": agent,
+        "action_id": aid,
+        "action": action,
+        "priority": priority,
+        "resources": resources,
+        "source": kw.pop("source", "scenario"),
+        **kw,
+    }
+
+
+WAVE = ("anim:right_arm;wave;1", 3, ["right_arm"])
+POSE = ("pose:right_arm;raised", 2, ["right_arm"])
+
+
+def _safe_stop(t: float, n: int = 10) -> list[dict[str, Any]]:
+    out = []
+    for i, agent in enumerate(("head", "right_arm", "left_arm")):
+        aid = f"s{n + i}"
+        args = (f"pose:{agent};neutral", 100, [agent])
+        out += [
+            _ev(t, "request", aid, *args, source="stop", agent=agent),
+            _ev(t, "start", aid, *args, source="stop", agent=agent, duration=1.0),
+            _ev(t + 1, "complete", aid, *args, source="stop", agent=agent),
+        ]
+    return out
+
+
+def _problems(profile: Profile, events: list[dict[str, Any]]) -> str:
+    return " | ".join(check_trace(events, profile))
+
+
+def test_clean_trace_passes(profile: Profile) -> None:
+    events = [
+        _ev(0, "request", "a1", *POSE),
+        _ev(0, "start", "a1", *POSE, duration=1.0),
+        _ev(0.2, "request", "a2", *WAVE),
+        _ev(0.2, "cancel", "a1", *POSE, by="a2"),
+        _ev(0.2, "start", "a2", *WAVE, duration=2.0),
+        _ev(1.8, "request", "a3", *WAVE),
+        _ev(1.8, "delay", "a3", *WAVE, waits_for="a2"),
+        _ev(2.2, "complete", "a2", *WAVE),
+        _ev(2.2, "start", "a3", *WAVE, duration=2.0),
+        _ev(2.5, "request", "a4", *POSE),
+        _ev(2.5, "ignore", "a4", *POSE, reason="a3"),
+        _ev(4.2, "complete", "a3", *WAVE),
+    ]
+    assert check_trace(events, profile) == []
+
+
+def test_i1_two_holders_of_one_resource(profile: Profile) -> None:
+    events = [
+        _ev(0, "request", "a1", *POSE),
+        _ev(0, "start", "a1", *POSE, duration=1.0),
+        _ev(0.5, "request", "a2", *WAVE),
+        _ev(0.5, "start", "a2", *WAVE, duration=2.0),
+    ]
+    assert "I1" in _problems(profile, events)
+
+
+def test_i1_allows_a_part_on_its_parents_resources(profile: Profile) -> None:
+    exh = ("exh:soft_gripper", 4, ["right_arm"])
+    point = ("point:right_arm;soft_gripper", 4, ["right_arm"])
+    events = [
+        _ev(0, "request", "a1", *exh, agent="android"),
+        _ev(0, "start", "a1", *exh, agent="android", duration=2.5),
+        _ev(0, "request", "a2", *point, parent="a1"),
+        _ev(0, "start", "a2", *point, parent="a1", duration=2.5),
+    ]
+    assert check_trace(events, profile) == []
+
+
+def test_i2_cancel_by_equal_priority(profile: Profile) -> None:
+    events = [
+        _ev(0, "request", "a1", *WAVE),
+        _ev(0, "start", "a1", *WAVE, duration=2.0),
+        _ev(0.2, "request", "a2", *WAVE),
+        _ev(0.2, "cancel", "a1", *WAVE, by="a2"),
+        _ev(0.2, "start", "a2", *WAVE, duration=2.0),
+    ]
+    assert "I2" in _problems(profile, events)
+
+
+def test_i3_ignore_for_a_lower_priority_action(profile: Profile) -> None:
+    events = [
+        _ev(0, "request", "a1", *POSE),
+        _ev(0, "start", "a1", *POSE, duration=1.0),
+        _ev(0.2, "request", "a2", *WAVE),
+        _ev(0.2, "ignore", "a2", *WAVE, reason="a1"),
+    ]
+    assert "I3" in _problems(profile, events)
+
+
+def test_i3_ignore_without_a_known_reason(profile: Profile) -> None:
+    events = [_ev(0, "request", "a1", *POSE), _ev(0, "ignore", "a1", *POSE, reason="felt like it")]
+    assert "I3" in _problems(profile, events)
+
+
+def test_i4_two_terminal_events(profile: Profile) -> None:
+    events = [
+        _ev(0, "request", "a1", *POSE),
+        _ev(0, "start", "a1", *POSE, duration=1.0),
+        _ev(1, "complete", "a1", *POSE),
+        _ev(1, "fail", "a1", *POSE, reason="x"),
+    ]
+    assert "I4" in _problems(profile, events)
+
+
+def test_i5_nearly_done_action_cancelled(profile: Profile) -> None:
+    events = [
+        _ev(0, "request", "a1", *WAVE),
+        _ev(0, "start", "a1", *WAVE, duration=2.0),
+        _ev(1.8, "request", "a2", "anim:right_arm;wave;1", 5, ["right_arm"]),
+        _ev(1.8, "cancel", "a1", *WAVE, by="a2"),
+        _ev(1.8, "start", "a2", "anim:right_arm;wave;1", 5, ["right_arm"], duration=2.0),
+    ]
+    assert "I5" in _problems(profile, events)
+
+
+def test_i5_delayed_request_starting_too_early(profile: Profile) -> None:
+    events = [
+        _ev(0, "request", "a1", *WAVE),
+        _ev(0, "start", "a1", *WAVE, duration=2.0),
+        _ev(1.8, "request", "a2", *WAVE),
+        _ev(1.8, "delay", "a2", *WAVE, waits_for="a1"),
+        _ev(1.9, "start", "a2", *WAVE, duration=2.0),
+    ]
+    assert "I5" in _problems(profile, events)
+
+
+@pytest.mark.parametrize("with_safe_poses", [True, False])
+def test_i6_stop_leaves_something_running_or_no_safe_pose(
+    profile: Profile, with_safe_poses: bool
+) -> None:
+    events = [
+        _ev(0, "request", "a1", *WAVE),
+        _ev(0, "start", "a1", *WAVE, duration=2.0),
+        _ev(0, "request", "a2", "facial:joy", 2, ["brows", "eyes"]),
+        _ev(0, "start", "a2", "facial:joy", 2, ["brows", "eyes"], duration=0.4),
+        _ev(0.1, "cancel", "a1", *WAVE, by="stop"),
+    ]
+    if with_safe_poses:
+        events += _safe_stop(0.1)
+    events.append(_ev(0.4, "complete", "a2", "facial:joy", 2, ["brows", "eyes"]))
+    problems = _problems(profile, events)
+    assert "I6" in problems
+    assert ("did not send" in problems) is not with_safe_poses
+
+
+def test_i7_start_while_stopped(profile: Profile) -> None:
+    events = [
+        _ev(0, "request", "a1", *WAVE),
+        _ev(0, "start", "a1", *WAVE, duration=2.0),
+        _ev(0.1, "cancel", "a1", *WAVE, by="stop"),
+        *_safe_stop(0.1),
+        _ev(2, "request", "a2", *POSE),
+        _ev(2, "start", "a2", *POSE, duration=1.0),
+        _ev(3, "complete", "a2", *POSE),
+    ]
+    assert "I7" in _problems(profile, events)
+
+
+def test_speech_start_ends_the_stopped_period(profile: Profile) -> None:
+    events = [
+        _ev(0, "request", "a1", *WAVE),
+        _ev(0, "start", "a1", *WAVE, duration=2.0),
+        _ev(0.1, "cancel", "a1", *WAVE, by="stop"),
+        *_safe_stop(0.1),
+        {"t": 2.0, "event": "speech_start"},
+        _ev(2, "request", "a2", *POSE),
+        _ev(2, "start", "a2", *POSE, duration=1.0),
+        _ev(3, "complete", "a2", *POSE),
+    ]
+    assert check_trace(events, profile) == []
