@@ -64,10 +64,12 @@ def _run(args: argparse.Namespace) -> int:
         return 0
     keys = list(runs[0][2].as_dict())
     width = max(len(metric_label(k)) for k in keys)
-    header = "".join(f"  {p.name[:18]:>18}" for p, _, _ in runs)
+    names = [p.name.removesuffix(".jsonl")[:40] for p, _, _ in runs]
+    col = max(10, *(len(n) for n in names))
+    header = "".join(f"  {n:>{col}}" for n in names)
     print(f"{'metric':<{width}}{header}")
     for k in keys:
-        cells = "".join(f"  {_fmt(m.as_dict()[k]):>18}" for _, _, m in runs)
+        cells = "".join(f"  {_fmt(m.as_dict()[k]):>{col}}" for _, _, m in runs)
         print(f"{metric_label(k):<{width}}{cells}")
     return 0
 
