@@ -1,0 +1,390 @@
+"""The ROS 1 backend, controller side: MENTOR-1's action interfaces as an Actuator.
+
+:class:`RosRobot` sends each :class:`~mentorguide.protocols.Command` as a goal of the
+action that performs it (``move_limbs_to_pose``, ``play_pose_animation``, ``set_face``,
+``look_at``, ``point_at``, ``turn_torso``; see
+:mod:`mentorguide.backends.conversions.ros`), reports its feedback as progress, and
+cancels the goal when ``perform`` is cancelled (waiting a bounded time for the robot
+to confirm). :class:`RosSpeech` drives the speech action ``/sol`` (SSML with marks;
+feedback carries the mark reached). Action classes are generated at run time from the
+shipped ``.action`` files (:mod:`mentorguide.backends.ros_msgs`).
+
+rospy is not asyncio: its callbacks arrive on rospy's threads and are handed to the
+loop with ``call_soon_threadsafe``; blocking calls (``wait_for_server``) run in a worker
+thread. No master at ``ROS_MASTER_URI`` or no robot serving the actions raises
+:class:`~mentorguide.errors.BackendUnavailable` with what to start. A robot that dies
+stops publishing its action status; a pending ``perform`` notices within
+``dead_after`` seconds and fails with :class:`~mentorguide.errors.ActuatorFailed`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import os
+from typing import Any
+
+from mentorguide.backends._bridge import LoopBridge
+from mentorguide.backends.conversions.ros import (
+    ACTION_TYPES,
+    from_sol_feedback,
+    progress_from_feedback,
+    to_goal,
+    to_sol_text,
+)
+from mentorguide.backends.ros_msgs import action_types
+from mentorguide.errors import ActuatorFailed, BackendUnavailable, SpeechError
+from mentorguide.profile import Profile
+from mentorguide.protocols import (
+    Clock,
+    Command,
+    ProgressCallback,
+    SpeechEvent,
+    SpeechListener,
+    Utterance,
+)
+
+__all__ = [
+    "INSTALL_HINT",
+    "RosRobot",
+    "RosSpeech",
+    "check_master",
+    "ensure_node",
+    "import_rospy",
+    "open_actuator",
+]
+
+INSTALL_HINT = (
+    "apt-get install -y --no-install-recommends ros-core python3-rospy python3-actionlib "
+    "python3-genpy, then make /usr/lib/python3/dist-packages importable from the venv "
+    "(a .pth file holding that path)"
+)
+_ROBOT_HINT = "start the robot first: mentorguide sim-robot --ros"
+_DONE_STATES = {2: "preempted", 3: "succeeded", 4: "aborted", 5: "rejected", 8: "recalled"}
+
+
+def import_rospy() -> Any:
+    """``rospy`` (with actionlib), or :class:`BackendUnavailable` with the install line."""
+    try:
+        import actionlib
+        import rospy
+    except ImportError as exc:
+        raise BackendUnavailable(
+            f"backend 'ros': rospy/actionlib cannot be imported ({exc}); install: {INSTALL_HINT}"
+        ) from exc
+    del actionlib
+    return rospy
+
+
+def master_uri() -> str:
+    return os.environ.get("ROS_MASTER_URI", "http://127.0.0.1:11311")
+
+
+def check_master(timeout: float = 2.0) -> None:
+    """Raise :class:`BackendUnavailable` unless a ROS master answers (blocking)."""
+    import_rospy()
+    import socket
+
+    import rosgraph
+
+    uri = master_uri()
+    old = socket.getdefaulttimeout()
+    socket.setdefaulttimeout(timeout)
+    try:
+        rosgraph.Master("/mentorguide").getPid()
+    except Exception as exc:
+        raise BackendUnavailable(
+            f"ROS master {uri}: not reachable ({exc}); start one with: roscore "
+            "(ROS_MASTER_URI=http://127.0.0.1:11311 ROS_IP=127.0.0.1)"
+        ) from exc
+    finally:
+        socket.setdefaulttimeout(old)
+
+
+_node_name: str | None = None
+
+
+def ensure_node(name: str) -> str:
+    """Initialise this process's one rospy node (no signal handlers); returns its name."""
+    global _node_name
+    rospy = import_rospy()
+    if _node_name is None:
+        rospy.init_node(name, anonymous=True, disable_signals=True)
+        _node_name = str(rospy.get_name())
+    return _node_name
+
+
+def _fields(msg: Any) -> dict[str, Any]:
+    return {slot: getattr(msg, slot) for slot in msg.__slots__}
+
+
+class RosRobot:
+    """A robot serving MENTOR-1's actions (``mentorguide sim-robot --ros``)."""
+
+    def __init__(
+        self,
+        profile: Profile,
+        clients: dict[str, Any],
+        *,
+        namespace: str = "",
+        cancel_timeout: float = 1.0,
+        dead_after: float = 2.0,
+    ) -> None:
+        self.profile = profile
+        self.clients = clients
+        self.namespace = namespace
+        self.cancel_timeout = cancel_timeout
+        self.dead_after = dead_after
+        self._bridge = LoopBridge()
+        self._last_status: dict[str, float] = {}
+        self._subs: list[Any] = []
+        self._closed = False
+        pose = profile.tags.get("pose")
+        self._nominal_pose = float(pose.duration) if pose is not None and pose.duration else 1.0
+
+    @classmethod
+    async def connect(
+        cls,
+        profile: Profile,
+        *,
+        namespace: str = "",
+        timeout: float = 5.0,
+        cancel_timeout: float = 1.0,
+        dead_after: float = 2.0,
+    ) -> RosRobot:
+        """Find the master and the robot's action servers, or ``BackendUnavailable``."""
+        rospy = import_rospy()
+        import actionlib
+
+        await asyncio.to_thread(check_master, min(timeout, 2.0))
+        ensure_node("mentorguide_controller")
+        ns = _ns(namespace)
+        clients: dict[str, Any] = {}
+        for action, type_name in ACTION_TYPES.items():
+            clients[action] = actionlib.ActionClient(ns + action, action_types(type_name).action)
+        missing: list[str] = []
+        for action, client in clients.items():
+            ok = await asyncio.to_thread(client.wait_for_server, rospy.Duration(timeout))
+            if not ok:
+                missing.append(ns + action)
+        if missing:
+            raise BackendUnavailable(
+                f"ROS master {master_uri()}: no robot serves {', '.join(missing)} (waited "
+                f"{timeout:g} s); " + _ROBOT_HINT
+            )
+        self = cls(
+            profile, clients, namespace=ns, cancel_timeout=cancel_timeout, dead_after=dead_after
+        )
+        self._watch_status()
+        return self
+
+    def _watch_status(self) -> None:
+        rospy = import_rospy()
+        from actionlib_msgs.msg import GoalStatusArray
+
+        loop = self._bridge.loop
+        for action in self.clients:
+            self._last_status[action] = loop.time()
+
+            def on_status(_msg: Any, action: str = action) -> None:
+                self._bridge.call(self._stamp, action)
+
+            self._subs.append(
+                rospy.Subscriber(self.namespace + action + "/status", GoalStatusArray, on_status)
+            )
+
+    def _stamp(self, action: str) -> None:
+        self._last_status[action] = self._bridge.loop.time()
+
+    def _where(self, command: Command, action: str) -> str:
+        return (
+            f"ROS robot at {master_uri()}, {self.namespace}{action}: {command.kind} on agent "
+            f"{command.agent!r} (action {command.action_id!r})"
+        )
+
+    # ------------------------------------------------------------------ Actuator
+
+    async def perform(self, command: Command, on_progress: ProgressCallback) -> None:
+        action, fields = to_goal(command, nominal_pose_duration=self._nominal_pose)
+        where = self._where(command, action)
+        if self._closed:
+            raise BackendUnavailable(f"{where}: the backend was closed")
+        goal = action_types(ACTION_TYPES[action]).goal(**fields)
+        queue: asyncio.Queue[tuple[str, Any]] = asyncio.Queue()
+        bridge = self._bridge
+
+        def on_transition(gh: Any) -> None:
+            bridge.call(queue.put_nowait, ("transition", gh))
+
+        def on_feedback(gh: Any, feedback: Any) -> None:
+            bridge.call(queue.put_nowait, ("feedback", _fields(feedback)))
+
+        gh = self.clients[action].send_goal(goal, on_transition, on_feedback)
+        try:
+            await self._follow(command, action, gh, queue, on_progress, where)
+        except asyncio.CancelledError:
+            with contextlib.suppress(Exception):
+                gh.cancel()
+            with contextlib.suppress(TimeoutError, asyncio.CancelledError, ActuatorFailed):
+                async with asyncio.timeout(self.cancel_timeout):
+                    while True:
+                        what, _ = await queue.get()
+                        if what == "transition" and self._done_state(gh) is not None:
+                            break
+            raise
+
+    def _done_state(self, gh: Any) -> int | None:
+        import actionlib
+
+        if gh.get_comm_state() != actionlib.CommState.DONE:
+            return None
+        return int(gh.get_goal_status())
+
+    async def _follow(
+        self,
+        command: Command,
+        action: str,
+        gh: Any,
+        queue: asyncio.Queue[tuple[str, Any]],
+        on_progress: ProgressCallback,
+        where: str,
+    ) -> None:
+        loop = self._bridge.loop
+        while True:
+            try:
+                what, data = await asyncio.wait_for(queue.get(), timeout=self.dead_after / 2)
+            except TimeoutError:
+                if loop.time() - self._last_status[action] > self.dead_after:
+                    raise ActuatorFailed(
+                        f"{where}: the robot went away mid-command (no action status for "
+                        f"{self.dead_after:g} s); " + _ROBOT_HINT
+                    ) from None
+                continue
+            if what == "feedback":
+                on_progress(progress_from_feedback(action, data, command.duration))
+                continue
+            status = self._done_state(gh)
+            if status is None:
+                continue
+            if status == 3:
+                return
+            text = gh.get_goal_status_text() or ""
+            result = gh.get_result()
+            message = getattr(result, "message", "") if result is not None else ""
+            raise ActuatorFailed(
+                f"{where}: goal {_DONE_STATES.get(status, status)} by the robot"
+                + (f": {message or text}" if (message or text) else "")
+            )
+
+    async def state(self, timeout: float = 3.0) -> dict[str, Any]:
+        """The simulated robot's body and log, from its latched state topic."""
+        rospy = import_rospy()
+        from std_msgs.msg import String
+
+        topic = self.namespace + "mentorguide/state"
+        try:
+            msg = await asyncio.to_thread(rospy.wait_for_message, topic, String, timeout)
+        except Exception as exc:
+            raise BackendUnavailable(f"ROS: no state on {topic} within {timeout:g} s") from exc
+        return dict(json.loads(msg.data))
+
+    def speech(self, clock: Clock) -> RosSpeech:
+        """The robot's ``/sol`` speech action as a SpeechEngine on ``clock``."""
+        return RosSpeech(self, clock)
+
+    async def aclose(self) -> None:
+        """Stop listening to status; the process's rospy node stays (one per process)."""
+        if self._closed:
+            return
+        self._closed = True
+        for sub in self._subs:
+            with contextlib.suppress(Exception):
+                sub.unregister()
+        self._subs.clear()
+
+    async def __aenter__(self) -> RosRobot:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+
+class RosSpeech:
+    """``/sol`` as a SpeechEngine: the robot speaks, its feedback names the marks reached.
+
+    Events are re-stamped with the local ``clock`` on arrival.
+    """
+
+    def __init__(self, robot: RosRobot, clock: Clock) -> None:
+        self.robot = robot
+        self.clock = clock
+
+    async def speak(self, utterance: Utterance, listener: SpeechListener) -> None:
+        r = self.robot
+        types = action_types(ACTION_TYPES["sol"])
+        goal = types.goal(text=to_sol_text(utterance), language=utterance.language)
+        queue: asyncio.Queue[tuple[str, Any]] = asyncio.Queue()
+        bridge = r._bridge
+
+        def on_transition(gh: Any) -> None:
+            bridge.call(queue.put_nowait, ("transition", gh))
+
+        def on_feedback(gh: Any, feedback: Any) -> None:
+            bridge.call(queue.put_nowait, ("feedback", _fields(feedback)))
+
+        gh = r.clients["sol"].send_goal(goal, on_transition, on_feedback)
+        ended = False
+        loop = bridge.loop
+        try:
+            while True:
+                try:
+                    what, data = await asyncio.wait_for(queue.get(), timeout=r.dead_after / 2)
+                except TimeoutError:
+                    if loop.time() - r._last_status["sol"] > r.dead_after:
+                        raise SpeechError(
+                            f"ROS {r.namespace}sol: the robot went away while speaking"
+                        ) from None
+                    continue
+                if what == "feedback":
+                    ev = from_sol_feedback(data)
+                    listener(SpeechEvent(ev.kind, self.clock.now(), ev.name, ev.offset, ev.length))
+                    ended = ended or ev.kind == "end"
+                    continue
+                status = r._done_state(gh)
+                if status is None:
+                    continue
+                if status != 3:
+                    raise SpeechError(
+                        f"ROS {r.namespace}sol: speech {_DONE_STATES.get(status, status)} by the robot"
+                    )
+                if not ended:
+                    listener(SpeechEvent("end", self.clock.now()))
+                return
+        except asyncio.CancelledError:
+            with contextlib.suppress(Exception):
+                gh.cancel()
+            raise
+
+
+def _ns(namespace: str) -> str:
+    ns = namespace.strip("/")
+    return f"/{ns}/" if ns else "/"
+
+
+async def open_actuator(
+    profile: Profile,
+    *,
+    namespace: str = "",
+    timeout: float = 5.0,
+    cancel_timeout: float = 1.0,
+    dead_after: float = 2.0,
+) -> RosRobot:
+    """The entry point of :func:`mentorguide.backends.open_backend` for ``ros``."""
+    return await RosRobot.connect(
+        profile,
+        namespace=namespace,
+        timeout=timeout,
+        cancel_timeout=cancel_timeout,
+        dead_after=dead_after,
+    )

@@ -1,0 +1,210 @@
+"""The ROS 1 backend, robot side: the simulated robot behind MENTOR-1's action servers.
+
+:class:`RosRobotServer` starts one ``actionlib.ActionServer`` per action of
+:mod:`mentorguide.backends.conversions.ros` (several goals at once, one per agent) and
+the speech action ``/sol``. Each goal becomes ``SimRobot.perform`` in an asyncio task:
+feedback is published as it progresses, and the goal ends succeeded, aborted (with the
+robot's message) or preempted when the controller cancels it. The body and command
+log are published as JSON on the latched topic ``mentorguide/state`` after every goal.
+
+rospy calls back on its own threads; each callback only hands its work to the loop.
+Used by ``mentorguide sim-robot --ros``; it runs in real time.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+from typing import Any
+
+from mentorguide.backends._bridge import LoopBridge
+from mentorguide.backends.conversions.ros import (
+    ACTION_TYPES,
+    from_goal,
+    from_sol_text,
+    to_sol_feedback,
+)
+from mentorguide.backends.ros import (
+    _fields,
+    _ns,
+    check_master,
+    ensure_node,
+    import_rospy,
+    master_uri,
+)
+from mentorguide.backends.ros_msgs import action_types
+from mentorguide.backends.sim import SimRobot
+from mentorguide.protocols import Command, SpeechEngine, SpeechEvent
+
+__all__ = ["RosRobotServer"]
+
+
+class RosRobotServer:
+    """Serves ``robot`` (and ``speech`` on ``/sol``) as ROS actions until closed."""
+
+    def __init__(
+        self, robot: SimRobot, speech: SpeechEngine | None = None, *, namespace: str | None = None
+    ) -> None:
+        self.robot = robot
+        self.speech = speech
+        self.namespace = _ns(namespace or "")
+        self.master_uri = master_uri()
+        self._servers: dict[str, Any] = {}
+        self._tasks: dict[str, asyncio.Task[None]] = {}
+        self._bridge: LoopBridge | None = None
+        self._state_pub: Any = None
+        pose = robot.profile.tags.get("pose")
+        self._nominal_pose = float(pose.duration) if pose is not None and pose.duration else 1.0
+
+    async def start(self) -> None:
+        import actionlib
+        from std_msgs.msg import String
+
+        import_rospy()
+        rospy = import_rospy()
+        await asyncio.to_thread(check_master, 2.0)
+        ensure_node("mentorguide_sim_robot")
+        self._bridge = LoopBridge()
+        self._state_pub = rospy.Publisher(
+            self.namespace + "mentorguide/state", String, queue_size=1, latch=True
+        )
+        for action, type_name in ACTION_TYPES.items():
+            server = actionlib.ActionServer(
+                self.namespace + action,
+                action_types(type_name).action,
+                goal_cb=lambda gh, action=action: self._post(self._on_goal, action, gh),
+                cancel_cb=lambda gh: self._post(self._on_cancel, gh.get_goal_id().id),
+                auto_start=False,
+            )
+            server.start()
+            self._servers[action] = server
+        self._publish_state()
+
+    async def aclose(self) -> None:
+        tasks = list(self._tasks.values())
+        for task in tasks:
+            task.cancel()
+        if tasks:
+            await asyncio.gather(*tasks, return_exceptions=True)
+        rospy = import_rospy()
+        with contextlib.suppress(Exception):
+            rospy.signal_shutdown("mentorguide sim-robot stopped")
+
+    async def __aenter__(self) -> RosRobotServer:
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+    def _post(self, fn: Any, *args: Any) -> None:
+        assert self._bridge is not None
+        self._bridge.call(fn, *args)
+
+    # ------------------------------------------------------------------ goals
+
+    def _on_goal(self, action: str, gh: Any) -> None:
+        goal_id = str(gh.get_goal_id().id)
+        gh.set_accepted()
+        runner = self._run_speech(gh) if action == "sol" else self._run_goal(action, gh, goal_id)
+        self._tasks[goal_id] = asyncio.create_task(runner, name=f"{action} {goal_id}")
+
+    def _on_cancel(self, goal_id: str) -> None:
+        task = self._tasks.get(goal_id)
+        if task is not None:
+            task.cancel()
+
+    def _commands(self, action: str, fields: dict[str, Any], goal_id: str) -> list[Command]:
+        p = self.robot.profile
+        anim = None
+        if action == "play_pose_animation":
+            spec = p.agent_map.get(str(fields["limb"]))
+            anim = spec.animations.get(str(fields["animation"])) if spec else None
+        cmds = from_goal(
+            action,
+            fields,
+            action_id=goal_id,
+            anim_duration=anim,
+            nominal_pose_duration=self._nominal_pose,
+        )
+        return [
+            Command(
+                c.action_id,
+                c.agent,
+                c.kind,
+                c.name,
+                c.times,
+                c.target,
+                c.angle_deg,
+                c.duration,
+                tuple(sorted(p.subtree_resources.get(c.agent, frozenset()))),
+            )
+            for c in cmds
+        ]
+
+    async def _run_goal(self, action: str, gh: Any, goal_id: str) -> None:
+        types = action_types(ACTION_TYPES[action])
+        try:
+            commands = self._commands(action, _fields(gh.get_goal()), goal_id)
+            duration = max((c.duration for c in commands), default=0.0)
+
+            def progress(f: float) -> None:
+                if action == "play_pose_animation":
+                    gh.publish_feedback(types.feedback(elapsed_time=f * duration))
+                else:
+                    gh.publish_feedback(types.feedback(fraction=f))
+
+            await asyncio.gather(*(self.robot.perform(c, progress) for c in commands))
+            gh.set_succeeded(types.result(success=True, message=""))
+        except asyncio.CancelledError:
+            with contextlib.suppress(Exception):
+                gh.set_canceled(types.result(success=False, message="cancelled"))
+        except Exception as exc:
+            with contextlib.suppress(Exception):
+                gh.set_aborted(types.result(success=False, message=str(exc)), text=str(exc)[:200])
+        finally:
+            self._tasks.pop(goal_id, None)
+            self._publish_state()
+
+    async def _run_speech(self, gh: Any) -> None:
+        types = action_types(ACTION_TYPES["sol"])
+        goal_id = str(gh.get_goal_id().id)
+        goal = gh.get_goal()
+
+        def listener(event: SpeechEvent) -> None:
+            gh.publish_feedback(types.feedback(**to_sol_feedback(event)))
+
+        try:
+            if self.speech is None:
+                raise RuntimeError("this robot was started without a speech engine")
+            await self.speech.speak(from_sol_text(goal.text, goal.language or None), listener)
+            gh.set_succeeded(types.result(success=True, message=""))
+        except asyncio.CancelledError:
+            with contextlib.suppress(Exception):
+                gh.set_canceled(types.result(success=False, message="cancelled"))
+        except Exception as exc:
+            with contextlib.suppress(Exception):
+                gh.set_aborted(types.result(success=False, message=str(exc)), text=str(exc)[:200])
+        finally:
+            self._tasks.pop(goal_id, None)
+
+    def _publish_state(self) -> None:
+        from std_msgs.msg import String
+
+        body = {
+            "state": self.robot.state.to_dict(),
+            "log": [
+                {
+                    "action_id": e.command.action_id,
+                    "agent": e.command.agent,
+                    "kind": e.command.kind,
+                    "name": e.command.name,
+                    "outcome": e.outcome,
+                    "fraction": e.fraction,
+                }
+                for e in self.robot.log
+            ],
+        }
+        with contextlib.suppress(Exception):
+            self._state_pub.publish(String(data=json.dumps(body)))
