@@ -277,9 +277,9 @@ class BaselineController:
         if run.ended:
             return
         run.ended = True
-        for part in run.parts:
-            self._cancel(part, by=by)
         self._emit_run("cancel", run, by=by)
+        for part in run.parts:  # a cancel runs down the composite's parts, as in the forest
+            self._cancel(part, by=by)
         if run.task is not None:
             run.task.cancel()
         self._ended(run, "cancel")
