@@ -1,0 +1,71 @@
+"""``mentorguide play`` and ``mentorguide demo`` from the command line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from mentorguide.cli import main
+
+
+def test_play_fast_writes_a_trace(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    src = tmp_path / "s.txt"
+    src.write_text("Hello <anim:right_arm;wave;1> there. <facial:joy> Welcome!", encoding="utf-8")
+    out = tmp_path / "t.jsonl"
+    assert main(["play", str(src), "--fast", "--trace", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "summary" in text and "interrupted" in text and str(out) in text
+    events = [json.loads(line) for line in out.read_text(encoding="utf-8").splitlines()]
+    assert events[0]["event"] == "speech_start" and events[-1]["event"] == "done"
+
+
+def test_play_refuses_errors_unless_repair(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    src = tmp_path / "bad.txt"
+    src.write_text(
+        "Hello <facial:zzzzzzqq> there <anim:right_hand;wave;1> friend.", encoding="utf-8"
+    )
+    assert main(["play", str(src), "--fast"]) == 1
+    err = capsys.readouterr().err
+    assert "refusing" in err and "--repair" in err and "bad.txt:1:" in err
+    assert main(["play", str(src), "--fast", "--repair"]) == 0
+    out = capsys.readouterr().out
+    assert "dropped" in out and "repaired" in out and "summary" in out
+
+
+def test_play_real_time_prints_plain_live_lines(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    src = tmp_path / "s.txt"
+    src.write_text("<facial:joy> Hi.", encoding="utf-8")
+    assert main(["play", str(src)]) == 0
+    out = capsys.readouterr().out
+    assert "“Hi.”" in out and "facial:joy" in out and "summary" in out
+
+
+def test_play_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["play", str(tmp_path / "nope.txt"), "--fast"]) == 2
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_demo_fast(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo", "--fast", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    for word in ("summary", "ignored", "delayed", "interrupted", "total", str(tmp_path)):
+        assert word in out
+    traces = sorted(tmp_path.glob("*.jsonl"))
+    assert [p.name for p in traces] == [
+        "01_mentor1_robot.jsonl",
+        "02_soft_gripper.jsonl",
+        "03_3d_printer_lab.jsonl",
+    ]
+
+
+def test_demo_refuses_an_unknown_exhibit(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    assert main(["demo", "--fast", "--exhibits", "nonesuch", "--out", str(tmp_path)]) == 2
+    assert "nonesuch" in capsys.readouterr().err

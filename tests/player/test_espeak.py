@@ -1,0 +1,139 @@
+"""espeak-ng for real: marks in order, inside the audio, on the right words, en and ru."""
+
+from __future__ import annotations
+
+import wave
+from pathlib import Path
+
+import pytest
+
+from mentorguide.clock import RealClock, VirtualClock
+from mentorguide.errors import SpeechUnavailable
+from mentorguide.language import parse
+from mentorguide.player.speech import EspeakEngine, SpeechPlan, build_ssml, espeak_available
+from mentorguide.player.speech import espeak as espeak_module
+from mentorguide.player.speech.plan import anchor_word, split_words
+from mentorguide.profile import Profile
+from mentorguide.protocols import SpeechEvent, SpeechMark, Utterance
+from mentorguide.tour import Corpus
+
+needs_espeak = pytest.mark.skipif(
+    not espeak_available(),
+    reason="libespeak-ng.so.1 is not installed (apt-get install libespeak-ng1)",
+)
+pytestmark = [pytest.mark.espeak, needs_espeak]
+
+
+def _prepare(utterance: Utterance) -> SpeechPlan:
+    clock = VirtualClock()
+    return clock.run(EspeakEngine(clock).prepare(utterance))
+
+
+def _check_marks(plan: SpeechPlan) -> None:
+    """Every mark reported once, in time order, inside the audio, and the first word
+    spoken from the mark on is the mark's own word (so it never fell inside another)."""
+    u = plan.utterance
+    words = split_words(u.text)
+    marks = plan.marks
+    assert [m.name for m in sorted(marks, key=lambda m: m.t)] == [m.name for m in marks]
+    assert sorted(m.name for m in marks) == sorted(m.name for m in u.marks)
+    times = [m.t for m in marks]
+    assert times == sorted(times)
+    spoken = plan.words
+    for mark in marks:
+        assert 0.0 <= mark.t <= plan.duration
+        k = anchor_word(words, mark.offset or 0)
+        if k is None:
+            continue
+        # the first word espeak speaks at or after the mark is the mark's word
+        after = [w for w in spoken if w.t >= mark.t - 1e-9]
+        assert after, f"no word after mark {mark.name}"
+        assert after[0].offset == words[k].start, (mark, after[0], words[k])
+
+
+def test_english_marks_are_on_their_words() -> None:
+    text = 'Hello, dear friends. This is MENTOR-1 speaking. Look "here" now! And there.'
+    marks = tuple(
+        SpeechMark(f"t{i}", text.index(w))
+        for i, w in enumerate(["dear", "This", "MENTOR", '"here', "And"])
+    )
+    plan = _prepare(Utterance(text, "en", marks, ((text.index("And"), 0.5),)))
+    _check_marks(plan)
+    assert len(plan.marks) == 5
+
+
+def test_russian_marks_are_on_their_words() -> None:
+    text = "Перед вами экзоскелет. Он весит двадцать три килограмма, и крепится ремнями."
+    marks = tuple(
+        SpeechMark(f"t{i}", text.index(w))
+        for i, w in enumerate(["вами", "Он", "двадцать", "крепится"])
+    )
+    plan = _prepare(Utterance(text, "ru", marks))
+    _check_marks(plan)
+    # text positions are characters, not UTF-8 bytes: words map back onto the text
+    assert [text[w.offset : w.offset + (w.length or 0)] for w in plan.words][:3] == [
+        "Перед",
+        "вами",
+        "экзоскелет",
+    ]
+
+
+@pytest.mark.parametrize("exhibit", ["mentor1_robot", "exoskeleton"])
+def test_corpus_scenario_marks(exhibit: str, corpus: Corpus, profile: Profile) -> None:
+    entry = corpus.get(exhibit)
+    assert entry.scenario is not None
+    scenario = parse(entry.scenario, profile, corpus.tour)
+    plan = _prepare(scenario.utterance(entry.exhibit.language))
+    _check_marks(plan)
+
+
+def test_ssml_escapes_text_and_keeps_marks_out_of_words() -> None:
+    text = 'Fish & chips <cheap> "now"'
+    u = Utterance(
+        text, "en", (SpeechMark("a", text.index("hips")), SpeechMark("b", text.index("now")))
+    )
+    ssml, positions = build_ssml(u)
+    assert "&amp;" in ssml and "&lt;cheap&gt;" in ssml
+    assert ssml.index('<mark name="a"/>') < ssml.index("chips")
+    assert ssml.index('<mark name="b"/>') < ssml.index('"now"')
+    assert len(positions) == len(text)
+
+
+def test_speak_without_an_audio_device_is_clock_timed_and_says_so(tmp_path: Path) -> None:
+    clock = RealClock()
+    notices: list[str] = []
+    engine = EspeakEngine(clock, notice=notices.append, sink="auto")
+    events: list[tuple[SpeechEvent, float]] = []
+    u = Utterance("Hi there.", "en", (SpeechMark("m", 3),))
+
+    async def main() -> None:
+        await engine.speak(u, lambda e: events.append((e, clock.now())))
+
+    if espeak_module.audio_device_problem() is None:
+        pytest.skip("this machine has an audio device")
+    clock.run(main())
+    assert any("no audio device" in n for n in notices)
+    kinds = [e.kind for e, _ in events]
+    assert kinds[0] == "start" and kinds[-1] == "end" and "mark" in kinds
+    start, end = events[0][1], events[-1][1]
+    assert engine.last_synthesis is not None
+    assert end - start == pytest.approx(engine.last_synthesis.plan.duration, abs=0.05)
+
+
+def test_wav_output(tmp_path: Path) -> None:
+    clock = VirtualClock()
+    target = tmp_path / "out.wav"
+    engine = EspeakEngine(clock, wav=target, notice=lambda _: None)
+    plan = clock.run(engine.prepare(Utterance("Hello world.", "en")))
+    with wave.open(str(target)) as fh:
+        assert fh.getframerate() == 22050 and fh.getnchannels() == 1
+        assert fh.getnframes() / fh.getframerate() == pytest.approx(plan.duration)
+
+
+def test_missing_library_is_reported_with_the_install_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(espeak_module, "_LIBRARY", "libespeak-ng-missing.so.9")
+    monkeypatch.setattr(espeak_module, "_library", None)
+    clock = VirtualClock()
+    with pytest.raises(SpeechUnavailable, match="apt-get install espeak-ng"):
+        clock.run(EspeakEngine(clock).prepare(Utterance("x", "en")))
+    monkeypatch.setattr(espeak_module, "_library", None)

@@ -1,0 +1,57 @@
+"""The live view: plain lines off a terminal, an in-place block on one."""
+
+from __future__ import annotations
+
+import io
+
+from mentorguide.player.live import LiveView
+from mentorguide.profile import Profile
+from mentorguide.protocols import SpeechEvent
+
+TEXT = "Hello there. Look at this!"
+
+
+def _feed(view: LiveView) -> None:
+    view.on_trace({"t": 0.0, "event": "speech_start", "text": TEXT})
+    view.on_speech(SpeechEvent("word", 0.0, offset=0, length=5))
+    view.on_trace(
+        {
+            "t": 0.1,
+            "event": "start",
+            "action_id": "a1",
+            "action": "anim:right_arm;wave;1",
+            "source": "scenario",
+            "resources": ["right_arm"],
+            "agent": "right_arm",
+        }
+    )
+    view.on_trace({"t": 0.6, "event": "progress", "action_id": "a1", "progress": 0.5})
+    view.on_speech(SpeechEvent("word", 0.9, offset=13, length=4))
+
+
+def test_plain_lines_when_not_a_terminal(profile: Profile) -> None:
+    out = io.StringIO()
+    view = LiveView(profile, stream=out, tty=False)
+    _feed(view)
+    lines = out.getvalue().splitlines()
+    assert lines[0].endswith("“Hello there.”")
+    assert "right_arm" in lines[1] and "anim:right_arm;wave;1" in lines[1]
+    assert lines[2].endswith("“Look at this!”")
+    assert "\x1b[" not in out.getvalue()
+
+
+def test_frame_shows_the_sentence_and_each_resource(profile: Profile) -> None:
+    out = io.StringIO()
+    view = LiveView(profile, stream=out, tty=True)
+    _feed(view)
+    frame = view.frame()
+    assert "Look" in frame[0] and "\x1b[1mLook\x1b[0m" in frame[0]
+    assert len(frame) == 1 + len(profile.resources)
+    arm = next(line for line in frame if line.strip().startswith("right_arm"))
+    assert "anim:right_arm;wave;1" in arm and "█████" in arm
+    view.draw()
+    view.on_trace({"t": 2.5, "event": "complete", "action_id": "a1"})
+    view.draw()
+    # the second draw moves the cursor up over the first block
+    assert f"\x1b[{len(frame)}F" in out.getvalue()
+    assert "idle" in next(line for line in view.frame() if "right_arm" in line)

@@ -1,0 +1,117 @@
+"""The timing model: rates, pauses, marks on their words, replay on both clocks."""
+
+from __future__ import annotations
+
+import pytest
+
+from mentorguide.clock import RealClock, VirtualClock
+from mentorguide.player.speech import TimingModel
+from mentorguide.protocols import SpeechEvent, SpeechMark, Utterance
+
+
+def _plan(text: str, language: str = "en", **kw: object) -> list[SpeechEvent]:
+    model = TimingModel(VirtualClock())
+    return list(model.plan(Utterance(text, language, **kw)).events)  # type: ignore[arg-type]
+
+
+def test_plan_is_deterministic_and_ordered() -> None:
+    u = Utterance("Hello there, friends. Welcome!", "en", (SpeechMark("t0", 6),))
+    model = TimingModel(VirtualClock())
+    a, b = model.plan(u), model.plan(u)
+    assert a == b
+    times = [e.t for e in a.events]
+    assert times == sorted(times)
+    assert a.duration > times[-1]
+
+
+def test_punctuation_pauses() -> None:
+    model = TimingModel(VirtualClock())
+    plain = model.plan(Utterance("alpha beta", "en"))
+    comma = model.plan(Utterance("alpha, beta", "en"))
+    stop = model.plan(Utterance("alpha. beta", "en"))
+    dash = model.plan(Utterance("alpha — beta", "en"))
+    assert comma.duration - plain.duration == pytest.approx(0.2)
+    assert stop.duration - plain.duration == pytest.approx(0.4)
+    assert dash.duration - plain.duration == pytest.approx(0.2)
+
+
+def test_written_pause_adds_exactly_its_seconds_before_the_next_word() -> None:
+    model = TimingModel(VirtualClock())
+    text = "alpha beta"
+    without = model.plan(Utterance(text, "en"))
+    with_pause = model.plan(Utterance(text, "en", pauses=((6, 0.8),)))
+    assert with_pause.duration - without.duration == pytest.approx(0.8)
+    assert with_pause.words[1].t - without.words[1].t == pytest.approx(0.8)
+    assert with_pause.words[0].t == without.words[0].t
+
+
+def test_longer_words_take_longer_and_russian_is_slower() -> None:
+    model = TimingModel(VirtualClock())
+    short = model.plan(Utterance("cat", "en")).duration
+    long = model.plan(Utterance("laboratory", "en")).duration
+    assert long > 2 * short
+    en = model.plan(Utterance("robot " * 20, "en")).duration
+    ru = model.plan(Utterance("робот " * 20, "ru")).duration
+    assert ru / en == pytest.approx(155 / 127 * 1.5 / 2.5 * 2 / 2, rel=0.05)
+
+
+def test_average_rate_matches_the_language_rate() -> None:
+    model = TimingModel(VirtualClock())
+    # 1.5 syllables per word on average (the English mean): one word per 60/155 s
+    text = " ".join(["robot", "cat"] * 50)  # 2 and 1 syllables
+    plan = model.plan(Utterance(text, "en"))
+    assert len(plan.words) / plan.duration * 60 == pytest.approx(155, rel=0.02)
+
+
+def test_mark_fires_at_its_anchor_word_onset() -> None:
+    text = "one two, three. four"
+    marks = (SpeechMark("a", 4), SpeechMark("b", 5), SpeechMark("c", 15), SpeechMark("z", 99))
+    model = TimingModel(VirtualClock())
+    plan = model.plan(Utterance(text, "en", marks=marks, pauses=((15, 0.5),)))
+    onsets = {e.offset: e.t for e in plan.words}
+    times = plan.mark_times()
+    assert times["a"] == onsets[4] == times["b"]  # inside "two" still fires at its onset
+    assert times["c"] == onsets[16]  # after the written pause, on "four"
+    assert times["z"] == plan.duration
+    kinds = [(e.kind, e.offset) for e in plan.events if e.t == onsets[4]]
+    assert kinds[0][0] == "mark"  # a mark comes before its word
+
+
+def test_speak_reports_events_at_planned_times_in_virtual_time() -> None:
+    clock = VirtualClock()
+    model = TimingModel(clock)
+    u = Utterance("Hello dear friends. Welcome!", "en", (SpeechMark("t0", 6),))
+    seen: list[tuple[str, float, float]] = []
+
+    async def main() -> None:
+        clock.start()
+        await clock.sleep(1.0)
+        await model.speak(u, lambda e: seen.append((e.kind, e.t, clock.now())))
+
+    clock.run(main())
+    plan = model.plan(u)
+    assert [k for k, _, _ in seen] == ["start", *[e.kind for e in plan.events], "end"]
+    for (_, t, now), planned in zip(seen[1:-1], plan.events, strict=True):
+        assert t == pytest.approx(1.0 + planned.t)
+        assert now == pytest.approx(t, abs=1e-9)
+    assert seen[-1][1] == pytest.approx(1.0 + plan.duration)
+
+
+def test_speak_works_in_real_time() -> None:
+    clock = RealClock()
+    model = TimingModel(clock, speed=40.0)
+    seen: list[tuple[float, float]] = []
+    u = Utterance("one two three four five", "en", (SpeechMark("m", 8),))
+
+    async def main() -> None:
+        await model.speak(u, lambda e: seen.append((e.t, clock.now())))
+
+    clock.run(main())
+    assert len(seen) == 2 + 5 + 1
+    for planned, actual in seen:
+        assert 0 <= actual - planned < 0.05
+
+
+def test_rejects_a_non_positive_speed() -> None:
+    with pytest.raises(ValueError, match="speed"):
+        TimingModel(VirtualClock(), speed=0)
