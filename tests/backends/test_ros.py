@@ -1,0 +1,151 @@
+"""The ROS 1 backend for real: a ``sim-robot --ros`` process and this test as controller.
+
+Needs rospy/actionlib (Debian) and a running master at ``ROS_MASTER_URI`` (CI starts
+roscore); skipped with the reason otherwise. Each test uses its own namespace.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import time
+import uuid
+from collections.abc import Callable
+
+import pytest
+
+from mentorguide.errors import ActuatorFailed, BackendUnavailable
+from mentorguide.profile import Profile
+from mentorguide.protocols import Command, SpeechEvent, SpeechMark, Utterance
+from mentorguide.tour import Corpus
+
+from .conftest import RobotProcess
+
+
+def _ros_ready() -> str | None:
+    try:
+        from mentorguide.backends.ros import check_master
+
+        check_master(1.0)
+    except BackendUnavailable as exc:
+        return str(exc)
+    return None
+
+
+_why = _ros_ready()
+pytestmark = [
+    pytest.mark.ros,
+    pytest.mark.skipif(_why is not None, reason=f"ROS: {_why}"),
+    pytest.mark.filterwarnings("ignore::DeprecationWarning"),  # rospy uses notifyAll
+]
+
+StartRobot = Callable[..., RobotProcess]
+_ENV = {
+    "ROS_HOME": os.environ.get("ROS_HOME", "/tmp/mentorguide-ros"),
+    "ROS_LOG_DIR": os.environ.get("ROS_LOG_DIR", "/tmp/mentorguide-ros/log"),
+}
+
+
+def _ns() -> str:
+    return f"t{uuid.uuid4().hex[:8]}"
+
+
+def _cmd(action_id: str, **kw: object) -> Command:
+    base: dict[str, object] = {"agent": "head", "kind": "anim", "name": "nodding", "duration": 0.8}
+    base.update(kw)
+    return Command(action_id=action_id, **base)  # type: ignore[arg-type]
+
+
+async def test_goals_complete_cancel_and_speak(
+    profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    from mentorguide.backends import backend_speech, open_backend
+    from mentorguide.backends.ros import RosRobot
+    from mentorguide.clock import RealClock
+
+    ns = _ns()
+    sim_robot_process("--ros", "--robot", ns, env=_ENV)
+    async with asyncio.timeout(30), open_backend("ros", profile, namespace=ns) as robot:
+        assert isinstance(robot, RosRobot)
+        seen: list[float] = []
+        await robot.perform(
+            _cmd("a", kind="pose", agent="right_arm", name="raised", duration=0.5), seen.append
+        )
+        assert seen and seen[-1] == 1.0
+        await robot.perform(
+            _cmd("b", kind="turn", agent="carriage", angle_deg=30.0, duration=0.3), lambda f: None
+        )
+        task = asyncio.create_task(
+            robot.perform(_cmd("c", name="look_around", duration=2.4), lambda f: None)
+        )
+        await asyncio.sleep(0.6)
+        task.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await task
+        with pytest.raises(ActuatorFailed, match=r"aborted.*no pose 'moonwalk'"):
+            await robot.perform(_cmd("d", kind="pose", name="moonwalk"), lambda f: None)
+        speech = backend_speech(robot, RealClock())
+        assert speech is not None
+        events: list[SpeechEvent] = []
+        await speech.speak(
+            Utterance("Hello, this is the lab.", marks=(SpeechMark("t0", 7),)), events.append
+        )
+        await asyncio.sleep(0.3)
+        state = await robot.state()
+    by_name = {e["name"]: e for e in state["log"]}
+    assert by_name["raised"]["outcome"] == "complete"
+    assert by_name["look_around"]["outcome"] == "cancelled"
+    assert state["state"]["poses"]["right_arm"] == "raised"
+    assert state["state"]["torso_deg"] == pytest.approx(30.0)
+    assert [e.name for e in events if e.kind == "mark"] == ["t0"]
+    assert events[0].kind == "start" and events[-1].kind == "end"
+
+
+async def test_absent_robot_is_reported(profile: Profile) -> None:
+    from mentorguide.backends import open_backend
+
+    with pytest.raises(BackendUnavailable, match=r"no robot serves.*sim-robot --ros"):
+        async with open_backend("ros", profile, namespace=_ns(), timeout=0.5):
+            pass
+
+
+async def test_killed_robot_fails_pending_goal_quickly(
+    profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    from mentorguide.backends import open_backend
+
+    ns = _ns()
+    rp = sim_robot_process("--ros", "--robot", ns, env=_ENV)
+    async with asyncio.timeout(30), open_backend("ros", profile, namespace=ns) as robot:
+        task = asyncio.create_task(
+            robot.perform(_cmd("k", name="look_around", duration=10.0), lambda f: None)
+        )
+        await asyncio.sleep(0.6)
+        rp.proc.kill()
+        t0 = time.perf_counter()
+        with pytest.raises(ActuatorFailed, match="went away"):
+            await task
+        assert time.perf_counter() - t0 < 5.0
+
+
+async def test_corpus_scenario_over_ros_to_done(
+    profile: Profile, corpus: Corpus, sim_robot_process: StartRobot
+) -> None:
+    from mentorguide.backends import backend_speech, open_backend
+    from mentorguide.clock import RealClock
+    from mentorguide.control import check_trace
+
+    from .e2e import play_scenario
+
+    ns = _ns()
+    sim_robot_process("--ros", "--robot", ns, "--speech-speed", "8", env=_ENV)
+    clock = RealClock()
+    async with asyncio.timeout(60), open_backend("ros", profile, namespace=ns) as robot:
+        speech = backend_speech(robot, clock)
+        assert speech is not None
+        result = await play_scenario(robot, speech, profile, corpus, clock)
+    events = result.trace.events
+    assert events[-1]["event"] == "done" and not result.preempted
+    assert check_trace(events, profile) == []
+    assert sum(e["event"] == "complete" for e in events) >= 5
+    assert [e for e in events if e["event"] == "fail"] == []
