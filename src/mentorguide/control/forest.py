@@ -41,6 +41,9 @@ from mentorguide.trace import Trace
 
 __all__ = ["AgentForest", "ForestListener"]
 
+_PREPARED_CACHE = 4096
+"""How many distinct (action, agent) checks the forest remembers."""
+
 
 class ForestListener(Protocol):
     """Observes the forest (the default/background scheduler is one)."""
@@ -103,6 +106,7 @@ class AgentForest:
         self._queue: deque[Run] = deque()
         self._draining = False
         self._waiters: list[asyncio.Future[None]] = []
+        self._prepared: dict[tuple[Action, str | None], tuple[str, str, str | None]] = {}
 
     # ------------------------------------------------------------------ public
 
@@ -180,13 +184,14 @@ class AgentForest:
     ) -> Run:
         self._count += 1
         aid = f"a{self._count}"
-        tag = action_tag(action)
-        problem: str | None = None
-        try:
-            name = agent if agent is not None else action_agent(action, self.profile)
-            self._check(action, name)
-        except ScenarioError as exc:
-            name, problem = agent or "", str(exc)
+        key = (action, agent)
+        prepared = self._prepared.get(key)
+        if prepared is None:
+            prepared = self._prepare(action, agent)
+            if len(self._prepared) >= _PREPARED_CACHE:
+                self._prepared.clear()
+            self._prepared[key] = prepared
+        tag, name, problem = prepared
         if priority is None:
             priority = self._priority(action, source)
         resources = self._resources.get(name, frozenset())
@@ -207,9 +212,10 @@ class AgentForest:
         plan = (
             self._plan_exhibit(run, action) if problem is None and isinstance(action, Exh) else None
         )
-        self._emit("request", run, offset=offset, planned_t=planned_t)
+        now = self.clock.now()
+        self._emit("request", run, now, offset=offset, planned_t=planned_t)
         if problem is not None:
-            self._emit("ignore", run, reason=f"invalid: {problem}")
+            self._emit("ignore", run, now, reason=f"invalid: {problem}")
             return run
         if plan is not None and plan.delegated:
             self._emit(
@@ -218,7 +224,7 @@ class AgentForest:
                 delegate=plan.arm,
                 reason=f"{plan.preferred} busy with {plan.busy_with}; {plan.arm} is free",
             )
-        self._handle(run)
+        self._handle(run, now)
         return run
 
     def _plan_exhibit(self, run: Run, action: Exh) -> ExhibitPlan:
@@ -236,7 +242,9 @@ class AgentForest:
         run.plan = plan
         return plan
 
-    def _handle(self, run: Run) -> None:
+    def _handle(self, run: Run, now: float | None = None) -> None:
+        if now is None:
+            now = self.clock.now()
         agent = self.agents[run.agent]
         request = Request(
             run.agent,
@@ -250,13 +258,13 @@ class AgentForest:
         d = resolve(
             request,
             self.holders,
-            now=self.clock.now(),
+            now=now,
             stopped=agent.stopped,
             pending=agent.pending,
             threshold=self.threshold,
         )
         if d.kind == "ignore":
-            self._emit("ignore", run, reason=d.reason, rule=d.rule)
+            self._emit("ignore", run, now, reason=d.reason, rule=d.rule)
             self._ended(run, "ignore")
         elif d.kind == "delay":
             assert d.waits_for is not None
@@ -273,25 +281,25 @@ class AgentForest:
             waits_for.waiting.append(run)
             agent.pending = run
             self._hold(run)
-            self._emit("delay", run, waits_for=waits_for.action_id, rule=d.rule)
+            self._emit("delay", run, now, waits_for=waits_for.action_id, rule=d.rule)
         else:
             for victim in d.cancel:
                 assert isinstance(victim, Run)
                 self._cancel(victim, run.action_id)
-            self._start(run)
+            self._start(run, now)
 
     # ------------------------------------------------------------------ execution
 
-    def _start(self, run: Run) -> None:
+    def _start(self, run: Run, now: float) -> None:
         action = run.action
         assert action is not None
-        run.started = self.clock.now()
+        run.started = now
         agent = self.agents[run.agent]
         plan = run.plan
         if plan is not None:
             run.duration = self._plan_duration(plan)
             self._hold(run)
-            self._emit("start", run, duration=round(run.duration, 6))
+            self._emit("start", run, now, duration=round(run.duration, 6))
             agent.begin(run)
             self._notify_start(run)
             for part_agent, part_action in plan.parts:
@@ -325,7 +333,7 @@ class AgentForest:
         )
         run.command = command
         self._hold(run)
-        self._emit("start", run, duration=round(run.duration, 6))
+        self._emit("start", run, now, duration=round(run.duration, 6))
         agent.begin(run)
         self._notify_start(run)
         task = asyncio.get_running_loop().create_task(self._perform(run))
@@ -477,10 +485,10 @@ class AgentForest:
 
     # ------------------------------------------------------------------ helpers
 
-    def _emit(self, event: str, run: Run, **extra: Any) -> None:
+    def _emit(self, event: str, run: Run, t: float | None = None, **extra: Any) -> None:
         self.trace.emit(
             event,
-            t=self.clock.now(),
+            t=self.clock.now() if t is None else t,
             agent=run.agent,
             action_id=run.action_id,
             action=run.tag,
@@ -503,9 +511,19 @@ class AgentForest:
         spec = self.profile.tags.get(kind)
         return spec.priority if spec is not None else p.none
 
+    def _prepare(self, action: Action, agent: str | None) -> tuple[str, str, str | None]:
+        """Tag text, agent and the reason it cannot run (``None``: it can), for ``action``."""
+        tag = action_tag(action)
+        try:
+            name = agent if agent is not None else action_agent(action, self.profile)
+            self._check(action, name)
+        except ScenarioError as exc:
+            return tag, agent or "", str(exc)
+        return tag, name, None
+
     def _check(self, action: Action, agent: str) -> None:
         """Raise :class:`ScenarioError` when ``action`` cannot run on ``agent``."""
-        where = f"{action.render()} on agent '{agent}'"
+        where = f"<{action_tag(action)}> on agent '{agent}'"
         spec = self.profile.agent_map.get(agent)
         if spec is None:
             raise ScenarioError(f"{where}: no such agent in profile {self.profile.source}")
