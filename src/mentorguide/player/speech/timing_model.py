@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from mentorguide.player.speech.plan import SpeechPlan, Word, anchor_word, split_words
 from mentorguide.protocols import Clock, SpeechEvent, SpeechListener, Utterance
 
-__all__ = ["LANGUAGE_RATES", "LanguageRate", "TimingModel", "replay_plan"]
+__all__ = ["LANGUAGE_RATES", "SPIN", "LanguageRate", "TimingModel", "replay_plan"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -151,14 +151,35 @@ def _merge(marks: list[SpeechEvent], words: list[SpeechEvent]) -> tuple[SpeechEv
     return tuple(item[3] for item in keyed)
 
 
+SPIN = 0.002
+"""Seconds before a real-time cue at which the replay stops sleeping and yields to the
+loop until the moment: an asyncio timer alone is up to ~2 ms late (epoll rounds its
+timeout to whole milliseconds), yielding costs a little CPU and lands within microseconds."""
+
+
+async def _sleep_until(clock: Clock, at: float, precise: bool) -> None:
+    if not precise:
+        await clock.sleep_until(at)
+        return
+    if at - clock.now() > SPIN:
+        await clock.sleep_until(at - SPIN)
+    while clock.now() < at:
+        await clock.sleep(0)  # a yield: other tasks run, the loop's clock moves on
+
+
 async def replay_plan(clock: Clock, plan: SpeechPlan, listener: SpeechListener) -> None:
-    """Report a plan's events on ``clock``, relative to now; cancelling stops at once."""
+    """Report a plan's events on ``clock``, relative to now; cancelling stops at once.
+
+    On a real-time loop the last ``SPIN`` seconds before each event are spent yielding,
+    so events land within microseconds of their time; virtual time needs no such care.
+    """
+    precise = getattr(clock, "is_virtual", True) is False
     t0 = clock.now()
     listener(SpeechEvent("start", t0))
     for event in plan.events:
         at = t0 + event.t
-        await clock.sleep_until(at)
+        await _sleep_until(clock, at, precise)
         listener(SpeechEvent(event.kind, at, event.name, event.offset, event.length))
     end = t0 + plan.duration
-    await clock.sleep_until(end)
+    await _sleep_until(clock, end, precise)
     listener(SpeechEvent("end", end))
