@@ -83,3 +83,64 @@ def test_dispatcher_can_run_a_second_scenario_after_stop(make: Any, run: Any) ->
         assert h.problems() == []
 
     run(body)
+
+
+TWO_ARMS = """
+[robot]
+name = "two-arms"
+
+[tags.pose]
+priority = 2
+duration = 0.8
+
+[tags.anim]
+priority = 3
+
+[[agent]]
+name = "arms"
+poses = ["rest"]
+
+[[agent]]
+name = "left"
+parent = "arms"
+resources = ["left"]
+poses = ["rest", "up"]
+animations = { wave = 1.5 }
+default = "pose:left;rest"
+default_delay = 4.0
+safe_pose = "rest"
+
+[[agent]]
+name = "right"
+parent = "arms"
+resources = ["right"]
+poses = ["rest", "up"]
+animations = { wave = 1.5 }
+safe_pose = "rest"
+"""
+
+
+def test_another_robot_is_a_profile(make: Any, run: Any) -> None:
+    import tomllib
+
+    from mentorguide.profile import profile_from_dict
+
+    robot = profile_from_dict(tomllib.loads(TWO_ARMS), source="docs/control.md")
+
+    async def body() -> None:
+        h = make(prof=robot)
+        both = h.req("pose:arms;rest")
+        await h.at(0.1)
+        wave = h.req("anim:left;wave;1")
+        assert h.outcome(both)["by"] == wave
+        await h.at(6.0)
+        (default,) = h.events("start", agent="left", source="default")
+        assert default["t"] == 5.6  # 1.5 s wave ends at 1.6, then 4 s of quiet
+        await h.dispatcher.stop()
+        assert {e["action"] for e in h.events("complete", source="stop")} == {
+            "pose:left;rest",
+            "pose:right;rest",
+        }
+        assert h.problems() == []
+
+    run(body)
