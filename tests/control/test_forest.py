@@ -241,3 +241,44 @@ def test_every_request_ends_once_and_composite_parts_name_their_parent(make: Any
         assert h.problems() == []
 
     run(body)
+
+
+def test_agent_lifecycle_end_is_called_exactly_once_per_begin(make: Any, run: Any) -> None:
+    import random
+
+    async def body() -> None:
+        h = make(faults=[Fault("fail", match="head", at=0.5, times=2)])
+        calls: dict[str, list[str]] = {}
+        for agent in h.dispatcher.forest.agents.values():
+            begin, end = agent.begin, agent.end
+
+            def _begin(r: Any, begin: Any = begin) -> None:
+                calls.setdefault(r.action_id, []).append("begin")
+                begin(r)
+
+            def _end(r: Any, outcome: Any, end: Any = end) -> None:
+                calls.setdefault(r.action_id, []).append(outcome.value)
+                end(r, outcome)
+
+            agent.begin, agent.end = _begin, _end  # type: ignore[method-assign]
+        rng = random.Random(5)
+        tags = [
+            "anim:right_arm;wave;1",
+            "anim:head;nodding;1",
+            "pose:both_arms;open_arms",
+            "anim:head_and_arms;bow;1",
+            "exh:soft_gripper",
+            "facial:joy",
+            "look:listener",
+        ]
+        for _ in range(60):
+            await h.at(h.clock.now() + rng.choice([0.1, 0.4, 1.0]))
+            h.req(rng.choice(tags))
+        await h.dispatcher.stop()
+        for e in h.events("start"):
+            seq = calls[e["action_id"]]
+            assert seq[0] == "begin" and len(seq) == 2, (e, seq)
+            assert seq[1] == h.outcome(e["action_id"])["event"]
+        assert h.problems() == []
+
+    run(body)
