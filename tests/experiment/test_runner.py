@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -27,6 +28,7 @@ from mentorguide.tour import Corpus
 from mentorguide.trace import read_trace
 
 from .test_metrics import ISSUE_KEYS
+from .test_timeline_html import _CHROMIUM, _chromium
 
 SEEDS = 2
 
@@ -172,3 +174,32 @@ def test_speech_pauses_fill_the_gaps_of_the_plan(corpus: Corpus, profile: Profil
     annotate_pauses(events, pauses)
     times = [float(e["t"]) for e in events]  # type: ignore[arg-type]
     assert times == sorted(times) and len(events) == 2 + len(pauses)
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(
+    _CHROMIUM is None, reason="chromium is not installed (apt-get install chromium)"
+)
+def test_report_renders_in_a_browser(
+    result: ExperimentResult, profile: Profile, tmp_path: Path
+) -> None:
+    page = render_report(result, profile)
+    probe = """<script>
+const rows = {};
+for (const r of document.querySelectorAll('svg.chart rect[data-metric]')) {
+  (rows[r.dataset.metric] ||= {})[r.dataset.system] = [+r.dataset.value, r.getBoundingClientRect().width];
+}
+const out = document.createElement('pre'); out.id = 'measured';
+out.textContent = JSON.stringify({rows, timelines: document.querySelectorAll('svg.timeline').length});
+document.body.appendChild(out);
+</script>"""
+    path = tmp_path / "report.html"
+    path.write_text(page.replace("</body>", probe + "</body>"), encoding="utf-8")
+    proc = _chromium(tmp_path, "--window-size=1300,900", "--dump-dom", path.as_uri())
+    match = re.search(r'<pre id="measured">(.*?)</pre>', proc.stdout, re.S)
+    assert match, proc.stderr[-2000:]
+    data = json.loads(match.group(1).replace("&quot;", '"'))
+    assert data["timelines"] == 2 * len(result.exhibits)
+    total = data["rows"]["total_actions"]
+    (vb, wb), (vm, wm) = total["baseline"], total["multiagent"]
+    assert wb > 0 and wm / wb == pytest.approx(vm / vb, rel=0.02)  # bar lengths follow the values

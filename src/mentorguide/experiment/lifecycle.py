@@ -101,8 +101,9 @@ def _resources(value: Any) -> tuple[str, ...] | None:
 def action_records(events: Iterable[TraceEvent]) -> list[ActionRecord]:
     """One record per ``action_id``, in order of first appearance.
 
-    Fields seen on later events (a ``delegate`` that moves the action to another agent,
-    a ``start`` that names the resources actually held) override those of the request.
+    Fields seen on later events (a ``start`` or ``delegate`` that names the resources
+    actually held) override those of the request; a ``delegate`` is kept in
+    :attr:`ActionRecord.delegate`.
     A second terminal event for the same id (an invariant violation) is ignored: the
     first one wins.
     """
@@ -127,9 +128,9 @@ def action_records(events: Iterable[TraceEvent]) -> list[ActionRecord]:
         if res is not None and kind in ("request", "delegate", "start"):
             rec.resources = res
         if kind == "delegate":
+            # the agent that took (part of) the action over; the parts name their own
             if "delegate" in e:
                 rec.delegate = str(e["delegate"])
-                rec.agent = rec.delegate
         elif "agent" in e and kind in ("request", "start"):
             rec.agent = str(e["agent"])
         if "parent" in e and e["parent"] is not None:
