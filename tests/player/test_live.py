@@ -55,3 +55,20 @@ def test_frame_shows_the_sentence_and_each_resource(profile: Profile) -> None:
     # the second draw moves the cursor up over the first block
     assert f"\x1b[{len(frame)}F" in out.getvalue()
     assert "idle" in next(line for line in view.frame() if "right_arm" in line)
+
+
+class _Closed:
+    def write(self, text: str) -> int:
+        raise BrokenPipeError(32, "Broken pipe")
+
+    def flush(self) -> None:
+        raise BrokenPipeError(32, "Broken pipe")
+
+    def isatty(self) -> bool:
+        return False
+
+
+def test_a_closed_stream_never_breaks_the_run(profile: Profile) -> None:
+    view = LiveView(profile, stream=_Closed(), tty=False)  # type: ignore[arg-type]
+    _feed(view)  # no exception
+    view.on_trace({"t": 1.0, "event": "cancel", "action_id": "a1", "agent": "right_arm"})

@@ -15,7 +15,7 @@ import tempfile
 from pathlib import Path
 
 from mentorguide.cli._common import fail
-from mentorguide.cli.play import Item, add_run_args, play_items
+from mentorguide.cli.play import Item, add_run_args, play_items, reader_gone
 from mentorguide.errors import MentorguideError
 from mentorguide.language import parse
 from mentorguide.player.player import PlayResult
@@ -95,6 +95,13 @@ def _row(name: str, s: PlaySummary) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
+    try:
+        return _demo(args)
+    except BrokenPipeError:
+        return reader_gone()
+
+
+def _demo(args: argparse.Namespace) -> int:
     try:
         profile = load_profile("mentor1")
         corpus = load_corpus(bundled_corpus_path())

@@ -10,6 +10,7 @@ and ``--trace OUT.jsonl`` keeps every decision.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -29,7 +30,14 @@ from mentorguide.profile import Profile, load_profile
 from mentorguide.tour import Tour, load_tour
 from mentorguide.trace import Trace
 
-__all__ = ["Item", "add_run_args", "describe_changes", "play_items", "register"]
+__all__ = [
+    "Item",
+    "add_run_args",
+    "describe_changes",
+    "play_items",
+    "reader_gone",
+    "register",
+]
 
 
 def add_run_args(parser: argparse.ArgumentParser) -> None:
@@ -205,7 +213,21 @@ async def _play_one(
     )
 
 
+def reader_gone() -> int:
+    """stdout was closed by its reader (``| head``): stop printing, exit 0 quietly."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    return 0
+
+
 def _run(args: argparse.Namespace) -> int:
+    try:
+        return _play(args)
+    except BrokenPipeError:
+        return reader_gone()
+
+
+def _play(args: argparse.Namespace) -> int:
     try:
         if args.file == "-":
             source, name = sys.stdin.read(), "<stdin>"

@@ -67,6 +67,7 @@ class LiveView:
         self._drawn_lines = 0
         self._dirty = False
         self._task: asyncio.Task[None] | None = None
+        self._gone = False
 
     # ------------------------------------------------------------------ inputs
 
@@ -130,7 +131,7 @@ class LiveView:
     async def __aenter__(self) -> LiveView:
         if self.tty:
             if self.title:
-                self.stream.write(f"{_BOLD}{self.title}{_RESET}\n")
+                self._write(f"{_BOLD}{self.title}{_RESET}\n")
             self._task = asyncio.get_running_loop().create_task(self._redraw_loop())
         elif self.title:
             self._line(self.title)
@@ -143,7 +144,6 @@ class LiveView:
                 await self._task
             self._task = None
             self.draw()
-        self.stream.flush()
 
     async def _redraw_loop(self) -> None:
         while True:
@@ -174,8 +174,7 @@ class LiveView:
             out.append(f"\x1b[{self._drawn_lines}F")
         for line in lines:
             out.append(f"{_CLEAR_LINE}{line}\n")
-        self.stream.write("".join(out))
-        self.stream.flush()
+        self._write("".join(out))
         self._drawn_lines = len(lines)
 
     def _sentence_line(self) -> str:
@@ -211,7 +210,18 @@ class LiveView:
         return text if len(text) <= self.width else text[: self.width - 1] + "…"
 
     def _line(self, text: str) -> None:
-        self.stream.write(text + "\n")
+        self._write(text + "\n")
+
+    def _write(self, text: str) -> None:
+        """Write, and go quiet for good if the stream is gone (``| head``, a closed
+        terminal): a viewer must never break the run it watches."""
+        if self._gone:
+            return
+        try:
+            self.stream.write(text)
+            self.stream.flush()
+        except (OSError, ValueError):
+            self._gone = True
 
 
 def _bar(fraction: float, width: int = 10) -> str:
