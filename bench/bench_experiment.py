@@ -5,7 +5,10 @@ both scenario files of every exhibit, play each on its system through the player
 timing model and the simulated robot in virtual time, check every trace against the
 SPEC invariants, compute the metrics, write traces, CSVs and the HTML report), and
 breaks the time down. Ratios are against the target (5 s) and against the simulated
-time (how many times faster than real time the experiment runs).
+time (how many times faster than real time the experiment runs) and against a
+reference run in this process: the same 60 scenario plays through the same player and
+speech timing model with a null controller that accepts every tag and does nothing, so
+the ratio is what the two controllers, the simulated robot and the tracing add.
 
 Usage: ``python bench/bench_experiment.py [--seeds N] [--corpus DIR]``.
 """
@@ -18,16 +21,74 @@ import tempfile
 import time
 from pathlib import Path
 
+from mentorguide.clock import VirtualClock
 from mentorguide.control import check_trace
 from mentorguide.experiment.metrics import compute_metrics
 from mentorguide.experiment.report import render_report, write_report
-from mentorguide.experiment.runner import run_experiment
+from mentorguide.experiment.runner import SYSTEMS, run_experiment
+from mentorguide.language import Action, parse
+from mentorguide.player.player import Player
+from mentorguide.player.speech import TimingModel
 from mentorguide.profile import load_profile
-from mentorguide.tour import bundled_corpus_path, load_corpus
+from mentorguide.protocols import Source
+from mentorguide.tour import Corpus, bundled_corpus_path, load_corpus
+from mentorguide.trace import Trace
 
 __all__ = ["main"]
 
 TARGET_S = 5.0
+
+
+class _NullController:
+    """Accepts every tag and does nothing (the reference: player and speech alone)."""
+
+    def __init__(self) -> None:
+        self.n = 0
+
+    def activate(self) -> None:
+        return None
+
+    def request(
+        self,
+        action: Action,
+        *,
+        source: Source = "scenario",
+        offset: int | None = None,
+        planned_t: float | None = None,
+    ) -> str:
+        self.n += 1
+        return f"a{self.n}"
+
+    async def settle(self) -> None:
+        return None
+
+    async def stop(self) -> None:
+        return None
+
+    async def preempt(self) -> None:
+        return None
+
+
+def _reference(corpus: Corpus, seeds: int) -> float:
+    """Wall seconds for the same plays with the null controller."""
+    profile = load_profile("mentor1")
+    scenarios = [
+        (parse(text or "", profile, corpus.tour), item.exhibit.language)
+        for item in corpus.exhibits
+        for text in (item.baseline, item.scenario)
+    ]
+    clock = VirtualClock()
+
+    async def main() -> None:
+        for _ in range(seeds):
+            for scenario, language in scenarios:
+                trace = Trace(clock.now)
+                player = Player(_NullController(), TimingModel(clock), clock=clock, trace=trace)
+                await player.play(scenario, language=language)
+
+    t = time.perf_counter()
+    clock.run(main())
+    return time.perf_counter() - t
 
 
 def main() -> None:
@@ -67,7 +128,10 @@ def main() -> None:
     render_report(result, profile)
     report_s = time.perf_counter() - t
 
+    reference = _reference(corpus, args.seeds)
+
     runs = len(result.runs)
+    assert runs == len(corpus.exhibits) * len(SYSTEMS) * args.seeds
     simulated = sum(r.metrics.duration_s for r in result.runs)
     per_run = [r.wall_s * 1000 for r in bare.runs]
     n_events = sum(len(ev) for ev in events)
@@ -82,6 +146,11 @@ def main() -> None:
             f"{whole / TARGET_S:.2f} × target {TARGET_S:.0f} s",
         ),
         ("  runs + metrics, no check/out", sim_only, f"{simulated / sim_only:,.0f} × real time"),
+        (
+            "  reference: null controller",
+            reference,
+            f"runs = {sim_only / reference:.1f} × reference",
+        ),
         ("  compute_metrics, all traces", metrics_s, f"{metrics_s / runs * 1000:.2f} ms/trace"),
         ("  check_trace, all traces", check_s, f"{check_s / runs * 1000:.2f} ms/trace"),
         ("  render_report (HTML)", report_s, f"{report_kb:,.0f} KiB"),
