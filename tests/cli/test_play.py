@@ -69,3 +69,32 @@ def test_demo_refuses_an_unknown_exhibit(
 ) -> None:
     assert main(["demo", "--fast", "--exhibits", "nonesuch", "--out", str(tmp_path)]) == 2
     assert "nonesuch" in capsys.readouterr().err
+
+
+def test_play_baseline_with_lead(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from mentorguide.player import available_systems
+
+    if "baseline" not in available_systems():
+        pytest.skip("baseline controller not built")
+    src = tmp_path / "s.txt"
+    src.write_text(
+        "<facial:joy> Hello there, <anim:right_arm;wave;1> my dear friends.", encoding="utf-8"
+    )
+    out = tmp_path / "t.jsonl"
+    args = [
+        "play",
+        str(src),
+        "--fast",
+        "--system",
+        "baseline",
+        "--lead",
+        "0.3",
+        "--trace",
+        str(out),
+    ]
+    assert main(args) == 0
+    events = [json.loads(line) for line in out.read_text(encoding="utf-8").splitlines()]
+    wave = next(
+        e for e in events if e["event"] == "request" and e.get("action", "").startswith("anim")
+    )
+    assert wave["t"] == pytest.approx(wave["planned_t"] - 0.3, abs=1e-6)

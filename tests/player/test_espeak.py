@@ -137,3 +137,34 @@ def test_missing_library_is_reported_with_the_install_line(monkeypatch: pytest.M
     with pytest.raises(SpeechUnavailable, match="apt-get install espeak-ng"):
         clock.run(EspeakEngine(clock).prepare(Utterance("x", "en")))
     monkeypatch.setattr(espeak_module, "_library", None)
+
+
+def test_cancel_stops_speech_at_once() -> None:
+    clock = RealClock()
+    engine = EspeakEngine(clock, sink="none")
+    events: list[SpeechEvent] = []
+    text = "This sentence is long enough to be cut off well before it ends, surely."
+    u = Utterance(text, "en", (SpeechMark("late", text.index("surely")),))
+
+    async def main() -> float:
+        import asyncio
+
+        await engine.prepare(u)
+        task = asyncio.create_task(engine.speak(u, events.append))
+        await asyncio.sleep(0.4)
+        task.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await task
+        cut = clock.now()
+        await asyncio.sleep(0.3)
+        return cut
+
+    cut = clock.run(main())
+    assert events and events[0].kind == "start"
+    assert all(e.t <= cut for e in events)
+    assert not any(e.kind in ("end", "mark") for e in events)
+
+
+def test_empty_utterance() -> None:
+    plan = _prepare(Utterance("", "en"))
+    assert plan.marks == () and plan.duration >= 0.0

@@ -115,3 +115,12 @@ def test_speak_works_in_real_time() -> None:
 def test_rejects_a_non_positive_speed() -> None:
     with pytest.raises(ValueError, match="speed"):
         TimingModel(VirtualClock(), speed=0)
+
+
+def test_empty_utterance_starts_and_ends_at_once() -> None:
+    clock = VirtualClock()
+    seen: list[SpeechEvent] = []
+    u = Utterance("", "en", (SpeechMark("m", 0),))
+    clock.run(TimingModel(clock).speak(u, seen.append))
+    assert [e.kind for e in seen] == ["start", "mark", "end"]
+    assert seen[0].t == seen[-1].t

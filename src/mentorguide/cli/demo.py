@@ -116,7 +116,8 @@ def _demo(args: argparse.Namespace) -> int:
     paths = [out / f"{n:02d}_{exhibit_id}.jsonl" for n, exhibit_id in enumerate(ids, start=1)]
     mode = "virtual time" if args.fast else "real time"
     print(
-        f"mentorguide demo: a tour of {len(items)} exhibits on the simulated MENTOR-1 "
+        f"mentorguide demo: a tour of {len(items)} exhibit{'s' if len(items) != 1 else ''} "
+        "on the simulated MENTOR-1 "
         f"({mode}, speech: {args.speech}, system: {args.system}, seed {args.seed})"
     )
     try:

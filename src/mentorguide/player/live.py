@@ -183,9 +183,9 @@ class LiveView:
             return head + (_DIM + "(silence)" + _RESET if not self.speaking else "")
         s0, s1 = self._sentence
         w0, w1 = self.word
-        before = self.text[s0:w0].lstrip()
+        before = _squeeze(self.text[s0:w0].lstrip())
         word = self.text[w0:w1]
-        after = self.text[w1:s1].rstrip()
+        after = _squeeze(self.text[w1:s1].rstrip())
         room = self.width - 12
         if len(before) + len(word) + len(after) > room:
             keep = max(0, room - len(word) - len(after) - 1)
@@ -222,6 +222,11 @@ class LiveView:
             self.stream.flush()
         except (OSError, ValueError):
             self._gone = True
+
+
+def _squeeze(text: str) -> str:
+    """Runs of white space (left where tags were removed) shown as one space."""
+    return re.sub(r"\s+", " ", text)
 
 
 def _bar(fraction: float, width: int = 10) -> str:
