@@ -203,3 +203,15 @@ document.body.appendChild(out);
     total = data["rows"]["total_actions"]
     (vb, wb), (vm, wm) = total["baseline"], total["multiagent"]
     assert wb > 0 and wm / wb == pytest.approx(vm / vb, rel=0.02)  # bar lengths follow the values
+
+
+def test_runs_record_every_word_for_the_speech_row(result: ExperimentResult) -> None:
+    from mentorguide.player.speech import split_words
+
+    run = result.of("multiagent")[0]
+    words = [e for e in run.events if e["event"] == "speech_mark" and e.get("mark") == "word"]
+    assert len(words) == len(split_words(run.text))
+    first = split_words(run.text)[0]
+    assert (words[0]["offset"], words[0]["length"]) == (first.start, first.end - first.start)
+    times = [float(e["t"]) for e in run.events]
+    assert times == sorted(times)

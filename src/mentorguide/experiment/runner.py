@@ -7,9 +7,10 @@ through the same :class:`~mentorguide.player.player.Player`, timing-model speech
 simulated robot, in virtual time (the whole corpus takes a fraction of a second). A
 scenario with mistakes is played repaired, as the parser leaves it (dropped tags are
 dropped), and its diagnostics are counted. Each run's trace gets the speech pauses of
-its timing plan (``speech_mark`` events with ``pause``) so that silent animation can be
-measured from the trace; then :func:`~mentorguide.experiment.metrics.compute_metrics`
-measures it. ``seed`` drives every random choice (listeners, background actions).
+its timing plan (``speech_mark`` events with ``pause``), so that silent animation can be
+measured from the trace, and its words (for the timeline's speech row); then
+:func:`~mentorguide.experiment.metrics.compute_metrics` measures it. ``seed`` drives
+every random choice (listeners, background actions).
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ __all__ = [
     "RunResult",
     "System",
     "annotate_pauses",
+    "annotate_words",
     "relative_change",
     "run_experiment",
     "run_scenario",
@@ -191,14 +193,31 @@ def annotate_pauses(events: list[TraceEvent], pauses: Sequence[tuple[float, floa
 
     The pauses are relative to speech start; events stay in time order.
     """
+    _insert(events, [(t, {"mark": "pause", "pause": length}) for t, length in pauses])
+
+
+def annotate_words(events: list[TraceEvent], utterance: Utterance, engine: TimingModel) -> None:
+    """Insert a ``speech_mark`` per spoken word (``mark: "word"``, ``offset``, ``length``)
+    at its planned time, so the timeline can place every word exactly."""
+    words = engine.plan(utterance).words
+    _insert(
+        events,
+        [(w.t, {"mark": "word", "offset": w.offset, "length": w.length}) for w in words],
+    )
+
+
+def _insert(events: list[TraceEvent], items: Sequence[tuple[float, dict[str, Any]]]) -> None:
     t0 = next((float(e["t"]) for e in events if e["event"] == "speech_start"), None)
     if t0 is None:
         return
+    end = next((float(e["t"]) for e in events if e["event"] == "speech_end"), math.inf)
     times = [float(e["t"]) for e in events]
-    for offset, length in pauses:
+    for offset, fields in items:
         t = round(t0 + offset, 6)
+        if t > end:  # speech was cut short (preempted)
+            continue
         i = bisect.bisect_right(times, t)
-        events.insert(i, {"t": t, "event": "speech_mark", "mark": "pause", "pause": length})
+        events.insert(i, {"t": t, "event": "speech_mark", **fields})
         times.insert(i, t)
 
 
@@ -230,8 +249,12 @@ async def run_scenario(
     clock: Clock,
     language: str = "en",
     seed: int = 0,
+    words: bool = True,
 ) -> list[TraceEvent]:
     """Play one parsed scenario on one system (SimRobot, timing model); its trace events.
+
+    The speech pauses (and, with ``words``, every word) of the timing plan are recorded
+    in the trace as ``speech_mark`` events (:func:`annotate_pauses`, :func:`annotate_words`).
 
     Must run on a loop whose clock is ``clock`` (a :class:`VirtualClock` for experiments).
     """
@@ -246,7 +269,10 @@ async def run_scenario(
     except TimeoutError:
         trace.emit("done", reason=f"experiment: run did not finish within {_RUN_TIMEOUT:.0f} s")
     events = list(trace.events)
-    annotate_pauses(events, speech_pauses(engine, scenario.utterance(language)))
+    utterance = scenario.utterance(language)
+    annotate_pauses(events, speech_pauses(engine, utterance))
+    if words:
+        annotate_words(events, utterance, engine)
     return events
 
 
