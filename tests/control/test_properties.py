@@ -26,8 +26,9 @@ from ..conftest import corpus_path
 
 MENTOR1 = load_profile("mentor1")
 TOUR = load_tour(corpus_path() / "tour.toml")
-MENTOR1_EXAMPLES = 300
-RANDOM_FOREST_EXAMPLES = 200
+MENTOR1_EXAMPLES = 500
+RANDOM_FOREST_EXAMPLES = 400
+FAULT_EXAMPLES = 150
 
 
 def _pool(profile: Profile, tour: Tour) -> list[str]:
@@ -118,7 +119,7 @@ def test_mentor1_streams_keep_every_invariant(
     assert again == events  # I8: determinism
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=FAULT_EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     steps=st.lists(_step, min_size=1, max_size=20),
     kind=st.sampled_from(["fail", "hang", "slow"]),
