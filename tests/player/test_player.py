@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from mentorguide.backends.sim import SimRobot
 from mentorguide.clock import LoopClock, VirtualClock
 from mentorguide.control import Dispatcher, check_trace
+from mentorguide.errors import SpeechError
 from mentorguide.language import Scenario, parse
 from mentorguide.player import Player, PlayResult
 from mentorguide.player.speech import TimingModel
@@ -267,3 +268,73 @@ def test_marks_drive_cues_without_a_plan(
     requests = [e for e in _events(result, "request") if "offset" in e]
     assert len(requests) == result.cues > 0
     assert all(r["t"] == r["planned_t"] for r in requests)  # no plan → no early sending
+
+
+class _FailingSpeech:
+    """Speaks for a second, then fails (a speech backend that dies mid-sentence)."""
+
+    def __init__(self, clock: LoopClock) -> None:
+        self.clock = clock
+
+    async def speak(self, utterance: Any, listener: Any) -> None:
+        listener(SpeechEvent("start", self.clock.now()))
+        await self.clock.sleep(1.0)
+        raise SpeechError("speech node vanished")
+
+
+def test_a_speech_failure_surfaces_and_leaves_the_robot_safe(
+    scenario: Scenario, profile: Profile, corpus: Corpus
+) -> None:
+    clock = VirtualClock()
+    robot = SimRobot(profile)
+    trace_box: list[Trace] = []
+
+    async def main() -> None:
+        c = LoopClock()
+        trace = Trace(c.now)
+        trace_box.append(trace)
+        d = Dispatcher(profile, robot, clock=c, trace=trace, tour=corpus.tour)
+        await Player(d, _FailingSpeech(c), clock=c, trace=trace).play(scenario)
+
+    with pytest.raises(SpeechError, match="vanished"):
+        clock.run(main())
+    events = trace_box[0].events
+    assert events[-1]["event"] == "done" and events[-1]["reason"] == "error"
+    assert set(robot.state.poses.values()) == {"neutral"}
+
+
+class _NeverSettles:
+    def __init__(self) -> None:
+        self.stopped = False
+
+    def activate(self) -> None:
+        return None
+
+    def request(self, action: Any, **_: Any) -> str:
+        return "a1"
+
+    async def settle(self) -> None:
+        await asyncio.Event().wait()
+
+    async def stop(self) -> None:
+        self.stopped = True
+
+    async def preempt(self) -> None:
+        return None
+
+
+def test_settle_is_bounded_and_stop_still_runs(scenario: Scenario) -> None:
+    clock = VirtualClock()
+    controller = _NeverSettles()
+
+    async def main() -> PlayResult:
+        c = LoopClock()
+        trace = Trace(c.now)
+        player = Player(controller, TimingModel(c), clock=c, trace=trace, settle_timeout=5.0)
+        return await player.play(scenario)
+
+    result = clock.run(main())
+    assert controller.stopped and not result.preempted
+    done = result.trace.events[-1]
+    assert done["reason"] == "settle_timeout"
+    assert done["t"] == pytest.approx(result.speech_duration + 5.0)

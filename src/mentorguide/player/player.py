@@ -159,34 +159,45 @@ class _Run:
 
     async def execute(self) -> PlayResult:
         p = self.p
-        plan: SpeechPlan | None = None
-        if isinstance(p.speech, PreparingSpeechEngine):
-            plan = await p.speech.prepare(self.utterance)
-        self.timeline = Timeline.build(self.scenario, plan, lead=p.lead, is_long=p.is_long)
-        self.cues = self.timeline.by_mark()
-        start = getattr(p.clock, "start", None)
-        if p.restart_clock and callable(start):
-            start()
         finished = False
+        reason: str | None = "preempt"
         try:
-            async with asyncio.TaskGroup() as group:
-                self.group = group
-                group.create_task(p.speech.speak(self.utterance, self._on_speech))
+            plan: SpeechPlan | None = None
+            if isinstance(p.speech, PreparingSpeechEngine):
+                plan = await p.speech.prepare(self.utterance)
+            self.timeline = Timeline.build(self.scenario, plan, lead=p.lead, is_long=p.is_long)
+            self.cues = self.timeline.by_mark()
+            start = getattr(p.clock, "start", None)
+            if p.restart_clock and callable(start):
+                start()
+            try:
+                async with asyncio.TaskGroup() as group:
+                    self.group = group
+                    group.create_task(p.speech.speak(self.utterance, self._on_speech))
+            except BaseExceptionGroup as group_error:
+                reason = "error"
+                if len(group_error.exceptions) == 1:  # surface the one real error
+                    raise group_error.exceptions[0] from None
+                raise
             self._send_unsent()  # marks an engine failed to report still get their tags
-            async with asyncio.timeout(p.settle_timeout):
-                await p.controller.settle()
+            reason = None
+            try:
+                async with asyncio.timeout(p.settle_timeout):
+                    await p.controller.settle()
+            except TimeoutError:
+                reason = "settle_timeout"  # stop anyway: the safe pose still matters
             await p.controller.stop()
             finished = True
+        except Exception:
+            reason = "error"
+            raise
         finally:
             self.group = None
             if not finished:
                 await self._abort()
+                reason = reason or "preempt"
             self.t_done = p.clock.now()
-            p.trace.emit(
-                "done",
-                t=self.t_done,
-                reason=None if finished else "preempt",
-            )
+            p.trace.emit("done", t=self.t_done, reason=reason)
         return self.result(preempted=False)
 
     async def _abort(self) -> None:
