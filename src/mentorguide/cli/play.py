@@ -19,7 +19,7 @@ from typing import Any
 
 from mentorguide.cli._common import add_profile_args, fail
 from mentorguide.clock import LoopClock, RealClock, VirtualClock
-from mentorguide.errors import MentorguideError
+from mentorguide.errors import BackendUnavailable, MentorguideError
 from mentorguide.language import Scenario, parse
 from mentorguide.player.live import LiveView
 from mentorguide.player.player import PlayResult
@@ -47,9 +47,10 @@ def add_run_args(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--speech",
-        choices=SPEECH_ENGINES,
+        choices=(*SPEECH_ENGINES, "robot"),
         default="model",
-        help="speech engine: the timing model (silent) or espeak-ng (default: model)",
+        help="speech engine: the timing model (silent), espeak-ng, or the robot's own "
+        "speech service over --backend zenoh/ros (default: model)",
     )
     parser.add_argument(
         "--system",
@@ -154,15 +155,24 @@ async def _play_items(
     trace_path: Callable[[int, Item], Path | None],
     out: Callable[[str], None],
 ) -> list[PlayResult]:
-    from mentorguide.backends import open_backend
+    from mentorguide.backends import backend_speech, open_backend, publish_trace
 
     clock = LoopClock()
-    speech = open_speech(args.speech, clock, wav=args.wav, notice=_say)
+    local_speech = None
+    if args.speech != "robot":  # fail early (e.g. espeak-ng missing), before the robot
+        local_speech = open_speech(args.speech, clock, wav=args.wav, notice=_say)
     results: list[PlayResult] = []
     live = not args.fast and not args.quiet
     async with open_backend(args.backend, profile, **_backend_options(args)) as actuator:
+        speech = local_speech or backend_speech(actuator, clock)
+        if speech is None:
+            raise BackendUnavailable(
+                f"backend '{args.backend}' has no speech service of its own; "
+                "use --speech model or --speech espeak, or --backend zenoh/ros"
+            )
         for i, item in enumerate(items):
             trace = Trace(clock.now)
+            publish_trace(actuator, trace)  # live over the middleware when it can
             view = LiveView(profile, title=item.title) if live else None
             if view is not None:
                 trace.add_sink(view.on_trace)
