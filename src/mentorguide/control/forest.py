@@ -107,6 +107,7 @@ class AgentForest:
         self._draining = False
         self._waiters: list[asyncio.Future[None]] = []
         self._prepared: dict[tuple[Action, str | None], tuple[str, str, str | None]] = {}
+        self._requests: dict[tuple[str, int, str, bool], Request] = {}
 
     # ------------------------------------------------------------------ public
 
@@ -246,15 +247,20 @@ class AgentForest:
         if now is None:
             now = self.clock.now()
         agent = self.agents[run.agent]
-        request = Request(
-            run.agent,
-            run.priority,
-            run.trace_resources,
-            run.source,
-            self._scope[run.agent],
-            self._ancestors[run.agent],
-            run.from_parent,
-        )
+        key = (run.agent, run.priority, run.source, run.from_parent)
+        request = self._requests.get(key) if run.plan is None else None
+        if request is None:
+            request = Request(
+                run.agent,
+                run.priority,
+                run.trace_resources,
+                run.source,
+                self._scope[run.agent],
+                self._ancestors[run.agent],
+                run.from_parent,
+            )
+            if run.plan is None:  # a composite's resources depend on its plan
+                self._requests[key] = request
         d = resolve(
             request,
             self.holders,
