@@ -38,6 +38,7 @@ def _trace() -> list[TraceEvent]:
         priority=4,
         resources=["carriage", "head", "left_arm"],
     )
+    b.ev(1.5, "delegate", action_id=c, delegate="left_arm", reason="right_arm busy with wave")
     b.ev(1.5, "start", action_id=c)
     b.run(1.5, 2.3, "turn:26", aid="turn", parent=c, priority=4)
     b.run(
@@ -224,3 +225,9 @@ def test_browser_renders_bars_where_the_trace_says(profile: Profile, tmp_path: P
     shot = tmp_path / "shot.png"
     proc = _chromium(tmp_path, "--window-size=1000,420", f"--screenshot={shot}", path.as_uri())
     assert shot.is_file() and shot.stat().st_size > 5000, proc.stderr[-2000:]
+
+
+def test_mirror_delegation_is_marked_on_the_arm_that_took_over(profile: Profile) -> None:
+    tags = _elements(timeline_svg(_trace(), profile))
+    mirror = [a for t, a in tags if a.get("class") == "mirror"]
+    assert [(a["data-action-id"], a["data-resource"]) for a in mirror] == [("exh", "left_arm")]

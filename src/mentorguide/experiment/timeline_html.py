@@ -328,6 +328,12 @@ def _bar(
                 f'<rect class="composite" x="{x:.2f}" y="{y - 1:.2f}" width="{w:.2f}" height="{h + 2:.2f}" '
                 f"{data}><title>{tip}</title></rect>"
             )
+            if rec.delegate == res:  # mirror delegation: the other arm points
+                overlay.append(
+                    f'<text class="mirror" x="{x + w - 3:.2f}" y="{y + h - 4:.2f}" '
+                    f'data-action-id="{_e(rec.action_id)}" data-resource="{_e(res)}">⇄ mirror'
+                    f"<title>{tip}</title></text>"
+                )
             continue
         cls = (
             "bar"
@@ -410,6 +416,7 @@ svg.timeline .bar {{ stroke: #fff; stroke-width: .5; opacity: .92; }}
 svg.timeline .bar.failed {{ stroke: {_CUT}; stroke-width: 2; }}
 svg.timeline .bar.open {{ stroke-dasharray: 3 2; stroke: #333; }}
 svg.timeline .composite {{ fill: none; stroke: #1f2f4c; stroke-width: 1.2; stroke-dasharray: 4 2; }}
+svg.timeline .mirror {{ fill: #fff; font-size: 10px; font-weight: 600; text-anchor: end; }}
 svg.timeline .barlabel {{ fill: #fff; font-size: 10px; pointer-events: none; }}
 svg.timeline .cut path {{ stroke: {_CUT}; stroke-width: 2.4; fill: none; }}
 svg.timeline .ignored {{ fill: {_IGNORED}; stroke: #fff; }}
@@ -430,6 +437,7 @@ def legend_html() -> str:
     items = [f'<span><i style="background:{c}"></i>{s}</span>' for s, c in SOURCE_COLOURS.items()]
     items += [
         '<span><i style="border:1.5px dashed #1f2f4c;background:none"></i>composite (exh)</span>',
+        "<span><b>⇄</b>mirror arm (delegated)</span>",
         f'<span><b style="color:{_CUT}">✕</b>cancelled here</span>',
         f'<span><b style="color:{_IGNORED}">▲</b>tag ignored</span>',
         f'<span><b style="color:{_DELAYED}">┄</b>tag delayed (wait → start)</span>',
