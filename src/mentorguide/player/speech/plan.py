@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import re
 from bisect import bisect_right
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from mentorguide.protocols import SpeechEvent, Utterance
@@ -40,9 +41,15 @@ def split_words(text: str) -> tuple[Word, ...]:
     return tuple(Word(m.start(), m.end(), m.group()) for m in _WORD.finditer(text))
 
 
-def anchor_word(words: tuple[Word, ...], offset: int) -> int | None:
-    """Index of the word a mark at ``offset`` fires on, or ``None`` after the last word."""
-    ends = [w.end for w in words]
+def anchor_word(
+    words: tuple[Word, ...], offset: int, ends: Sequence[int] | None = None
+) -> int | None:
+    """Index of the word a mark at ``offset`` fires on, or ``None`` after the last word.
+
+    ``ends`` (the words' end offsets) may be passed to save rebuilding it per mark.
+    """
+    if ends is None:
+        ends = [w.end for w in words]
     k = bisect_right(ends, offset)
     return k if k < len(words) else None
 

@@ -11,6 +11,7 @@ which makes it work the same in virtual and in real time.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -34,24 +35,18 @@ LANGUAGE_RATES: Mapping[str, LanguageRate] = {
 }
 """Rates by language code (``en``, ``ru``); an unknown language uses English's."""
 
-_VOWELS = frozenset("aeiouyàáâäãåæèéêëìíîïòóôöõøœùúûüýÿаеёиоуыэюяієї")
-_STOP = frozenset(".!?…")
-_COMMA = frozenset(",;:—–")
+_VOWELS = "aeiouyàáâäãåæèéêëìíîïòóôöõøœùúûüýÿаеёиоуыэюяієї"
+_VOWEL_GROUP = re.compile(f"[{_VOWELS}]+")
+_DIGIT = re.compile(r"\d")
+_STOP = re.compile(r"[.!?…]")
+_COMMA = re.compile(r"[,;:—–]| - ")
 
 
 def _syllables(word: str, language: str) -> float:
     """Syllables in a word: vowel groups (English silent final e), ~1.2 per digit."""
     lower = word.lower()
-    groups = 0
-    previous_vowel = False
-    digits = 0
-    for ch in lower:
-        vowel = ch in _VOWELS
-        if vowel and not previous_vowel:
-            groups += 1
-        previous_vowel = vowel
-        if ch.isdigit():
-            digits += 1
+    groups = len(_VOWEL_GROUP.findall(lower))
+    digits = len(_DIGIT.findall(lower))
     if language == "en" and groups > 1 and lower.endswith("e") and not lower.endswith("le"):
         groups -= 1
     return max(1.0, groups + 1.2 * digits)
@@ -59,9 +54,11 @@ def _syllables(word: str, language: str) -> float:
 
 def _gap_pause(gap: str, comma_pause: float, stop_pause: float) -> float:
     """The pause punctuation in the gap between two words asks for."""
-    if any(ch in _STOP for ch in gap):
+    if not gap or gap.isspace():
+        return 0.0
+    if _STOP.search(gap):
         return stop_pause
-    if any(ch in _COMMA for ch in gap) or " - " in gap:
+    if _COMMA.search(gap):
         return comma_pause
     return 0.0
 
@@ -91,6 +88,7 @@ class TimingModel:
         self.stop_pause = stop_pause
         self.speed = speed
         self.min_word = min_word
+        self._last: SpeechPlan | None = None  # prepare() then speak() plan once
 
     def rate(self, language: str) -> LanguageRate:
         """The rate for ``language`` (``ru-RU`` → ``ru``), English's when unknown."""
@@ -105,6 +103,13 @@ class TimingModel:
 
     def plan(self, utterance: Utterance) -> SpeechPlan:
         """Every word's and mark's time (seconds from speech start) and the duration."""
+        last = self._last
+        if last is not None and last.utterance == utterance:
+            return last
+        self._last = self._compute(utterance)
+        return self._last
+
+    def _compute(self, utterance: Utterance) -> SpeechPlan:
         text = utterance.text
         language = utterance.language
         words = split_words(text)
@@ -128,8 +133,9 @@ class TimingModel:
             pi += 1
         duration = t
         marks: list[SpeechEvent] = []
+        ends = [w.end for w in words]
         for mark in utterance.marks:
-            anchor = anchor_word(words, mark.offset)
+            anchor = anchor_word(words, mark.offset, ends)
             at = duration if anchor is None else starts[anchor]
             marks.append(SpeechEvent("mark", at, name=mark.name, offset=mark.offset))
         return SpeechPlan(utterance, duration, _merge(marks, events))
