@@ -144,3 +144,17 @@ def test_another_robot_is_a_profile(make: Any, run: Any) -> None:
         assert h.problems() == []
 
     run(body)
+
+
+def test_safe_pose_counts_as_default_in_place_for_the_next_scenario(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        h.req("pose:right_arm;raised")
+        await h.at(2.0)
+        await h.dispatcher.stop()  # right arm → neutral, its default
+        h.dispatcher.activate()
+        await h.at(30.0)
+        assert not h.events("start", agent="right_arm", source="default")
+        assert h.events("start", agent="head", source="default")  # eye contact is re-sent
+
+    run(body)

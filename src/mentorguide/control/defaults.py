@@ -104,21 +104,19 @@ class Defaults:
             state.in_default = False
 
     def on_end(self, run: Run, outcome: str) -> None:
-        if not self.active:
-            return
         if run.started is None:  # ignored, superseded or cancelled while pending
-            if run.source in ("default", "background"):
+            if self.active and run.source in ("default", "background"):
                 for state in self._affected(run):
                     if state.agent == run.agent and state.default_timer is None:
                         self._schedule_default(state)
             return
         for state in self._affected(run):
             if run.agent == state.agent and outcome == "complete":
-                state.placed = run.tag
-                if run.source == "default":
+                state.placed = run.tag  # also the safe pose of a stop: no re-send later
+                if self.active and run.source == "default":
                     state.in_default = True
                     self._schedule_background(state)
-            if not self.forest.busy(state.resources):
+            if self.active and not self.forest.busy(state.resources):
                 self._schedule_default(state)
 
     # ------------------------------------------------------------------ timers
