@@ -163,6 +163,9 @@ async def _play_items(
         local_speech = open_speech(args.speech, clock, wav=args.wav, notice=_say)
     results: list[PlayResult] = []
     live = not args.fast and not args.quiet
+    check = getattr(local_speech, "check_output", None)
+    if callable(check):
+        check()  # say "no audio device" now, before the live view owns the terminal
     async with open_backend(args.backend, profile, **_backend_options(args)) as actuator:
         speech = local_speech or backend_speech(actuator, clock)
         if speech is None:

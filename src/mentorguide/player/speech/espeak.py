@@ -446,18 +446,19 @@ class EspeakEngine:
                     async with asyncio.timeout(1.0):
                         await player.wait()
 
-    async def _open_sink(self, synthesis: Synthesis) -> asyncio.subprocess.Process | None:
-        """Start aplay streaming the PCM, or explain why speech is silent."""
+    def check_output(self) -> bool:
+        """Whether audio will be played; says once why not (call it early, e.g. before a
+        live view takes the terminal). Needs the running loop (virtual or real)."""
         if self.wav is not None:
             self._say_once(f"espeak-ng: audio written to {self.wav}; speech is timed by the clock")
-            return None
+            return False
         if getattr(self.clock, "is_virtual", False):
             self._say_once(
                 "espeak-ng: virtual time, so audio is not played; marks keep espeak's times"
             )
-            return None
+            return False
         if self.sink == "none":
-            return None
+            return False
         problem = audio_device_problem()
         if problem is not None:
             if self.sink == "aplay":
@@ -465,6 +466,12 @@ class EspeakEngine:
             self._say_once(
                 f"espeak-ng: no audio device ({problem}); speaking silently, timed by the clock"
             )
+            return False
+        return True
+
+    async def _open_sink(self, synthesis: Synthesis) -> asyncio.subprocess.Process | None:
+        """Start aplay streaming the PCM, or explain why speech is silent."""
+        if not self.check_output():
             return None
         process = await asyncio.create_subprocess_exec(
             "aplay",
