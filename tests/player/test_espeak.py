@@ -168,3 +168,64 @@ def test_cancel_stops_speech_at_once() -> None:
 def test_empty_utterance() -> None:
     plan = _prepare(Utterance("", "en"))
     assert plan.marks == () and plan.duration >= 0.0
+
+
+def test_audio_is_streamed_to_aplay(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """With a device, the PCM of the very run that timed the marks goes to aplay's stdin."""
+    captured = tmp_path / "pcm.raw"
+    fake = tmp_path / "aplay"
+    fake.write_text(f'#!/bin/sh\necho "$@" > {tmp_path}/args\ncat > {captured}\n', encoding="utf-8")
+    fake.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{tmp_path}:{__import__('os').environ['PATH']}")
+    monkeypatch.setattr(espeak_module, "audio_device_problem", lambda: None)
+    clock = RealClock()
+    engine = EspeakEngine(clock, notice=lambda _: None)
+    u = Utterance("Hi.", "en")
+    clock.run(engine.speak(u, lambda e: None))
+    assert engine.last_synthesis is not None
+    assert captured.read_bytes() == engine.last_synthesis.pcm
+    assert (tmp_path / "args").read_text().split() == [
+        "-q",
+        "-t",
+        "raw",
+        "-f",
+        "S16_LE",
+        "-r",
+        "22050",
+        "-c",
+        "1",
+        "-",
+    ]
+
+
+def test_player_cues_follow_espeak_marks(profile: Profile, corpus: Corpus) -> None:
+    from mentorguide.backends.sim import SimRobot
+    from mentorguide.clock import LoopClock
+    from mentorguide.control import Dispatcher, check_trace
+    from mentorguide.player import Player
+    from mentorguide.trace import Trace
+
+    entry = corpus.get("exoskeleton")
+    assert entry.scenario is not None
+    scenario = parse(entry.scenario, profile, corpus.tour)
+    clock = VirtualClock()
+
+    async def main() -> tuple[Trace, SpeechPlan]:
+        c = LoopClock()
+        trace = Trace(c.now)
+        engine = EspeakEngine(c, notice=lambda _: None)
+        d = Dispatcher(profile, SimRobot(profile), clock=c, trace=trace, tour=corpus.tour)
+        await Player(d, engine, clock=c, trace=trace).play(scenario, language="ru")
+        assert engine.last_synthesis is not None
+        return trace, engine.last_synthesis.plan
+
+    trace, plan = clock.run(main())
+    times = plan.mark_times()
+    requests = [e for e in trace.events if e["event"] == "request" and "offset" in e]
+    tags = [t for t in scenario.tags if t.action.type != "pause"]
+    assert len(requests) == len(tags)
+    for request, tag in zip(requests, tags, strict=True):
+        assert (
+            request["t"] == request["planned_t"] == pytest.approx(times[f"t{tag.index}"], abs=1e-6)
+        )
+    assert check_trace(trace.events, profile) == []
