@@ -36,7 +36,7 @@ def _check_marks(plan: SpeechPlan) -> None:
     words = split_words(u.text)
     marks = plan.marks
     assert [m.name for m in sorted(marks, key=lambda m: m.t)] == [m.name for m in marks]
-    assert sorted(m.name for m in marks) == sorted(m.name for m in u.marks)
+    assert sorted(str(m.name) for m in marks) == sorted(m.name for m in u.marks)
     times = [m.t for m in marks]
     assert times == sorted(times)
     spoken = plan.words
@@ -71,7 +71,7 @@ def test_russian_marks_are_on_their_words() -> None:
     plan = _prepare(Utterance(text, "ru", marks))
     _check_marks(plan)
     # text positions are characters, not UTF-8 bytes: words map back onto the text
-    assert [text[w.offset : w.offset + (w.length or 0)] for w in plan.words][:3] == [
+    assert [text[(w.offset or 0) : (w.offset or 0) + (w.length or 0)] for w in plan.words][:3] == [
         "Перед",
         "вами",
         "экзоскелет",
