@@ -61,6 +61,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `mentorguide metrics … | head`: the reader left, not an error
+        sys.stderr.close()
+        return 0
     return code
 
 
