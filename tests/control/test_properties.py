@@ -193,3 +193,39 @@ def test_random_forests_keep_every_invariant(
     _assert_sound(profile, events, robot)
     again, _ = _play(profile, tour, steps, seed=1, ending=ending)
     assert again == events
+
+
+_REPLAY = """
+import random
+from tests.control.test_properties import MENTOR1, TOUR, _play
+rng = random.Random(11)
+steps = [(rng.randint(0, 60) / 20, rng.randint(0, 10_000), rng.choice([None, None, 5])) for _ in range(60)]
+events, robot = _play(MENTOR1, TOUR, steps, seed=2, ending="settle")
+print(events)
+print([(e.command.action_id, e.command.target, e.command.angle_deg) for e in robot.log])
+"""
+
+
+def test_trace_does_not_depend_on_string_hashing() -> None:
+    """I8 across processes: set and dict orders must not leak into decisions."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    outputs = []
+    for hash_seed in ("1", "2", "3"):
+        env = {**os.environ, "PYTHONHASHSEED": hash_seed}
+        done = subprocess.run(
+            [sys.executable, "-c", _REPLAY],
+            cwd=root,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert done.returncode == 0, done.stderr
+        outputs.append(done.stdout)
+    assert outputs[0] == outputs[1] == outputs[2]
+    assert "delegate" in outputs[0] or "delay" in outputs[0]
