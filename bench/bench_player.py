@@ -2,8 +2,9 @@
 
 1. Virtual time: one ~70-second corpus scenario played to ``done`` on the full stack
    (timing model → player → Dispatcher → SimRobot, trace in memory), wall milliseconds
-   (median of runs). Reference in this process: the same speech with a controller that
-   does nothing (the player's own cost), and the bare timing-model replay.
+   (median of runs), with the speech reporting marks only (what the player needs) and
+   also every word (what a live view needs). Reference in this process: the bare
+   timing-model replay; between them, the player with a do-nothing controller.
    Target: ≤ 20 ms wall for the full stack.
 2. Real time: cue lateness (request time − planned speech time) over ≥ 500 cues of a
    scenario with one tag per short word (about 37 ms apart), on the full stack.
@@ -79,22 +80,25 @@ def _pick_70s(profile: Profile) -> tuple[str, Scenario, Tour, float]:
 
 
 def _virtual(profile: Profile, scenario: Scenario, tour: Tour, runs: int) -> dict[str, float]:
-    def full() -> None:
+    def full(words: bool = False) -> None:
         async def go() -> None:
             clock = LoopClock()
             trace = Trace(clock.now)
             d = Dispatcher(profile, SimRobot(profile), clock=clock, trace=trace, tour=tour, seed=0)
-            await Player(d, TimingModel(clock), clock=clock, trace=trace).play(scenario)
+            speech = TimingModel(clock, words=words)  # the player needs only the marks
+            await Player(d, speech, clock=clock, trace=trace).play(scenario)
 
         VirtualClock().run(go())
+
+    def full_words() -> None:
+        full(words=True)
 
     def player_only() -> None:
         async def go() -> None:
             clock = LoopClock()
             trace = Trace(clock.now)
-            await Player(_NullController(), TimingModel(clock), clock=clock, trace=trace).play(
-                scenario
-            )
+            speech = TimingModel(clock, words=False)
+            await Player(_NullController(), speech, clock=clock, trace=trace).play(scenario)
 
         VirtualClock().run(go())
 
@@ -102,13 +106,14 @@ def _virtual(profile: Profile, scenario: Scenario, tour: Tour, runs: int) -> dic
         async def go() -> None:
             clock = LoopClock()
             plan = TimingModel(clock).plan(scenario.utterance())
-            await replay_plan(clock, plan, lambda e: None)
+            await replay_plan(clock, plan, lambda e: None, words=False)
 
         VirtualClock().run(go())
 
     out: dict[str, float] = {}
     for name, fn in (
         ("full stack", full),
+        ("full stack + word events", full_words),
         ("player + null controller", player_only),
         ("timing-model replay", replay),
     ):

@@ -124,3 +124,13 @@ def test_empty_utterance_starts_and_ends_at_once() -> None:
     clock.run(TimingModel(clock).speak(u, seen.append))
     assert [e.kind for e in seen] == ["start", "mark", "end"]
     assert seen[0].t == seen[-1].t
+
+
+def test_words_can_be_left_out_of_speech() -> None:
+    clock = VirtualClock()
+    seen: list[SpeechEvent] = []
+    u = Utterance("one two three", "en", (SpeechMark("m", 4),))
+    model = TimingModel(clock, words=False)
+    clock.run(model.speak(u, seen.append))
+    assert [e.kind for e in seen] == ["start", "mark", "end"]
+    assert seen[1].t == model.plan(u).mark_times()["m"]

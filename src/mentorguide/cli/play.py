@@ -160,7 +160,9 @@ async def _play_items(
     clock = LoopClock()
     local_speech = None
     if args.speech != "robot":  # fail early (e.g. espeak-ng missing), before the robot
-        local_speech = open_speech(args.speech, clock, wav=args.wav, notice=_say)
+        local_speech = open_speech(
+            args.speech, clock, wav=args.wav, notice=_say, words=not args.fast and not args.quiet
+        )
     results: list[PlayResult] = []
     live = not args.fast and not args.quiet
     check = getattr(local_speech, "check_output", None)

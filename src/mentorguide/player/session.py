@@ -129,7 +129,10 @@ async def play_on(
     clock = clock or LoopClock()
     trace = trace if trace is not None else Trace(clock.now)
     trace.bind_clock(clock.now)
-    engine = open_speech(speech, clock) if isinstance(speech, str) else speech
+    if isinstance(speech, str):
+        engine = open_speech(speech, clock, words=on_speech is not None)
+    else:
+        engine = speech
     controller = controller_factory(system)(
         profile, actuator, clock=clock, trace=trace, tour=tour, seed=seed
     )

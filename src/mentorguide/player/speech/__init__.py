@@ -40,14 +40,16 @@ def open_speech(
     *,
     wav: str | Path | None = None,
     notice: Callable[[str], None] | None = None,
+    words: bool = True,
 ) -> SpeechEngine:
     """The speech engine called ``name`` (``model`` or ``espeak``) on ``clock``.
 
-    ``espeak`` raises :class:`~mentorguide.errors.SpeechUnavailable` with the install
+    ``words=False`` leaves word events out while speaking (only marks matter to the
+    player; a live view wants the words). ``espeak`` raises :class:`~mentorguide.errors.SpeechUnavailable` with the install
     line when ``libespeak-ng.so.1`` is missing.
     """
     if name == "model":
-        return TimingModel(clock)
+        return TimingModel(clock, words=words)
     if name == "espeak":
         if not espeak_available():
             from mentorguide.errors import SpeechUnavailable
@@ -57,5 +59,5 @@ def open_speech(
                 f"espeak-ng: libespeak-ng.so.1 is not installed; install it with: {INSTALL_HINT}, "
                 "or use --speech model"
             )
-        return EspeakEngine(clock, wav=wav, notice=notice)
+        return EspeakEngine(clock, wav=wav, notice=notice, words=words)
     raise ValueError(f"speech engine '{name}': expected one of {', '.join(SPEECH_ENGINES)}")

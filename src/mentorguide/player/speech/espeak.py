@@ -355,6 +355,7 @@ class EspeakEngine:
     ``auto`` plays through aplay when a device is there, ``aplay`` insists, ``none`` is
     silent. ``wav`` writes each utterance's audio to that file instead of playing it.
     ``notice`` receives one-line messages for a person (default: the log).
+    ``words=False`` reports only start, marks and end while speaking.
     """
 
     def __init__(
@@ -366,8 +367,10 @@ class EspeakEngine:
         sink: Sink = "auto",
         wav: str | Path | None = None,
         notice: Callable[[str], None] | None = None,
+        words: bool = True,
     ) -> None:
         self.clock = clock
+        self.words = words
         self.voice = voice
         self.wpm = wpm
         self.sink: Sink = sink
@@ -434,7 +437,7 @@ class EspeakEngine:
         self._prepared = None
         player = await self._open_sink(synthesis)
         try:
-            await replay_plan(self.clock, synthesis.plan, listener)
+            await replay_plan(self.clock, synthesis.plan, listener, words=self.words)
             if player is not None:
                 with contextlib.suppress(TimeoutError):
                     async with asyncio.timeout(2.0):

@@ -67,7 +67,9 @@ class TimingModel:
     """Speaks an utterance silently on ``clock``, reporting start/word/mark/end events.
 
     ``speed`` scales the whole rate (2.0 = twice as fast); ``rates`` overrides the
-    per-language table; ``min_word`` bounds a word's time from below.
+    per-language table; ``min_word`` bounds a word's time from below. ``words=False``
+    leaves ``word`` events out of :meth:`speak` (the plan keeps them): the player needs
+    only marks, and a virtual-time run is ~4× cheaper without a timer per word.
     """
 
     def __init__(
@@ -79,6 +81,7 @@ class TimingModel:
         stop_pause: float = 0.4,
         speed: float = 1.0,
         min_word: float = 0.12,
+        words: bool = True,
     ) -> None:
         if speed <= 0:
             raise ValueError(f"TimingModel: speed must be > 0 (got {speed})")
@@ -88,6 +91,7 @@ class TimingModel:
         self.stop_pause = stop_pause
         self.speed = speed
         self.min_word = min_word
+        self.words = words
         self._last: SpeechPlan | None = None  # prepare() then speak() plan once
 
     def rate(self, language: str) -> LanguageRate:
@@ -146,7 +150,7 @@ class TimingModel:
 
     async def speak(self, utterance: Utterance, listener: SpeechListener) -> None:
         """Report ``start``, each word and mark at its planned time, then ``end``."""
-        await replay_plan(self.clock, self.plan(utterance), listener)
+        await replay_plan(self.clock, self.plan(utterance), listener, words=self.words)
 
 
 def _merge(marks: list[SpeechEvent], words: list[SpeechEvent]) -> tuple[SpeechEvent, ...]:
@@ -173,8 +177,11 @@ async def _sleep_until(clock: Clock, at: float, precise: bool) -> None:
         await clock.sleep(0)  # a yield: other tasks run, the loop's clock moves on
 
 
-async def replay_plan(clock: Clock, plan: SpeechPlan, listener: SpeechListener) -> None:
+async def replay_plan(
+    clock: Clock, plan: SpeechPlan, listener: SpeechListener, *, words: bool = True
+) -> None:
     """Report a plan's events on ``clock``, relative to now; cancelling stops at once.
+    ``words=False`` reports only start, marks and end.
 
     On a real-time loop the last ``SPIN`` seconds before each event are spent yielding,
     so events land within microseconds of their time; virtual time needs no such care.
@@ -183,6 +190,8 @@ async def replay_plan(clock: Clock, plan: SpeechPlan, listener: SpeechListener) 
     t0 = clock.now()
     listener(SpeechEvent("start", t0))
     for event in plan.events:
+        if not words and event.kind == "word":
+            continue
         at = t0 + event.t
         await _sleep_until(clock, at, precise)
         listener(SpeechEvent(event.kind, at, event.name, event.offset, event.length))
