@@ -58,9 +58,7 @@ async def _measure(name: str, profile: Profile, n: int, **options: Any) -> dict[
     async with open_backend(name, profile, **options) as robot:
         cmd_lat: list[float] = []
         for i in range(n):
-            c = Command(
-                f"p{i}", "right_arm", "pose", "raised" if i % 2 else "neutral", duration=0.0
-            )
+            c = Command(f"p{i}", "eyes", "eyes", "warm" if i % 2 else "neutral", duration=0.0)
             t0 = time.perf_counter()
             await robot.perform(c, lambda f: None)
             cmd_lat.append(time.perf_counter() - t0)

@@ -87,6 +87,12 @@ class RosRobotServer:
             task.cancel()
         if tasks:
             await asyncio.gather(*tasks, return_exceptions=True)
+        for server in self._servers.values():  # stop status timers before the topics close
+            timer = getattr(server, "status_timer", None)
+            if timer is not None:
+                with contextlib.suppress(Exception):
+                    timer.shutdown()
+        self._servers.clear()
         rospy = import_rospy()
         with contextlib.suppress(Exception):
             rospy.signal_shutdown("mentorguide sim-robot stopped")
