@@ -8,6 +8,8 @@ actuator that just waits out each command's duration. Reports per forest:
 - ``req/s``: requests decided per second of wall time spent inside ``request()``;
 - ``p50``/``p99``: latency of one ``request()`` call in microseconds, and the medians
   of requests that start executing and of those that are only decided (ignore/delay);
+- ``warm``: microseconds of one request repeated in the busy forest (always ignored),
+  the decision with its trace events and nothing else;
 - ``resolve/s``: bare :func:`~mentorguide.control.resolve` calls per second on the
   forest's live index (the pure policy alone);
 - ``scan/s`` and ``×``: the same decisions by a reference in this process that finds the
@@ -125,6 +127,14 @@ def _bench_forest(profile: Profile, n_requests: int, seed: int = 0) -> dict[str,
             latencies.append(dt)
             run = forest.alive.get(aid)
             (started if run is not None and run.started is not None else decided).append(dt)
+        # one decision in the warm, busy forest: the same request again and again (ignored)
+        leaf = next(a.name for a in profile.agents if a.resources and a.animations)
+        blocker = Anim(agent=leaf, name=next(iter(profile.agent_map[leaf].animations)))
+        d.request(blocker, priority=50)
+        t0 = perf()
+        for _ in range(5000):
+            d.request(blocker)
+        policy["warm_us"] = (perf() - t0) / 5000 * 1e6
         # the pure policy alone, on the live index, against the scanning reference
         reqs = []
         for action, priority in stream[:2000]:
@@ -158,6 +168,7 @@ def _bench_forest(profile: Profile, n_requests: int, seed: int = 0) -> dict[str,
     lat = sorted(latencies)
     return {
         "agents": len(profile.agents),
+        "res": statistics.mean(len(profile.subtree_resources[a.agent]) for a, _ in stream),  # type: ignore[union-attr]
         "depth": 1 + max(len(a) for a in profile.ancestors.values()),
         "req_s": len(lat) / sum(lat),
         "p50_us": statistics.median(lat) * 1e6,
@@ -185,24 +196,31 @@ def main(argv: list[str] | None = None) -> int:
     rows = [(name, _bench_forest(make(), n)) for name, make in cases]
     ref = rows[0][1]
     header = (
-        f"{'forest':<27}{'agents':>7}{'depth':>6}{'live':>6}{'req/s':>10}{'p50 µs':>8}"
-        f"{'p99 µs':>8}{'start%':>7}{'p50 st':>7}{'p50 dec':>8}"
+        f"{'forest':<27}{'agents':>7}{'depth':>6}{'res':>6}{'live':>6}{'req/s':>10}{'p50 µs':>8}"
+        f"{'p99 µs':>8}{'start%':>7}{'p50 st':>7}{'p50 dec':>8}{'warm':>6}"
         f"{'resolve/s':>11}{'scan/s':>10}{'×scan':>7}{'lat/ref':>8}"
     )
     print(header)
     print("-" * len(header))
     for name, r in rows:
         print(
-            f"{name:<27}{r['agents']:>7.0f}{r['depth']:>6.0f}{r['alive']:>6.0f}{r['req_s']:>10.0f}"
+            f"{name:<27}{r['agents']:>7.0f}{r['depth']:>6.0f}{r['res']:>6.1f}{r['alive']:>6.0f}"
+            f"{r['req_s']:>10.0f}"
             f"{r['p50_us']:>8.1f}{r['p99_us']:>8.1f}{r['started'] * 100:>7.0f}"
-            f"{r['p50_start_us']:>7.1f}{r['p50_other_us']:>8.1f}{r['resolve']:>11.0f}{r['scan']:>10.0f}"
+            f"{r['p50_start_us']:>7.1f}{r['p50_other_us']:>8.1f}{r['warm_us']:>6.1f}"
+            f"{r['resolve']:>11.0f}{r['scan']:>10.0f}"
             f"{r['resolve'] / r['scan']:>7.1f}{r['p50_us'] / ref['p50_us']:>8.2f}"
         )
     target = 50_000
     verdict = "meets" if ref["req_s"] >= target else "MISSES"
     print(f"\nMENTOR-1: {ref['req_s']:.0f} requests/s {verdict} the target of {target}/s.")
-    print("start%: requests that started executing; p50 st / p50 dec: median latency of a")
+    print("res: mean resources a request needs (its agent's subtree); live: actions running")
+    print(
+        "or pending at the end. start%: requests that started executing; p50 st / p50 dec: median latency of a"
+    )
     print("request that starts (decision + command + task) / that is ignored or delayed.")
+    print("warm: µs per request when one ignored request is repeated in the busy forest")
+    print("(the decision alone, without the mix of first-time actions and task start-ups).")
     print("lat/ref: p50 latency relative to MENTOR-1 (same process); ×scan: indexed policy")
     print("vs. the reference that scans every live action for the conflicting set.")
     return 0

@@ -85,13 +85,15 @@ class Request:
     from_parent: bool = False
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class Decision:
     """The policy's answer: ``execute`` (after cancelling ``cancel``), ``ignore`` or ``delay``.
 
     ``reason`` names the conflicting action for an ignore (or ``stopped``); ``waits_for``
     is the action a delayed request waits for; ``supersedes`` is the agent's older
     pending action that the delay replaces (ignored with reason ``superseded``).
+    Treat it as read-only (it is not frozen only because frozen dataclasses are slow
+    to build, and one is built per request).
     """
 
     kind: Literal["execute", "ignore", "delay"]
@@ -106,20 +108,25 @@ _NO_CONFLICT = Decision("execute", "no_conflict")
 _STOPPED = Decision("ignore", "stopped", reason="stopped")
 
 
+_NOTHING: frozenset[str] = frozenset()
+
+
 def conflicting(request: Request, holders: Mapping[str, Iterable[Entry]]) -> list[Entry]:
     """The conflicting set: running or pending actions on the request's agent, its
     ancestors (unless ``from_parent``) and its descendants that hold a resource it needs."""
-    found: list[Entry] = []
-    seen: set[int] = set()
     scope = request.scope
-    skip = request.ancestors if request.from_parent else frozenset()
-    for resource in request.resources:
+    skip = request.ancestors if request.from_parent else _NOTHING
+    resources = request.resources
+    if len(resources) == 1:  # the common case: a leaf's action, no duplicates possible
+        return [
+            e for e in holders.get(resources[0], ()) if e.agent in scope and e.agent not in skip
+        ]
+    found: dict[int, Entry] = {}
+    for resource in resources:
         for e in holders.get(resource, ()):
-            if id(e) in seen or e.agent not in scope or e.agent in skip:
-                continue
-            seen.add(id(e))
-            found.append(e)
-    return found
+            if e.agent in scope and e.agent not in skip:
+                found[id(e)] = e
+    return list(found.values())
 
 
 def resolve(
@@ -151,14 +158,17 @@ def resolve(
     if request.source in PREEMPTIBLE_SOURCES:
         blocking = found
     else:
-        blocking = [e for e in found if e.source not in PREEMPTIBLE_SOURCES]
-        preempted = tuple(e for e in found if e.source in PREEMPTIBLE_SOURCES)
+        blocking = []
+        set_aside: list[Entry] = []
+        for e in found:
+            (set_aside if e.source in PREEMPTIBLE_SOURCES else blocking).append(e)
+        preempted = tuple(set_aside)
         if not blocking:
             return Decision("execute", "preempt_default", cancel=preempted)
 
     # 2. The highest-priority conflicting action C; among equals the running one that is
     #    furthest along (a pending action only when nothing of its priority runs).
-    c = max(blocking, key=lambda e: (e.priority, e.started is not None, e.done(now)))
+    c = blocking[0] if len(blocking) == 1 else max(blocking, key=lambda e: _rank(e, now))
     p_a = request.priority
     p_c = c.priority
 
@@ -178,6 +188,11 @@ def resolve(
 
     lower = tuple(e for e in blocking if e.priority < p_a)
     return Decision("execute", "cancel_lower", cancel=preempted + lower)
+
+
+def _rank(e: Entry, now: float) -> tuple[int, bool, float]:
+    """Order for choosing C: priority, then running before pending, then furthest along."""
+    return (e.priority, e.started is not None, e.done(now))
 
 
 def _nearly_done(e: Entry, now: float, threshold: float) -> bool:
