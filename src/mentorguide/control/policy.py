@@ -139,8 +139,13 @@ def resolve(
     threshold: float = 0.75,
 ) -> Decision:
     """Decide one request (SPEC §4). ``holders`` maps each resource to the running or
-    pending actions holding it; ``pending`` is the agent's own delayed action, if any;
-    ``threshold`` is the profile's ``delay_threshold`` (75 %)."""
+    pending actions holding it; ``pending`` is the agent's own delayed action, if any
+    (a new delay supersedes it); ``threshold`` is the profile's ``delay_threshold``.
+
+    The rules are applied in the SPEC's order, except that rule 3 comes before C is
+    chosen: default and background actions never block a scenario action, so they are
+    set aside first (and cancelled if the request executes).
+    """
     # 1. A stopped agent ignores everything but the safe-pose move of a stop.
     if stopped and request.source != "stop":
         return _STOPPED
@@ -148,8 +153,6 @@ def resolve(
     found = conflicting(request, holders)
     if not found:
         return _NO_CONFLICT
-    if pending is not None and pending not in found:
-        found.append(pending)  # an own pending action always competes for the slot
 
     # 3. Default and background actions are pre-empted at once by any scenario action and
     #    never make it wait: they are set aside before C is chosen, and cancelled if the
