@@ -54,64 +54,6 @@ def test_animation_using_the_head_during_eye_contact(make: Any, run: Any) -> Non
     run(body)
 
 
-def test_pointing_during_another_animation_uses_the_mirror_arm(make: Any, run: Any) -> None:
-    async def body() -> None:
-        h = make()
-        gesture = h.req("anim:right_arm;count_on_fingers;1")
-        await h.at(0.5)
-        exh = h.req("exh:soft_gripper")  # y < 0: on the right
-        (delegate,) = h.of(exh, "delegate")
-        assert delegate["delegate"] == "left_arm"
-        assert gesture in delegate["reason"]
-        (point,) = h.events("start", parent=exh, agent="left_arm")
-        assert point["action"] == "point:left_arm;soft_gripper"
-        assert {e["agent"] for e in h.events("start", parent=exh)} == {
-            "carriage",
-            "head",
-            "left_arm",
-        }
-        await h.at(6.0)
-        assert h.outcome(gesture)["event"] == "complete"  # nothing interrupted
-        assert h.outcome(exh)["event"] == "complete"
-        assert h.problems() == []
-
-    run(body)
-
-
-def test_pointing_with_both_arms_busy_cancels_the_preferred_arms_gesture(
-    make: Any, run: Any
-) -> None:
-    async def body() -> None:
-        h = make()
-        right = h.req("anim:right_arm;count_on_fingers;1")
-        left = h.req("anim:left_arm;wave;1")
-        await h.at(0.5)
-        exh = h.req("exh:soft_gripper")
-        assert not h.of(exh, "delegate")
-        assert h.outcome(right)["by"] == exh
-        await h.at(1.0)
-        assert not h.of(left, "cancel")
-        (point,) = h.events("start", parent=exh, agent="right_arm")
-        assert point["action"] == "point:right_arm;soft_gripper"
-        await h.at(6.0)
-        assert h.problems() == []
-
-    run(body)
-
-
-def test_exhibit_on_the_left_points_with_the_left_arm(make: Any, run: Any) -> None:
-    async def body() -> None:
-        h = make()
-        exh = h.req("exh:quadruped_robot")
-        assert h.events("start", parent=exh, agent="left_arm")
-        (turn,) = h.events("start", parent=exh, agent="carriage")
-        assert turn["resources"] == ["carriage"]
-        await h.at(5.0)
-        assert h.outcome(exh)["event"] == "complete"
-
-    run(body)
-
-
 def test_delayed_request_starts_when_its_blocker_completes(make: Any, run: Any) -> None:
     async def body() -> None:
         h = make()

@@ -1,0 +1,133 @@
+"""The exhibit composite's plan: geometry and mirror delegation (SPEC §4 rule 4)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from mentorguide.control.android import AndroidAgent
+from mentorguide.control.policy import Entry
+from mentorguide.language.actions import Exh, Look, Point, Turn
+from mentorguide.profile import Profile
+from mentorguide.tour import Tour
+
+
+def _android(profile: Profile, tour: Tour) -> AndroidAgent:
+    return AndroidAgent(profile.agent_map["android"], profile, tour)
+
+
+def _arms(profile: Profile) -> dict[str, frozenset[str]]:
+    return {a: profile.subtree_resources[a] for a in ("right_arm", "left_arm")}
+
+
+def _holding(profile: Profile, **agents: tuple[int, str]) -> dict[str, list[Entry]]:
+    index: dict[str, list[Entry]] = {}
+    for i, (agent, (priority, source)) in enumerate(agents.items()):
+        e = Entry(f"a{i + 1}", agent, priority, profile.subtree_resources[agent], source, 2.0, 0.0)
+        for r in e.resources:
+            index.setdefault(r, []).append(e)
+    return index
+
+
+def test_parts_turn_look_and_point(profile: Profile, tour: Tour) -> None:
+    plan = _android(profile, tour).plan(Exh(exhibit="soft_gripper"), 4, {}, _arms(profile))
+    agents = plan.agents
+    assert agents == ("carriage", "head", "right_arm")
+    turn, look, point = (action for _, action in plan.parts)
+    assert isinstance(turn, Turn) and isinstance(look, Look) and isinstance(point, Point)
+    assert look.target == "soft_gripper" and point.target == "soft_gripper"
+    assert not plan.delegated
+
+
+@pytest.mark.parametrize("other", [None, (0, "default")])
+def test_busy_preferred_arm_delegates_to_a_free_mirror(
+    profile: Profile, tour: Tour, other: tuple[int, str] | None
+) -> None:
+    held = {"right_arm": (3, "scenario")} | ({"left_arm": other} if other else {})
+    plan = _android(profile, tour).plan(
+        Exh(exhibit="soft_gripper"), 4, _holding(profile, **held), _arms(profile)
+    )
+    assert plan.delegated and plan.arm == "left_arm" and plan.preferred == "right_arm"
+    assert plan.busy_with == "a1"
+
+
+def test_background_counts_as_busy_for_the_preferred_arm(profile: Profile, tour: Tour) -> None:
+    held = _holding(profile, right_arm=(1, "background"))
+    plan = _android(profile, tour).plan(Exh(exhibit="soft_gripper"), 4, held, _arms(profile))
+    assert plan.arm == "left_arm"
+
+
+@pytest.mark.parametrize(
+    "held",
+    [
+        {"right_arm": (0, "default")},  # preferred arm only in default: it is pre-empted
+        {"right_arm": (3, "scenario"), "left_arm": (2, "scenario")},  # both busy
+        {"right_arm": (3, "scenario"), "left_arm": (1, "background")},  # mirror not free
+        {"right_arm": (5, "scenario")},  # higher priority: the normal rule ignores the exh
+        {"both_arms": (3, "scenario")},  # one action holds both arms
+    ],
+)
+def test_no_delegation(profile: Profile, tour: Tour, held: dict[str, tuple[int, str]]) -> None:
+    plan = _android(profile, tour).plan(
+        Exh(exhibit="soft_gripper"), 4, _holding(profile, **held), _arms(profile)
+    )
+    assert not plan.delegated and plan.arm == "right_arm"
+
+
+def test_pointing_during_another_animation_uses_the_mirror_arm(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        gesture = h.req("anim:right_arm;count_on_fingers;1")
+        await h.at(0.5)
+        exh = h.req("exh:soft_gripper")  # y < 0: on the right
+        (delegate,) = h.of(exh, "delegate")
+        assert delegate["delegate"] == "left_arm"
+        assert gesture in delegate["reason"]
+        (point,) = h.events("start", parent=exh, agent="left_arm")
+        assert point["action"] == "point:left_arm;soft_gripper"
+        assert {e["agent"] for e in h.events("start", parent=exh)} == {
+            "carriage",
+            "head",
+            "left_arm",
+        }
+        await h.at(6.0)
+        assert h.outcome(gesture)["event"] == "complete"  # nothing interrupted
+        assert h.outcome(exh)["event"] == "complete"
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_pointing_with_both_arms_busy_cancels_the_preferred_arms_gesture(
+    make: Any, run: Any
+) -> None:
+    async def body() -> None:
+        h = make()
+        right = h.req("anim:right_arm;count_on_fingers;1")
+        left = h.req("anim:left_arm;wave;1")
+        await h.at(0.5)
+        exh = h.req("exh:soft_gripper")
+        assert not h.of(exh, "delegate")
+        assert h.outcome(right)["by"] == exh
+        await h.at(1.0)
+        assert not h.of(left, "cancel")
+        (point,) = h.events("start", parent=exh, agent="right_arm")
+        assert point["action"] == "point:right_arm;soft_gripper"
+        await h.at(6.0)
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_exhibit_on_the_left_points_with_the_left_arm(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        exh = h.req("exh:quadruped_robot")
+        assert h.events("start", parent=exh, agent="left_arm")
+        (turn,) = h.events("start", parent=exh, agent="carriage")
+        assert turn["resources"] == ["carriage"]
+        await h.at(5.0)
+        assert h.outcome(exh)["event"] == "complete"
+
+    run(body)
