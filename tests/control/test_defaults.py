@@ -9,7 +9,8 @@ import pytest
 
 
 def _starts(h: Any, agent: str, source: str) -> list[dict[str, Any]]:
-    return h.events("start", agent=agent, source=source)
+    starts: list[dict[str, Any]] = h.events("start", agent=agent, source=source)
+    return starts
 
 
 def test_each_agent_starts_its_default_after_its_quiet_delay(make: Any, run: Any) -> None:

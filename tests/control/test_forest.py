@@ -202,7 +202,7 @@ def test_agent_lifecycle_end_is_called_exactly_once_per_begin(make: Any, run: An
                 calls.setdefault(r.action_id, []).append(outcome.value)
                 end(r, outcome)
 
-            agent.begin, agent.end = _begin, _end  # type: ignore[method-assign]
+            agent.begin, agent.end = _begin, _end
         rng = random.Random(5)
         tags = [
             "anim:right_arm;wave;1",

@@ -19,13 +19,11 @@ from mentorguide.clock import LoopClock, VirtualClock
 from mentorguide.control import Dispatcher, check_trace
 from mentorguide.language import parse_action
 from mentorguide.profile import Profile, load_profile, profile_from_dict
-from mentorguide.tour import Tour, load_tour
+from mentorguide.tour import Tour, bundled_corpus_path, load_tour
 from mentorguide.trace import Trace
 
-from ..conftest import corpus_path
-
 MENTOR1 = load_profile("mentor1")
-TOUR = load_tour(corpus_path() / "tour.toml")
+TOUR = load_tour(bundled_corpus_path() / "tour.toml")
 MENTOR1_EXAMPLES = 500
 RANDOM_FOREST_EXAMPLES = 400
 FAULT_EXAMPLES = 150
