@@ -158,3 +158,36 @@ def test_safe_pose_counts_as_default_in_place_for_the_next_scenario(make: Any, r
         assert h.events("start", agent="head", source="default")  # eye contact is re-sent
 
     run(body)
+
+
+class _Deaf:
+    """An actuator that ignores the first cancellation of every command (a broken backend)."""
+
+    async def perform(self, command: Any, on_progress: Any) -> None:
+        try:
+            await asyncio.sleep(1000.0)
+        except asyncio.CancelledError:
+            await asyncio.sleep(1000.0)  # deaf once; a second cancel gets through
+
+    async def aclose(self) -> None:
+        return None
+
+
+def test_stop_is_bounded_by_a_backend_that_ignores_cancel(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make(robot=_Deaf())
+        h.req("anim:right_arm;wave;1")
+        await h.at(0.5)
+        stopper = asyncio.ensure_future(h.dispatcher.stop())
+        await asyncio.wait([stopper], timeout=60.0)
+        assert stopper.done()
+        assert h.events("cancel", by="stop")
+        assert {e["action"] for e in h.events("fail", source="stop")} == {
+            "pose:right_arm;neutral",
+            "pose:left_arm;neutral",
+            "pose:head;neutral",
+        }
+        for task in list(h.dispatcher.forest._tasks):
+            task.cancel()
+
+    run(body)

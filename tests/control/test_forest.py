@@ -224,3 +224,36 @@ def test_agent_lifecycle_end_is_called_exactly_once_per_begin(make: Any, run: An
         assert h.problems() == []
 
     run(body)
+
+
+def test_actuator_ignoring_cancellation_still_fails_after_its_deadline(
+    make: Any, run: Any, profile: Any
+) -> None:
+    import asyncio
+
+    from mentorguide.backends.sim import SimRobot
+
+    class DeafToAnims(SimRobot):
+        async def perform(self, command: Any, on_progress: Any) -> None:
+            if command.kind != "anim":
+                return await super().perform(command, on_progress)
+            try:
+                await asyncio.sleep(1000.0)
+            except asyncio.CancelledError:
+                await asyncio.sleep(1000.0)  # swallows the deadline's cancel once
+
+    async def body() -> None:
+        h = make(robot=DeafToAnims(profile))
+        nod = h.req("anim:head;nodding;1")  # deadline 2.6 s, backstop 1 s later
+        joy = h.req("facial:joy")
+        await h.at(4.0)
+        failed = h.outcome(nod)
+        assert failed["event"] == "fail" and "ignored the cancellation" in failed["reason"]
+        assert failed["t"] == pytest.approx(3.6)
+        assert h.outcome(joy)["event"] == "complete"
+        await h.at(7.0)
+        assert h.events("start", agent="head", source="default")
+        for task in list(h.dispatcher.forest._tasks):
+            task.cancel()
+
+    run(body)

@@ -49,6 +49,7 @@ class Run(Entry):
     from_parent: bool = False
     command: Command | None = None
     task: asyncio.Task[None] | None = None
+    backstop: asyncio.TimerHandle | None = None
     plan: ExhibitPlan | None = None
     parts: list[Run] = field(default_factory=list)
     open_parts: int = 0

@@ -164,10 +164,21 @@ class AgentForest:
                 if fut in self._waiters:
                     self._waiters.remove(fut)
 
-    async def join(self) -> None:
-        """Wait until every actuator task has returned (after a cancel, a stop)."""
-        while self._tasks:
-            await asyncio.gather(*list(self._tasks), return_exceptions=True)
+    async def join(self, timeout: float | None = None) -> bool:
+        """Wait until every actuator task has returned (after a cancel, a stop).
+
+        ``timeout`` (default: the profile's ``timeout_margin``, at least 1 s) bounds the
+        wait for a backend that does not honour cancellation; returns whether all
+        tasks returned in time (their actions have already ended in the trace).
+        """
+        limit = timeout if timeout is not None else max(1.0, self.timeout_margin)
+        try:
+            async with asyncio.timeout(limit):
+                while self._tasks:
+                    await asyncio.gather(*list(self._tasks), return_exceptions=True)
+        except TimeoutError:
+            return False
+        return True
 
     # ------------------------------------------------------------------ requests
 
@@ -342,10 +353,17 @@ class AgentForest:
         self._emit("start", run, now, duration=round(run.duration, 6))
         agent.begin(run)
         self._notify_start(run)
-        task = asyncio.get_running_loop().create_task(self._perform(run))
+        loop = asyncio.get_running_loop()
+        task = loop.create_task(self._perform(run))
         run.task = task
         self._tasks.add(task)
         task.add_done_callback(self._tasks.discard)
+        # Backstop for a backend that swallows the deadline's cancellation: the action
+        # fails a little after its deadline whatever the actuator does.
+        deadline = run.duration * self.timeout_factor + self.timeout_margin
+        run.backstop = loop.call_later(
+            deadline + max(0.1, self.timeout_margin), self._backstop, run, deadline
+        )
 
     def _plan_duration(self, plan: ExhibitPlan) -> float:
         longest = 0.0
@@ -379,6 +397,19 @@ class AgentForest:
             self._finish(run, Outcome.COMPLETE)
         self._drain()
 
+    def _backstop(self, run: Run, deadline: float) -> None:
+        if run.ended:
+            return
+        self._finish(
+            run,
+            Outcome.FAIL,
+            reason=f"timeout: the actuator did not answer within {deadline:.2f} s "
+            "and ignored the cancellation",
+        )
+        if run.task is not None:
+            run.task.cancel()
+        self._drain()
+
     def _progress(self, run: Run, fraction: float) -> None:
         if run.ended or fraction < run.next_mark:
             return
@@ -390,6 +421,8 @@ class AgentForest:
         if run.ended:
             return
         run.ended = True  # first, so that ending parts does not end the composite again
+        if run.backstop is not None:
+            run.backstop.cancel()
         self._release(run)
         self._emit(outcome.value, run, reason=reason)
         for part in run.parts:
@@ -408,6 +441,8 @@ class AgentForest:
             self._ended(run, "cancel")
             return
         run.ended = True  # first, so that cancelling parts does not finish the composite
+        if run.backstop is not None:
+            run.backstop.cancel()
         self._release(run)
         self._emit("cancel", run, by=by)
         for part in run.parts:  # a cancel runs down the composite's parts
