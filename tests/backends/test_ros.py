@@ -138,7 +138,7 @@ async def test_corpus_scenario_over_ros_to_done(
     from .e2e import play_scenario
 
     ns = _ns()
-    sim_robot_process("--ros", "--robot", ns, "--speech-speed", "8", env=_ENV)
+    sim_robot_process("--ros", "--robot", ns, "--speech-speed", "12", env=_ENV)
     clock = RealClock()
     async with asyncio.timeout(60), open_backend("ros", profile, namespace=ns) as robot:
         speech = backend_speech(robot, clock)

@@ -209,7 +209,7 @@ async def test_corpus_scenario_over_zenoh_to_done(
     from .e2e import play_scenario
 
     ep = _endpoint()
-    sim_robot_process("--zenoh", ep, "--speech-speed", "8")
+    sim_robot_process("--zenoh", ep, "--speech-speed", "12")
     clock = RealClock()
     async with asyncio.timeout(60), open_backend("zenoh", profile, endpoint=ep) as robot:
         speech = backend_speech(robot, clock)
@@ -244,7 +244,7 @@ async def test_killing_the_robot_mid_scenario_ends_without_a_hang(
 
         killer = asyncio.create_task(kill_soon())
         t0 = time.perf_counter()
-        result = await play_scenario(robot, TimingModel(clock, speed=8), profile, corpus, clock)
+        result = await play_scenario(robot, TimingModel(clock, speed=12), profile, corpus, clock)
         await killer
     events = result.trace.events
     assert events[-1]["event"] == "done"

@@ -251,6 +251,7 @@ class RosRobot:
         where: str,
     ) -> None:
         loop = self._bridge.loop
+        last = 0.0
         while True:
             try:
                 what, data = await asyncio.wait_for(queue.get(), timeout=self.dead_after / 2)
@@ -262,12 +263,15 @@ class RosRobot:
                     ) from None
                 continue
             if what == "feedback":
-                on_progress(progress_from_feedback(action, data, command.duration))
+                last = progress_from_feedback(action, data, command.duration)
+                on_progress(last)
                 continue
             status = self._done_state(gh)
             if status is None:
                 continue
             if status == 3:
+                if last < 1.0:  # the result can overtake the last feedback (two topics)
+                    on_progress(1.0)
                 return
             text = gh.get_goal_status_text() or ""
             result = gh.get_result()
