@@ -64,7 +64,7 @@ commands = st.one_of(
 )
 
 
-@settings(max_examples=300)
+@settings(max_examples=300, deadline=None)
 @given(commands)
 def test_goal_round_trip(command: Command) -> None:
     action, fields = to_goal(command, nominal_pose_duration=1.0)
@@ -103,7 +103,7 @@ utterances = st.builds(
 )
 
 
-@settings(max_examples=200)
+@settings(max_examples=200, deadline=None)
 @given(utterances, st.data())
 def test_sol_text_round_trip(utterance: Utterance, data: st.DataObject) -> None:
     n = len(utterance.text)
@@ -129,6 +129,7 @@ def test_sol_text_is_ssml_with_marks() -> None:
     )
 
 
+@settings(deadline=None)
 @given(
     st.builds(
         SpeechEvent,

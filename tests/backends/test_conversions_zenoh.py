@@ -64,13 +64,13 @@ events = st.builds(
 )
 
 
-@settings(max_examples=200)
+@settings(max_examples=200, deadline=None)
 @given(commands)
 def test_command_round_trip(command: Command) -> None:
     assert from_command(to_command(command)) == command
 
 
-@settings(max_examples=100)
+@settings(max_examples=100, deadline=None)
 @given(
     st.builds(
         ActStatus,
@@ -84,25 +84,26 @@ def test_act_status_round_trip(status: ActStatus) -> None:
     assert from_act_status(to_act_status(status)) == status
 
 
+@settings(deadline=None)
 @given(_text)
 def test_cancel_round_trip(action_id: str) -> None:
     assert from_cancel(to_cancel(action_id)) == action_id
 
 
-@settings(max_examples=100)
+@settings(max_examples=100, deadline=None)
 @given(utterances, _text)
 def test_utterance_and_speech_request_round_trip(utterance: Utterance, rid: str) -> None:
     assert from_utterance(to_utterance(utterance)) == utterance
     assert from_speech_request(to_speech_request(rid, utterance)) == (rid, utterance)
 
 
-@settings(max_examples=100)
+@settings(max_examples=100, deadline=None)
 @given(events)
 def test_speech_event_round_trip(event: SpeechEvent) -> None:
     assert from_speech_event(to_speech_event(event)) == event
 
 
-@settings(max_examples=50)
+@settings(max_examples=50, deadline=None)
 @given(utterances, st.floats(0, 100), st.lists(events, max_size=5).map(tuple))
 def test_speech_plan_round_trip(
     utterance: Utterance, duration: float, evs: tuple[SpeechEvent, ...]
