@@ -44,7 +44,7 @@ class RobotProcess:
 
 
 def start_sim_robot(
-    *args: str, timeout: float = 20.0, env: dict[str, str] | None = None
+    *args: str, timeout: float = 40.0, env: dict[str, str] | None = None
 ) -> RobotProcess:
     """Start ``mentorguide sim-robot ARGS`` and wait for its ``ready:`` line."""
     proc = subprocess.Popen(

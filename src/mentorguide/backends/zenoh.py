@@ -28,6 +28,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import re
 import uuid
 from collections.abc import AsyncIterator, Sequence
 from typing import TYPE_CHECKING, Any
@@ -115,13 +116,13 @@ def zenoh_config(
     except Exception as exc:  # zenoh.ZError
         raise BackendUnavailable(
             f"zenoh config: endpoints must look like tcp/127.0.0.1:7447 "
-            f"(got listen={list(listen)}, connect={list(connect)}): {exc}"
+            f"(got listen={list(listen)}, connect={list(connect)}): {zenoh_error_text(exc)}"
         ) from exc
 
 
 def zenoh_error_text(exc: BaseException) -> str:
     """A zenoh error without its Rust source location."""
-    return str(exc).split("  at /")[0].strip()
+    return re.sub(r"\s+at /\S+\.rs:\d+\.?", "", str(exc)).strip()
 
 
 async def _open_client(endpoint: str) -> _zenoh.Session:
