@@ -92,3 +92,33 @@ def test_virtual_loop_still_serves_threads() -> None:
 
     with asyncio.Runner(loop_factory=VirtualEventLoop) as runner:
         assert runner.run(main()) == 42
+
+
+def test_virtual_times_do_not_depend_on_when_the_run_starts() -> None:
+    """Two timers due at the same relative moment tie exactly, whatever the origin."""
+
+    async def program(clock: LoopClock) -> list[tuple[str, float]]:
+        clock.start()
+        order: list[tuple[str, float]] = []
+        done = asyncio.Event()
+
+        def fire(name: str) -> None:
+            order.append((name, clock.now()))
+            if len(order) == 2:
+                done.set()
+
+        # the same moment reached along two arithmetic paths (0.1 + 0.2 + 10 vs 0.3 + 10)
+        clock.call_at(0.1 + 0.2 + 10.0, lambda: fire("first"))
+        clock.call_at(0.3 + 10.0, lambda: fire("second"))
+        await done.wait()
+        return order
+
+    async def fresh_and_late() -> tuple[list[tuple[str, float]], list[tuple[str, float]]]:
+        a = await program(LoopClock())
+        await asyncio.sleep(212.2 + 1e-7)  # a second run starting at an awkward moment
+        b = await program(LoopClock())
+        return a, b
+
+    a, b = VirtualClock().run(fresh_and_late())
+    assert a == b
+    assert [name for name, _ in a] == ["first", "second"]

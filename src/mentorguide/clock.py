@@ -23,6 +23,7 @@ from collections.abc import Awaitable, Callable, Coroutine
 from typing import Any, TypeVar
 
 __all__ = [
+    "TICK",
     "LoopClock",
     "RealClock",
     "VirtualClock",
@@ -50,18 +51,36 @@ class _JumpingSelector(selectors.DefaultSelector):
         return ready
 
 
+TICK = 2.0**-30
+"""Virtual time runs on a grid of 2⁻³⁰ s (about 1 ns, asyncio's own clock resolution). Grid values add and subtract
+exactly in floating point, so a run gives the same trace whatever moment it starts at
+(a second scenario on the same loop included): ties between timers are real ties,
+never decided by rounding noise."""
+
+
+def _on_grid(t: float) -> float:
+    return round(t / TICK) * TICK
+
+
 class VirtualEventLoop(asyncio.SelectorEventLoop):
     """An asyncio loop whose ``time()`` is virtual and jumps to the next timer."""
 
     def __init__(self, start: float = 0.0) -> None:
-        self._virtual_now = start
+        self._virtual_now = _on_grid(start)
         super().__init__(_JumpingSelector(self._advance))
 
     def _advance(self, seconds: float) -> None:
-        self._virtual_now += seconds
+        self._virtual_now = _on_grid(self._virtual_now + seconds)
 
     def time(self) -> float:
         return self._virtual_now
+
+    def call_at(  # type: ignore[override]
+        self, when: float, callback: Callable[..., object], *args: Any, context: Any = None
+    ) -> asyncio.TimerHandle:
+        # The nearest grid point: at most half a tick early, as asyncio itself fires timers
+        # up to one clock resolution early.
+        return super().call_at(_on_grid(when), callback, *args, context=context)
 
 
 class VirtualEventLoopPolicy(asyncio.DefaultEventLoopPolicy):
