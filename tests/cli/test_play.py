@@ -98,3 +98,14 @@ def test_play_baseline_with_lead(tmp_path: Path, capsys: pytest.CaptureFixture[s
         e for e in events if e["event"] == "request" and e.get("action", "").startswith("anim")
     )
     assert wave["t"] == pytest.approx(wave["planned_t"] - 0.3, abs=1e-6)
+
+
+def test_play_writes_a_timeline_picture(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    src = tmp_path / "s.txt"
+    src.write_text("Hello <anim:right_arm;wave;1> there. <facial:joy> Welcome!", encoding="utf-8")
+    page = tmp_path / "timeline.html"
+    assert main(["play", str(src), "--fast", "--timeline", str(page)]) == 0
+    assert str(page) in capsys.readouterr().out
+    html = page.read_text(encoding="utf-8")
+    assert "<svg" in html and "anim:right_arm;wave;1" in html and "Welcome" in html
+    assert "<script src=" not in html and "https://" not in html

@@ -93,6 +93,13 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     add_run_args(parser)
     parser.add_argument("--trace", type=Path, default=None, help="write the trace (JSONL) here")
     parser.add_argument(
+        "--timeline",
+        type=Path,
+        default=None,
+        metavar="OUT.html",
+        help="write the timeline picture (self-contained HTML/SVG) here",
+    )
+    parser.add_argument(
         "--repair",
         action="store_true",
         help="play a file with errors: drop the bad tags (and say what changed)",
@@ -296,4 +303,15 @@ def _play(args: argparse.Namespace) -> int:
         print("  " + line)
     if args.trace is not None:
         print(f"trace written to {args.trace}")
+    if args.timeline is not None:
+        from mentorguide.experiment.timeline_html import write_timeline
+
+        write_timeline(
+            result.trace.events,
+            args.timeline,
+            profile,
+            title=f"mentorguide play: {name}",
+            text=scenario.text,
+        )
+        print(f"timeline written to {args.timeline} (open it in a browser)")
     return 0
