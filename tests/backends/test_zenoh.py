@@ -253,3 +253,31 @@ async def test_killing_the_robot_mid_scenario_ends_without_a_hang(
     assert any("went away" in str(e.get("reason")) or "gone" in str(e.get("reason")) for e in fails)
     assert time.perf_counter() - t0 < 45
     assert SimRobot  # the same simulation served remotely (imported for the reader)
+
+
+async def test_cancel_right_after_sending_is_always_confirmed(
+    profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    """A cancel that reaches the robot before (or together with) its command still ends it."""
+    ep = _endpoint()
+    sim_robot_process("--zenoh", ep)
+    async with (
+        asyncio.timeout(30),
+        open_backend("zenoh", profile, endpoint=ep, cancel_timeout=5.0) as robot,
+    ):
+        assert isinstance(robot, ZenohRobot)
+        slowest = 0.0
+        for i in range(40):
+            task = asyncio.create_task(
+                robot.perform(_cmd(f"q{i}", name="look_around", duration=2.4), lambda f: None)
+            )
+            await asyncio.sleep((i % 5) * 0.002)
+            t0 = time.perf_counter()
+            task.cancel()
+            with pytest.raises(asyncio.CancelledError):
+                await task
+            slowest = max(slowest, time.perf_counter() - t0)
+        state = await robot.state()
+    assert slowest < 1.0  # confirmed by the robot, not ended by cancel_timeout
+    outcomes = {e["action_id"]: e["outcome"] for e in state["log"]}
+    assert all(outcomes.get(f"q{i}", "cancelled") == "cancelled" for i in range(40))

@@ -114,7 +114,19 @@ class RosRobotServer:
         goal_id = str(gh.get_goal_id().id)
         gh.set_accepted()
         runner = self._run_speech(gh) if action == "sol" else self._run_goal(action, gh, goal_id)
-        self._tasks[goal_id] = asyncio.create_task(runner, name=f"{action} {goal_id}")
+        task = asyncio.create_task(runner, name=f"{action} {goal_id}")
+        task.add_done_callback(lambda t: self._goal_done(t, action, gh, goal_id))
+        self._tasks[goal_id] = task
+
+    def _goal_done(self, task: asyncio.Task[None], action: str, gh: Any, goal_id: str) -> None:
+        """A goal cancelled before its task ran was never answered: answer for it."""
+        if self._tasks.get(goal_id) is task:
+            del self._tasks[goal_id]
+        if task.cancelled():  # the runners themselves never end cancelled
+            types = action_types(ACTION_TYPES[action])
+            with contextlib.suppress(Exception):
+                gh.set_canceled(types.result(success=False, message="cancelled"))
+            self._publish_state()
 
     def _on_cancel(self, goal_id: str) -> None:
         task = self._tasks.get(goal_id)

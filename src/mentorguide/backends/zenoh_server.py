@@ -154,7 +154,18 @@ class ZenohRobotServer:
             _reply(query, to_act_status(ActStatus(aid, "failed", error="duplicate action id")))
             query.drop()
             return
-        self._acts[aid] = asyncio.create_task(self._run_act(query, command), name=f"act {aid}")
+        task = asyncio.create_task(self._run_act(query, command), name=f"act {aid}")
+        task.add_done_callback(lambda t: self._act_done(t, query, aid))
+        self._acts[aid] = task
+
+    def _act_done(self, task: asyncio.Task[None], query: Any, aid: str) -> None:
+        """A task cancelled before it ever ran never replied: answer for it."""
+        if self._acts.get(aid) is task:
+            del self._acts[aid]
+        if task.cancelled():  # _run_act itself never ends cancelled
+            _reply(query, to_act_status(ActStatus(aid, "cancelled")))
+            with contextlib.suppress(Exception):
+                query.drop()
 
     async def _run_act(self, query: Any, command: Command) -> None:
         aid = command.action_id
@@ -227,9 +238,18 @@ class ZenohRobotServer:
         self._post(self._start_say, query, request_id, utterance)
 
     def _start_say(self, query: Any, request_id: str, utterance: Utterance) -> None:
-        self._speeches[request_id] = asyncio.create_task(
+        task = asyncio.create_task(
             self._run_say(query, request_id, utterance), name=f"speech {request_id}"
         )
+        task.add_done_callback(lambda t: self._say_done(t, query, request_id))
+        self._speeches[request_id] = task
+
+    def _say_done(self, task: asyncio.Task[None], query: Any, request_id: str) -> None:
+        if self._speeches.get(request_id) is task:
+            del self._speeches[request_id]
+        if task.cancelled():  # cancelled before it ran: end the stream
+            with contextlib.suppress(Exception):
+                query.drop()
 
     async def _run_say(self, query: Any, request_id: str, utterance: Utterance) -> None:
         def listener(event: SpeechEvent) -> None:
