@@ -149,3 +149,28 @@ async def test_corpus_scenario_over_ros_to_done(
     assert check_trace(events, profile) == []
     assert sum(e["event"] == "complete" for e in events) >= 5
     assert [e for e in events if e["event"] == "fail"] == []
+
+
+async def test_cancel_right_after_sending_is_always_confirmed(
+    profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    from mentorguide.backends import open_backend
+
+    ns = _ns()
+    sim_robot_process("--ros", "--robot", ns, env=_ENV)
+    async with (
+        asyncio.timeout(40),
+        open_backend("ros", profile, namespace=ns, cancel_timeout=5.0) as robot,
+    ):
+        slowest = 0.0
+        for i in range(20):
+            task = asyncio.create_task(
+                robot.perform(_cmd(f"q{i}", name="look_around", duration=2.4), lambda f: None)
+            )
+            await asyncio.sleep((i % 5) * 0.002)
+            t0 = time.perf_counter()
+            task.cancel()
+            with pytest.raises(asyncio.CancelledError):
+                await task
+            slowest = max(slowest, time.perf_counter() - t0)
+    assert slowest < 1.0
