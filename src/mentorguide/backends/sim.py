@@ -40,7 +40,8 @@ COMMAND_KINDS: frozenset[str] = frozenset(
 )
 """Every ``Command.kind`` the simulated robot understands."""
 
-_EPSILON = 1e-9
+_EPSILON = 1e-6
+"""Time slack (s): loop timers may fire a little early (a virtual loop keeps time on a grid)."""
 
 FaultKind = Literal["fail", "hang", "slow"]
 Outcome = Literal["running", "complete", "cancelled", "failed"]
@@ -303,7 +304,11 @@ class SimRobot:
                 elapsed = loop.time() - start
                 # _EPSILON: float time never quite reaches ``total`` on a virtual loop
                 fraction = 1.0 if elapsed >= total - _EPSILON else elapsed / total
-                if fault is not None and fail_at is not None and fraction >= fail_at:
+                if (
+                    fault is not None
+                    and fail_at is not None
+                    and elapsed >= fail_at * total - _EPSILON
+                ):
                     apply(min(fraction, fail_at, 0.999))
                     entry.fraction = min(fraction, fail_at)
                     raise ActuatorFailed(self._fail_message(command, fault, fraction))
