@@ -147,3 +147,12 @@ def test_keys_and_robot_id() -> None:
         "mentorguide/mentor_1/speech/say",
     }
     assert robot_id("!!!") == "robot"
+
+
+def test_command_names_its_controller() -> None:
+    from mentorguide.backends.conversions.zenoh import command_controller
+
+    command = Command("a", "head", "look", target=(1.0, 2.0, 1.5), duration=0.6)
+    data = to_command(command, "zid42")
+    assert command_controller(data) == "zid42" and from_command(data) == command
+    assert command_controller(to_command(command)) is None

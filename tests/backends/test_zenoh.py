@@ -281,3 +281,48 @@ async def test_cancel_right_after_sending_is_always_confirmed(
     assert slowest < 1.0  # confirmed by the robot, not ended by cancel_timeout
     outcomes = {e["action_id"]: e["outcome"] for e in state["log"]}
     assert all(outcomes.get(f"q{i}", "cancelled") == "cancelled" for i in range(40))
+
+
+async def test_a_dead_controllers_commands_are_stopped_on_the_robot(
+    profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    """Safety: a controller that dies mid-command does not leave the robot moving."""
+    import subprocess
+    import sys
+
+    ep = _endpoint()
+    sim_robot_process("--zenoh", ep)
+    code = (
+        "import asyncio\n"
+        "from mentorguide.backends import open_backend\n"
+        "from mentorguide.profile import load_profile\n"
+        "from mentorguide.protocols import Command\n"
+        "async def main():\n"
+        f"    async with open_backend('zenoh', load_profile('mentor1'), endpoint={ep!r}) as r:\n"
+        "        print('sending', flush=True)\n"
+        "        await r.perform(Command('orphan', 'head', 'anim', 'look_around', times=4, duration=9.6), lambda f: None)\n"
+        "asyncio.run(main())\n"
+    )
+    controller = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        assert controller.stdout is not None
+        assert controller.stdout.readline().strip() == "sending"
+        async with asyncio.timeout(20), open_backend("zenoh", profile, endpoint=ep) as robot:
+            assert isinstance(robot, ZenohRobot)
+            await asyncio.sleep(0.8)
+            controller.kill()
+            controller.wait(5)
+            t0 = time.perf_counter()
+            outcome = None
+            while time.perf_counter() - t0 < 5.0:
+                state = await robot.state()
+                outcome = {e["action_id"]: e["outcome"] for e in state["log"]}.get("orphan")
+                if outcome == "cancelled":
+                    break
+                await asyncio.sleep(0.1)
+    finally:
+        if controller.poll() is None:
+            controller.kill()
+            controller.wait()
+    assert outcome == "cancelled"
+    assert time.perf_counter() - t0 < 5.0

@@ -169,6 +169,8 @@ class ZenohRobot:
         self._alive = True
         self._closed = False
         self._live_sub: Any = None
+        self._token: Any = None
+        self.controller_id = str(session.zid())
         self._trace_sinks: list[tuple[Trace, Any]] = []
 
     # ------------------------------------------------------------------ opening
@@ -197,6 +199,7 @@ class ZenohRobot:
                 )
             self = cls(session, keys, endpoint, **options)
             self._watch_liveliness()
+            self._token = session.liveliness().declare_token(keys.controller(self.controller_id))
         except BaseException:
             await asyncio.to_thread(session.close)
             raise
@@ -261,7 +264,7 @@ class ZenohRobot:
                 self.session.get(
                     self.keys.act(command.agent),
                     zenoh.handlers.Callback(on_reply, on_drop),
-                    payload=to_command(command),
+                    payload=to_command(command, self.controller_id),
                     consolidation=zenoh.ConsolidationMode.NONE,
                     timeout=deadline + self.reply_slack,
                 )
@@ -369,12 +372,12 @@ class ZenohRobot:
         for queue in self._pending.values():
             queue.put_nowait(("gone", None))
         session: Any = self.session
-        sub = self._live_sub
+        entities = [e for e in (self._token, self._live_sub) if e is not None]
 
         def close() -> None:
-            if sub is not None:
+            for entity in entities:
                 with contextlib.suppress(Exception):
-                    sub.undeclare()
+                    entity.undeclare()
             session.close()
 
         await asyncio.to_thread(close)

@@ -26,6 +26,7 @@ from mentorguide.backends._bridge import LoopBridge
 from mentorguide.backends.conversions.zenoh import (
     ActStatus,
     ZenohKeys,
+    command_controller,
     from_cancel,
     from_command,
     from_speech_request,
@@ -70,6 +71,7 @@ class ZenohRobotServer:
         self._session: Any = None
         self._declared: list[Any] = []
         self._acts: dict[str, asyncio.Task[None]] = {}
+        self._owners: dict[str, str] = {}  # action id → controller id
         self._speeches: dict[str, asyncio.Task[None]] = {}
         self._early_cancels: deque[str] = deque(maxlen=256)
         self._bridge: LoopBridge | None = None
@@ -97,6 +99,7 @@ class ZenohRobotServer:
             s.declare_queryable(k.speech_say, self._on_say),
             s.declare_queryable(k.speech_plan, self._on_plan),
             s.declare_subscriber(k.speech_cancel, self._on_speech_cancel),
+            s.liveliness().declare_subscriber(k.controller_all, self._on_controller),
         ]
         self._declared.append(s.liveliness().declare_token(k.alive))
 
@@ -135,15 +138,28 @@ class ZenohRobotServer:
 
     def _on_act(self, query: Any) -> None:  # zenoh thread
         try:
-            command = from_command(query.payload.to_bytes() if query.payload else b"")
+            data = query.payload.to_bytes() if query.payload else b""
+            command = from_command(data)
+            owner = command_controller(data)
         except BackendError as exc:
             with contextlib.suppress(Exception):
                 query.reply_err(str(exc))
             query.drop()
             return
-        self._post(self._start_act, query, command)
+        self._post(self._start_act, query, command, owner)
 
-    def _start_act(self, query: Any, command: Command) -> None:
+    def _on_controller(self, sample: Any) -> None:  # zenoh thread
+        zenoh = import_zenoh()
+        if sample.kind == zenoh.SampleKind.DELETE:
+            self._post(self._controller_gone, str(sample.key_expr).rsplit("/", 1)[-1])
+
+    def _controller_gone(self, controller_id: str) -> None:
+        """A controller vanished (its process died): stop every command it had running."""
+        for aid, owner in list(self._owners.items()):
+            if owner == controller_id:
+                self._cancel(aid)
+
+    def _start_act(self, query: Any, command: Command, owner: str | None = None) -> None:
         aid = command.action_id
         if aid in self._early_cancels:
             self._early_cancels.remove(aid)
@@ -157,11 +173,14 @@ class ZenohRobotServer:
         task = asyncio.create_task(self._run_act(query, command), name=f"act {aid}")
         task.add_done_callback(lambda t: self._act_done(t, query, aid))
         self._acts[aid] = task
+        if owner is not None:
+            self._owners[aid] = owner
 
     def _act_done(self, task: asyncio.Task[None], query: Any, aid: str) -> None:
         """A task cancelled before it ever ran never replied: answer for it."""
         if self._acts.get(aid) is task:
             del self._acts[aid]
+            self._owners.pop(aid, None)
         if task.cancelled():  # _run_act itself never ends cancelled
             _reply(query, to_act_status(ActStatus(aid, "cancelled")))
             with contextlib.suppress(Exception):
@@ -186,6 +205,7 @@ class ZenohRobotServer:
             status = ActStatus(aid, "failed", fraction, error=str(exc))
         finally:
             self._acts.pop(aid, None)
+            self._owners.pop(aid, None)
         _reply(query, to_act_status(status))
         with contextlib.suppress(Exception):
             query.drop()

@@ -16,6 +16,8 @@ key               primitive   payload
 ``cancel``        put/sub     ``{"action_id": …}``: stop that command now
 ``state``         queryable   the simulated body and its command log (JSON)
 ``alive``         liveliness  present while the robot process runs
+``controller/<id>`` liveliness  present while a controller runs; when it goes,
+                              the robot cancels that controller's commands
 ``speech/say``    queryable   ``{"id", "utterance"}``; replies are speech events
 ``speech/plan``   queryable   an utterance; one reply: the timed plan
 ``speech/cancel`` put/sub     ``{"id": …}``: stop speaking now
@@ -38,6 +40,7 @@ __all__ = [
     "WIRE_VERSION",
     "ActStatus",
     "ZenohKeys",
+    "command_controller",
     "from_act_status",
     "from_cancel",
     "from_command",
@@ -100,6 +103,13 @@ class ZenohKeys:
     @property
     def alive(self) -> str:
         return f"{self.root}/alive"
+
+    def controller(self, controller_id: str) -> str:
+        return f"{self.root}/controller/{controller_id}"
+
+    @property
+    def controller_all(self) -> str:
+        return f"{self.root}/controller/*"
 
     @property
     def speech_say(self) -> str:
@@ -164,9 +174,11 @@ def _vec3(value: Any) -> tuple[float, float, float] | None:
 # --------------------------------------------------------------------------- commands
 
 
-def to_command(command: Command) -> bytes:
+def to_command(command: Command, controller: str | None = None) -> bytes:
+    """The command's JSON; ``controller`` names the sender (see :func:`command_controller`)."""
     return _dump(
         {
+            "controller": controller,
             "action_id": command.action_id,
             "agent": command.agent,
             "kind": command.kind,
@@ -237,6 +249,12 @@ def from_cancel(data: bytes | str) -> str:
     if "action_id" not in obj:
         raise BackendError(f"zenoh cancel message: expected an action_id, got {obj!r:.80}")
     return str(obj["action_id"])
+
+
+def command_controller(data: bytes | str) -> str | None:
+    """The controller id a command message names, if any."""
+    value = _load(data, "command").get("controller")
+    return None if value is None else str(value)
 
 
 # --------------------------------------------------------------------------- speech
