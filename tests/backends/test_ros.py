@@ -174,3 +174,52 @@ async def test_cancel_right_after_sending_is_always_confirmed(
                 await task
             slowest = max(slowest, time.perf_counter() - t0)
     assert slowest < 1.0
+
+
+async def test_a_dead_controllers_goals_are_stopped_on_the_robot(
+    profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    """Safety: a controller node killed mid-goal does not leave the robot moving."""
+    import subprocess
+    import sys
+
+    from mentorguide.backends import open_backend
+
+    ns = _ns()
+    sim_robot_process("--ros", "--robot", ns, env=_ENV)
+    code = (
+        "import asyncio\n"
+        "from mentorguide.backends import open_backend\n"
+        "from mentorguide.profile import load_profile\n"
+        "from mentorguide.protocols import Command\n"
+        "async def main():\n"
+        f"    async with open_backend('ros', load_profile('mentor1'), namespace={ns!r}) as r:\n"
+        "        print('sending', flush=True)\n"
+        "        await r.perform(Command('orphan', 'head', 'anim', 'look_around', times=4, duration=9.6), lambda f: None)\n"
+        "asyncio.run(main())\n"
+    )
+    controller = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env={**os.environ, **_ENV}
+    )
+    try:
+        assert controller.stdout is not None
+        assert controller.stdout.readline().strip() == "sending"
+        async with asyncio.timeout(30), open_backend("ros", profile, namespace=ns) as robot:
+            await asyncio.sleep(0.8)
+            controller.kill()
+            controller.wait(5)
+            t0 = time.perf_counter()
+            outcome = None
+            while time.perf_counter() - t0 < 6.0:
+                state = await robot.state()
+                outcome = next(
+                    (e["outcome"] for e in state["log"] if e["name"] == "look_around"), None
+                )
+                if outcome == "cancelled":
+                    break
+                await asyncio.sleep(0.2)
+    finally:
+        if controller.poll() is None:
+            controller.kill()
+            controller.wait()
+    assert outcome == "cancelled"

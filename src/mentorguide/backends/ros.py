@@ -21,8 +21,10 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import http.client
 import json
 import os
+import xmlrpc.client
 from typing import Any
 
 from mentorguide.backends._bridge import LoopBridge
@@ -50,9 +52,11 @@ __all__ = [
     "RosRobot",
     "RosSpeech",
     "check_master",
+    "dead_nodes",
     "ensure_node",
     "import_rospy",
     "open_actuator",
+    "xmlrpc_call",
 ]
 
 INSTALL_HINT = (
@@ -81,25 +85,55 @@ def master_uri() -> str:
     return os.environ.get("ROS_MASTER_URI", "http://127.0.0.1:11311")
 
 
+class _TimeoutTransport(xmlrpc.client.Transport):
+    """XML-RPC over HTTP with a socket timeout (never the process-wide default)."""
+
+    def __init__(self, timeout: float) -> None:
+        super().__init__()
+        self._timeout = timeout
+
+    def make_connection(self, host: Any) -> http.client.HTTPConnection:
+        conn = super().make_connection(host)
+        conn.timeout = self._timeout
+        return conn
+
+
+def xmlrpc_call(uri: str, method: str, *args: Any, timeout: float = 1.0) -> Any:
+    """One XML-RPC call to a ROS master or node, bounded by ``timeout`` (blocking)."""
+    proxy = xmlrpc.client.ServerProxy(uri, transport=_TimeoutTransport(timeout))
+    return getattr(proxy, method)(*args)
+
+
 def check_master(timeout: float = 2.0) -> None:
     """Raise :class:`BackendUnavailable` unless a ROS master answers (blocking)."""
     import_rospy()
-    import socket
-
-    import rosgraph
-
     uri = master_uri()
-    old = socket.getdefaulttimeout()
-    socket.setdefaulttimeout(timeout)
     try:
-        rosgraph.Master("/mentorguide").getPid()
+        code, message, _pid = xmlrpc_call(uri, "getPid", "/mentorguide", timeout=timeout)
+        if code != 1:
+            raise RuntimeError(message)
     except Exception as exc:
         raise BackendUnavailable(
             f"ROS master {uri}: not reachable ({exc}); start one with: roscore "
             "(ROS_MASTER_URI=http://127.0.0.1:11311 ROS_IP=127.0.0.1)"
         ) from exc
-    finally:
-        socket.setdefaulttimeout(old)
+
+
+def dead_nodes(nodes: set[str], timeout: float = 1.0) -> set[str]:
+    """Which of these node names no longer answer (blocking; a killed node stays
+    registered with the master, so each node is pinged)."""
+    dead: set[str] = set()
+    for node in nodes:
+        try:
+            code, _msg, node_uri = xmlrpc_call(
+                master_uri(), "lookupNode", "/mentorguide", node, timeout=timeout
+            )
+            if code != 1:
+                raise RuntimeError("unknown node")
+            xmlrpc_call(node_uri, "getPid", "/mentorguide", timeout=timeout)
+        except Exception:
+            dead.add(node)
+    return dead
 
 
 _node_name: str | None = None

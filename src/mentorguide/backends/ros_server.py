@@ -29,6 +29,7 @@ from mentorguide.backends.ros import (
     _fields,
     _ns,
     check_master,
+    dead_nodes,
     ensure_node,
     import_rospy,
     master_uri,
@@ -54,6 +55,7 @@ class RosRobotServer:
         self._tasks: dict[str, asyncio.Task[None]] = {}
         self._bridge: LoopBridge | None = None
         self._state_pub: Any = None
+        self._watchdog: asyncio.Task[None] | None = None
         pose = robot.profile.tags.get("pose")
         self._nominal_pose = float(pose.duration) if pose is not None and pose.duration else 1.0
 
@@ -80,8 +82,25 @@ class RosRobotServer:
             server.start()
             self._servers[action] = server
         self._publish_state()
+        self._watchdog = asyncio.create_task(self._watch_controllers(), name="controller watchdog")
+
+    async def _watch_controllers(self, period: float = 0.5) -> None:
+        """Safety: cancel the goals of a controller node that died (goal ids name it)."""
+        while True:
+            await asyncio.sleep(period)
+            owners = {gid: gid.rsplit("-", 2)[0] for gid in self._tasks if gid.count("-") >= 2}
+            if not owners:
+                continue
+            dead = await asyncio.to_thread(dead_nodes, set(owners.values()))
+            for gid, node in owners.items():
+                if node in dead:
+                    self._on_cancel(gid)
 
     async def aclose(self) -> None:
+        if self._watchdog is not None:
+            self._watchdog.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._watchdog
         tasks = list(self._tasks.values())
         for task in tasks:
             task.cancel()
