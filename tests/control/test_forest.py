@@ -257,3 +257,55 @@ def test_actuator_ignoring_cancellation_still_fails_after_its_deadline(
             task.cancel()
 
     run(body)
+
+
+def test_interrupt_policy_never_delays_nor_ignores(profile: Any, tour: Any) -> None:
+    from itertools import pairwise
+
+    from mentorguide.backends.sim import SimRobot
+    from mentorguide.clock import VirtualClock
+    from mentorguide.control import check_trace
+    from mentorguide.control.forest import AgentForest
+    from mentorguide.control.policy import interrupt
+    from mentorguide.language import parse_action
+    from mentorguide.trace import Trace
+
+    clock, trace = VirtualClock(), Trace()
+    # (time, tag): each would be delayed or ignored by Algorithm 1
+    script = [
+        (0.0, "anim:right_arm;wave;1"),  # 2.0 s
+        (1.6, "anim:right_arm;beckon;1"),  # 80 % of an equal priority: resolve delays
+        (1.7, "anim:right_arm;point_self;1"),  # would supersede that delay
+        (1.8, "pose:right_arm;raised"),  # lower tag priority: resolve ignores
+        (1.9, "exh:soft_gripper"),  # needs the right arm, the head, the carriage
+        (2.0, "look:listener"),  # cuts the composite through its head
+    ]
+
+    async def main() -> None:
+        clock.start()
+        trace.bind_clock(clock.now)
+        forest = AgentForest(
+            profile,
+            SimRobot(profile),
+            clock=clock,
+            trace=trace,
+            tour=tour,
+            policy=interrupt,
+            uniform_priority=0,  # one priority: no mirror delegation either
+        )
+        forest.set_stopped(False)
+        ids = []
+        for t, tag in script:
+            await clock.sleep_until(t)
+            ids.append(forest.request(parse_action(tag, profile)))
+            assert all(a.pending is None for a in forest.agents.values())
+        await forest.wait_until(lambda: not forest.alive)
+        await forest.join()
+        cancels = {e["action_id"]: e["by"] for e in trace.events if e["event"] == "cancel"}
+        for older, newer in pairwise(ids):
+            assert cancels[older] == newer
+        assert not any(e["event"] in ("delay", "ignore", "delegate") for e in trace.events)
+        assert not any("priority" in e for e in trace.events)
+        assert [p for p in check_trace(trace.events, profile) if p[:2] not in ("I2", "I5")] == []
+
+    clock.run(main())

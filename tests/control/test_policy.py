@@ -1,10 +1,11 @@
-"""Algorithm 1 (SPEC §4), one test per rule, on the pure policy function."""
+"""Algorithm 1 (SPEC §4) and the baseline's rule (SPEC §6), one test per rule, on the
+pure policy functions."""
 
 from __future__ import annotations
 
 import pytest
 
-from mentorguide.control.policy import Entry, Request, conflicting, resolve
+from mentorguide.control.policy import Entry, Request, conflicting, interrupt, resolve
 from mentorguide.profile import Profile
 
 
@@ -190,3 +191,51 @@ def test_pending_higher_priority_action_holds_its_slot(profile: Profile) -> None
     pending = _entry(profile, "a2", "right_arm", 4, started=None)
     d = resolve(_request(profile, "right_arm", 3), _holders(pending), now=0.2, stopped=False)
     assert (d.kind, d.reason) == ("ignore", "a2")
+
+
+# ---------------------------------------------------------------- interrupt (SPEC §6)
+
+
+def test_interrupt_stopped_agent_ignores_but_a_stop_passes(profile: Profile) -> None:
+    d = interrupt(_request(profile, "right_arm", 3), {}, now=0.0, stopped=True)
+    assert (d.kind, d.reason, d.rule) == ("ignore", "stopped", "stopped")
+    d = interrupt(_request(profile, "right_arm", 3, source="stop"), {}, now=0.0, stopped=True)
+    assert d.kind == "execute"
+
+
+def test_interrupt_without_conflict_executes(profile: Profile) -> None:
+    left = _entry(profile, "a1", "left_arm", 3)
+    d = interrupt(_request(profile, "right_arm", 3), _holders(left), now=0.5, stopped=False)
+    assert (d.kind, d.rule, d.cancel) == ("execute", "no_conflict", ())
+
+
+def test_interrupt_cancels_every_conflicting_holder_whatever_its_priority(
+    profile: Profile,
+) -> None:
+    higher = _entry(profile, "a1", "right_arm", 9)  # resolve: ignore
+    nearly = _entry(profile, "a2", "left_arm", 3, started=0.0, duration=1.0)  # resolve: delay
+    default = _entry(profile, "a3", "head", 0, source="default")
+    pending = _entry(profile, "a4", "right_arm", 3, started=None)
+    face = _entry(profile, "a5", "brows", 3)  # another subtree: untouched
+    holders = _holders(higher, nearly, default, pending, face)
+    request = _request(profile, "head_and_arms", 3)
+    d = interrupt(request, holders, now=0.9, stopped=False, pending=pending, threshold=0.75)
+    assert (d.kind, d.rule) == ("execute", "interrupt_all")
+    assert {e.action_id for e in d.cancel} == {"a1", "a2", "a3", "a4"}
+    assert (d.waits_for, d.supersedes) == (None, None)
+    assert resolve(request, holders, now=0.9, stopped=False).kind == "ignore"
+
+
+def test_interrupt_cancels_a_composite_before_its_parts(profile: Profile) -> None:
+    composite = _entry(profile, "a1", "android", 3)
+    part = Entry("a2", "right_arm", 3, frozenset({"right_arm"}), "scenario", 2.0, 0.0, "a1")
+    holders = {"right_arm": [part, composite]}  # an index in the wrong order
+    d = interrupt(_request(profile, "right_arm", 3), holders, now=0.5, stopped=False)
+    assert [e.action_id for e in d.cancel] == ["a1", "a2"]
+
+
+def test_interrupt_part_of_a_composite_skips_its_parent(profile: Profile) -> None:
+    composite = _entry(profile, "a1", "android", 3)
+    request = _request(profile, "right_arm", 3, from_parent=True)
+    d = interrupt(request, _holders(composite), now=0.5, stopped=False)
+    assert (d.kind, d.rule, d.cancel) == ("execute", "no_conflict", ())

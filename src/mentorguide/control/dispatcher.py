@@ -15,7 +15,6 @@ from typing import TYPE_CHECKING
 
 from mentorguide.control.defaults import Defaults
 from mentorguide.control.forest import AgentForest
-from mentorguide.language.actions import Pose
 from mentorguide.profile.model import Profile
 from mentorguide.protocols import Actuator, Clock, Source
 from mentorguide.tour import Tour
@@ -92,13 +91,5 @@ class Dispatcher:
         await self._halt("preempt")
 
     async def _halt(self, by: str) -> None:
-        forest = self.forest
         self.defaults.deactivate()
-        forest.set_stopped(True)
-        forest.cancel_all(by)
-        await forest.join()
-        for spec in self.profile.agents:
-            if spec.safe_pose is not None:
-                forest.request(Pose(agent=spec.name, name=spec.safe_pose), source="stop")
-        await forest.wait_until(lambda: not forest.alive)
-        await forest.join()
+        await self.forest.halt(by)

@@ -3,8 +3,11 @@
 :class:`AgentForest` owns one :class:`~mentorguide.control.agent.Agent` per profile agent
 (the exhibit agent is an :class:`~mentorguide.control.android.AndroidAgent`), an index of
 running and pending actions *by resource*, and one asyncio task per executing action.
-Every request goes through :func:`~mentorguide.control.policy.resolve`; the forest only
-carries the decision out and writes the trace (SPEC §7). An actuator call runs under
+Every request goes through the forest's conflict policy
+(:func:`~mentorguide.control.policy.resolve`, Algorithm 1, unless another
+:class:`~mentorguide.control.policy.Policy` such as the baseline's
+:func:`~mentorguide.control.policy.interrupt` is given); the forest only carries the
+decision out and writes the trace (SPEC §7). An actuator call runs under
 ``asyncio.timeout(duration × timeout_factor + timeout_margin)`` from the profile's
 ``[control]``: a failing or silent actuator fails that one action, nothing else.
 """
@@ -19,7 +22,7 @@ from typing import Any, Protocol
 from mentorguide.control.agent import Agent, Outcome, Run
 from mentorguide.control.android import AndroidAgent, ExhibitPlan
 from mentorguide.control.commands import CommandBuilder, action_agent, action_tag
-from mentorguide.control.policy import Request, resolve
+from mentorguide.control.policy import Policy, Request, resolve
 from mentorguide.errors import ActuatorFailed, ScenarioError
 from mentorguide.language.actions import (
     Action,
@@ -58,6 +61,11 @@ class AgentForest:
 
     ``request`` decides synchronously and returns the new action's id (``a1``, ``a2``, …,
     so traces are deterministic); execution happens in tasks on the running loop.
+
+    ``policy`` decides every request (default :func:`~mentorguide.control.policy.resolve`).
+    ``uniform_priority``, for a system without priorities (the baseline): every request
+    runs at that one priority, whatever its tag, source or override, and the trace
+    leaves ``priority`` out.
     """
 
     def __init__(
@@ -69,8 +77,12 @@ class AgentForest:
         trace: Trace,
         tour: Tour | None = None,
         seed: int = 0,
+        policy: Policy = resolve,
+        uniform_priority: int | None = None,
     ) -> None:
         self.profile = profile
+        self.policy = policy
+        self.uniform_priority = uniform_priority
         self.actuator = actuator
         self.clock = clock
         self.trace = trace
@@ -144,6 +156,18 @@ class AgentForest:
             self._cancel(run, by)
         self._drain()
 
+    async def halt(self, by: str) -> None:
+        """Stop every agent, cancel everything (naming ``by``), then send each agent with
+        a ``safe_pose`` there (source ``stop``) and wait for the moves (SPEC §5)."""
+        self.set_stopped(True)
+        self.cancel_all(by)
+        await self.join()
+        for spec in self.profile.agents:
+            if spec.safe_pose is not None:
+                self.request(Pose(agent=spec.name, name=spec.safe_pose), source="stop")
+        await self.wait_until(lambda: not self.alive)
+        await self.join()
+
     def busy(self, resources: frozenset[str], above: int | None = None) -> bool:
         """Whether an action (of priority > ``above``, if given) holds one of ``resources``."""
         for r in resources:
@@ -204,7 +228,9 @@ class AgentForest:
                 self._prepared.clear()
             self._prepared[key] = prepared
         tag, name, problem = prepared
-        if priority is None:
+        if self.uniform_priority is not None:
+            priority = self.uniform_priority
+        elif priority is None:
             priority = self._priority(action, source)
         resources = self._resources.get(name, frozenset())
         run = Run(
@@ -272,7 +298,7 @@ class AgentForest:
             )
             if run.plan is None:  # a composite's resources depend on its plan
                 self._requests[key] = request
-        d = resolve(
+        d = self.policy(
             request,
             self.holders,
             now=now,
@@ -533,7 +559,7 @@ class AgentForest:
             agent=run.agent,
             action_id=run.action_id,
             action=run.tag,
-            priority=run.priority,
+            priority=run.priority if self.uniform_priority is None else None,
             resources=run.trace_resources,
             source=run.source,
             parent=run.parent,

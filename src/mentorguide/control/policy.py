@@ -1,6 +1,8 @@
-"""Algorithm 1 (SPEC §4) as one pure, synchronous function: :func:`resolve`.
+"""Conflict rules as pure, synchronous functions: :func:`resolve` and :func:`interrupt`.
 
-The forest asks :func:`resolve` what to do with every request and then carries the
+:func:`resolve` is Algorithm 1 (SPEC §4), the multi-agent rule; :func:`interrupt` is the
+baseline's rule (SPEC §6). Both have the signature of :class:`Policy`, so the forest
+takes either: it asks its policy what to do with every request and then carries the
 :class:`Decision` out (cancel, start, park as delayed, or ignore). Nothing here awaits,
 reads a clock or touches the trace, so the policy can be read against the SPEC rule by
 rule, tested branch by branch, and called 50 000 times a second.
@@ -17,15 +19,17 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, Protocol
 
 __all__ = [
     "PREEMPTIBLE_SOURCES",
     "Decision",
     "Entry",
+    "Policy",
     "Request",
     "Rule",
     "conflicting",
+    "interrupt",
     "resolve",
 ]
 
@@ -40,8 +44,10 @@ Rule = Literal[
     "delay_nearly_done",
     "cancel_lower",
     "equal_priority_holds",
+    "interrupt_all",
 ]
-"""The rule of SPEC §4 a decision applied (named in tests and docs)."""
+"""The rule of SPEC §4 (or, for ``interrupt_all``, §6) a decision applied (named in
+tests and docs)."""
 
 
 @dataclass(slots=True, eq=False)
@@ -191,6 +197,52 @@ def resolve(
 
     lower = tuple(e for e in blocking if e.priority < p_a)
     return Decision("execute", "cancel_lower", cancel=preempted + lower)
+
+
+def interrupt(
+    request: Request,
+    holders: Mapping[str, Iterable[Entry]],
+    *,
+    now: float,
+    stopped: bool,
+    pending: Entry | None = None,
+    threshold: float = 0.75,
+) -> Decision:
+    """The baseline's rule (SPEC §6): the new action interrupts every conflicting action.
+
+    Priorities, sources and progress play no part: every running or pending action in
+    the conflicting set (:func:`conflicting`, so a composite's parts still skip their
+    parent) is cancelled and the request executes. It never delays, so ``pending``
+    (which only a delay supersedes) and ``threshold`` are accepted for the
+    :class:`Policy` signature and unused. A stopped agent ignores all but a stop's
+    safe-pose move, as in :func:`resolve`.
+    """
+    del now, pending, threshold
+    if stopped and request.source != "stop":
+        return _STOPPED
+    found = conflicting(request, holders)
+    if not found:
+        return _NO_CONFLICT
+    # Composites first: cancelling one cancels its parts; a part cancelled before its
+    # parent would end the parent as complete.
+    found.sort(key=lambda e: e.parent is not None)
+    return Decision("execute", "interrupt_all", cancel=tuple(found))
+
+
+class Policy(Protocol):
+    """The signature of a conflict rule the forest can run: :func:`resolve`, :func:`interrupt`."""
+
+    def __call__(
+        self,
+        request: Request,
+        holders: Mapping[str, Iterable[Entry]],
+        /,
+        *,
+        now: float,
+        stopped: bool,
+        pending: Entry | None = ...,
+        threshold: float = ...,
+    ) -> Decision: ...
 
 
 def _rank(e: Entry, now: float) -> tuple[int, bool, float]:
