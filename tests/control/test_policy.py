@@ -5,7 +5,14 @@ from __future__ import annotations
 
 import pytest
 
-from mentorguide.control.policy import Entry, Request, conflicting, interrupt, resolve
+from mentorguide.control.policy import (
+    Entry,
+    Policy,
+    Request,
+    conflicting,
+    interrupt,
+    resolve,
+)
 from mentorguide.profile import Profile
 
 
@@ -49,19 +56,26 @@ def _holders(*entries: Entry) -> dict[str, list[Entry]]:
     return index
 
 
-def test_stopped_agent_ignores_with_reason_stopped(profile: Profile) -> None:
-    d = resolve(_request(profile, "right_arm", 3), {}, now=0.0, stopped=True)
+BOTH = pytest.mark.parametrize("policy", [resolve, interrupt], ids=["resolve", "interrupt"])
+"""Rules 1 and "no conflict" are the same in Algorithm 1 and in the baseline's rule."""
+
+
+@BOTH
+def test_stopped_agent_ignores_with_reason_stopped(profile: Profile, policy: Policy) -> None:
+    d = policy(_request(profile, "right_arm", 3), {}, now=0.0, stopped=True)
     assert (d.kind, d.reason, d.rule) == ("ignore", "stopped", "stopped")
 
 
-def test_stop_source_passes_a_stopped_agent(profile: Profile) -> None:
-    d = resolve(_request(profile, "right_arm", 100, source="stop"), {}, now=0.0, stopped=True)
+@BOTH
+def test_stop_source_passes_a_stopped_agent(profile: Profile, policy: Policy) -> None:
+    d = policy(_request(profile, "right_arm", 100, source="stop"), {}, now=0.0, stopped=True)
     assert d.kind == "execute"
 
 
-def test_no_conflict_executes(profile: Profile) -> None:
+@BOTH
+def test_no_conflict_executes(profile: Profile, policy: Policy) -> None:
     left = _entry(profile, "a1", "left_arm", 3)
-    d = resolve(_request(profile, "right_arm", 3), _holders(left), now=0.5, stopped=False)
+    d = policy(_request(profile, "right_arm", 3), _holders(left), now=0.5, stopped=False)
     assert (d.kind, d.rule, d.cancel) == ("execute", "no_conflict", ())
 
 
@@ -194,19 +208,7 @@ def test_pending_higher_priority_action_holds_its_slot(profile: Profile) -> None
 
 
 # ---------------------------------------------------------------- interrupt (SPEC §6)
-
-
-def test_interrupt_stopped_agent_ignores_but_a_stop_passes(profile: Profile) -> None:
-    d = interrupt(_request(profile, "right_arm", 3), {}, now=0.0, stopped=True)
-    assert (d.kind, d.reason, d.rule) == ("ignore", "stopped", "stopped")
-    d = interrupt(_request(profile, "right_arm", 3, source="stop"), {}, now=0.0, stopped=True)
-    assert d.kind == "execute"
-
-
-def test_interrupt_without_conflict_executes(profile: Profile) -> None:
-    left = _entry(profile, "a1", "left_arm", 3)
-    d = interrupt(_request(profile, "right_arm", 3), _holders(left), now=0.5, stopped=False)
-    assert (d.kind, d.rule, d.cancel) == ("execute", "no_conflict", ())
+# (its "stopped" and "no_conflict" branches are the parametrized tests above)
 
 
 def test_interrupt_cancels_every_conflicting_holder_whatever_its_priority(
