@@ -288,7 +288,7 @@ class RosRobot:
         last = 0.0
         while True:
             try:
-                what, data = await asyncio.wait_for(queue.get(), timeout=self.dead_after / 2)
+                what, data = await _get(queue, self.dead_after / 2)
             except TimeoutError:
                 if loop.time() - self._last_status[action] > self.dead_after:
                     raise ActuatorFailed(
@@ -377,7 +377,7 @@ class RosSpeech:
         try:
             while True:
                 try:
-                    what, data = await asyncio.wait_for(queue.get(), timeout=r.dead_after / 2)
+                    what, data = await _get(queue, r.dead_after / 2)
                 except TimeoutError:
                     if loop.time() - r._last_status["sol"] > r.dead_after:
                         raise SpeechError(
@@ -403,6 +403,13 @@ class RosSpeech:
             with contextlib.suppress(Exception):
                 gh.cancel()
             raise
+
+
+async def _get(queue: asyncio.Queue[tuple[str, Any]], timeout: float) -> tuple[str, Any]:
+    """``queue.get()`` or TimeoutError. Not ``asyncio.wait_for``: on Python 3.11 it can
+    swallow a cancel that arrives as the item does, and a cancel must never be lost."""
+    async with asyncio.timeout(timeout):
+        return await queue.get()
 
 
 def _ns(namespace: str) -> str:
