@@ -1,7 +1,7 @@
 """The multi-agent control system: agent forest, conflict policy, defaults, dispatcher.
 
 ``Dispatcher`` is what the player drives; ``resolve`` is Algorithm 1 (SPEC §4) as one
-pure function; ``check_trace`` checks the SPEC's invariants on a trace alone;
+pure function (``interrupt`` is the baseline's rule, pluggable into the same forest); ``check_trace`` checks the SPEC's invariants on a trace alone;
 ``build_command`` turns a typed action into a backend command (reused by the baseline).
 """
 
@@ -18,7 +18,7 @@ from mentorguide.control.defaults import Defaults
 from mentorguide.control.dispatcher import Dispatcher
 from mentorguide.control.forest import AgentForest, ForestListener
 from mentorguide.control.invariants import check_trace
-from mentorguide.control.policy import Decision, Entry, Request, resolve
+from mentorguide.control.policy import Decision, Entry, Policy, Request, interrupt, resolve
 
 __all__ = [
     "Agent",
@@ -32,6 +32,7 @@ __all__ = [
     "ExhibitPlan",
     "ForestListener",
     "Outcome",
+    "Policy",
     "Request",
     "Run",
     "action_agent",
@@ -39,5 +40,6 @@ __all__ = [
     "build_command",
     "check_trace",
     "exhibit_plan",
+    "interrupt",
     "resolve",
 ]
