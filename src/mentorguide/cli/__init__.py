@@ -22,6 +22,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "experiment",
     "metrics",
     "sim_robot",
+    "watch",
 )
 """Subcommand modules, in the order ``--help`` lists them."""
 
