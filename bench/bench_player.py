@@ -3,9 +3,11 @@
 1. Virtual time: one ~70-second corpus scenario played to ``done`` on the full stack
    (timing model → player → Dispatcher → SimRobot, trace in memory), wall milliseconds
    (median of runs), with the speech reporting marks only (what the player needs) and
-   also every word (what a live view needs). Reference in this process: the bare
-   timing-model replay; between them, the player with a do-nothing controller.
-   Target: ≤ 20 ms wall for the full stack.
+   the player recording pauses and words in the trace (what ``play --fast`` and the
+   experiment do); also with the trace recording pauses only (``Player(words=False)``)
+   and with the engine reporting every word live too (what a live view needs).
+   Reference in this process: the bare timing-model replay; between them, the player
+   with a do-nothing controller. Target: ≤ 20 ms wall for the full stack.
 2. Real time: cue lateness (request time − planned speech time) over ≥ 500 cues of a
    scenario with one tag per short word (about 37 ms apart), on the full stack.
    Reference in this process: bare ``loop.call_at`` timers at the same moments (the
@@ -80,15 +82,19 @@ def _pick_70s(profile: Profile) -> tuple[str, Scenario, Tour, float]:
 
 
 def _virtual(profile: Profile, scenario: Scenario, tour: Tour, runs: int) -> dict[str, float]:
-    def full(words: bool = False) -> None:
+    def full(words: bool = False, record_words: bool = True) -> None:
         async def go() -> None:
             clock = LoopClock()
             trace = Trace(clock.now)
             d = Dispatcher(profile, SimRobot(profile), clock=clock, trace=trace, tour=tour, seed=0)
             speech = TimingModel(clock, words=words)  # the player needs only the marks
-            await Player(d, speech, clock=clock, trace=trace).play(scenario)
+            player = Player(d, speech, clock=clock, trace=trace, words=record_words)
+            await player.play(scenario)
 
         VirtualClock().run(go())
+
+    def full_pauses_only() -> None:
+        full(record_words=False)
 
     def full_words() -> None:
         full(words=True)
@@ -98,7 +104,8 @@ def _virtual(profile: Profile, scenario: Scenario, tour: Tour, runs: int) -> dic
             clock = LoopClock()
             trace = Trace(clock.now)
             speech = TimingModel(clock, words=False)
-            await Player(_NullController(), speech, clock=clock, trace=trace).play(scenario)
+            player = Player(_NullController(), speech, clock=clock, trace=trace, words=False)
+            await player.play(scenario)
 
         VirtualClock().run(go())
 
@@ -113,7 +120,8 @@ def _virtual(profile: Profile, scenario: Scenario, tour: Tour, runs: int) -> dic
     out: dict[str, float] = {}
     for name, fn in (
         ("full stack", full),
-        ("full stack + word events", full_words),
+        ("full stack, trace w/o words", full_pauses_only),
+        ("full stack + live words", full_words),
         ("player + null controller", player_only),
         ("timing-model replay", replay),
     ):

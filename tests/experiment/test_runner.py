@@ -9,17 +9,16 @@ from pathlib import Path
 
 import pytest
 
+from mentorguide.cli import main
 from mentorguide.clock import VirtualClock
 from mentorguide.experiment.metrics import compute_metrics
 from mentorguide.experiment.report import format_table, render_report, write_report
 from mentorguide.experiment.runner import (
     SYSTEMS,
     ExperimentResult,
-    annotate_pauses,
     relative_change,
     run_experiment,
     run_scenario,
-    speech_pauses,
 )
 from mentorguide.language import parse
 from mentorguide.player.speech import TimingModel
@@ -155,25 +154,52 @@ def test_same_seed_same_trace(corpus: Corpus, profile: Profile) -> None:
     assert a == b
 
 
-def test_speech_pauses_fill_the_gaps_of_the_plan(corpus: Corpus, profile: Profile) -> None:
+def test_the_players_trace_has_the_plans_pauses(
+    result: ExperimentResult, corpus: Corpus, profile: Profile
+) -> None:
     item = corpus.get("mentor1_robot")
     assert item.scenario is not None
     scenario = parse(item.scenario, profile, corpus.tour)
-    utterance = scenario.utterance("en")
-    engine = TimingModel(VirtualClock())
-    pauses = speech_pauses(engine, utterance)
-    plan = engine.plan(utterance)
-    assert any(
-        length == pytest.approx(0.8 + 0.4) for _, length in pauses
-    )  # "<pause:0.8>" after "."
-    assert all(0 <= t <= plan.duration for t, _ in pauses)
-    events: list[dict[str, object]] = [
-        {"t": 1.0, "event": "speech_start"},
-        {"t": 1.0 + plan.duration, "event": "speech_end"},
+    plan = TimingModel(VirtualClock()).plan(scenario.utterance(item.exhibit.language))
+    assert plan.pauses
+    assert any(length == pytest.approx(0.8 + 0.4) for _, length in plan.pauses)  # ". <pause:0.8>"
+    run = next(r for r in result.of("multiagent") if r.exhibit == "mentor1_robot")
+    t0 = next(float(e["t"]) for e in run.events if e["event"] == "speech_start")
+    recorded = [
+        (round(float(e["t"]) - t0, 6), e["pause"])
+        for e in run.events
+        if e["event"] == "speech_mark" and "pause" in e
     ]
-    annotate_pauses(events, pauses)
-    times = [float(e["t"]) for e in events]  # type: ignore[arg-type]
-    assert times == sorted(times) and len(events) == 2 + len(pauses)
+    assert [x for p in recorded for x in p] == pytest.approx([x for p in plan.pauses for x in p])
+    words = [e for e in run.events if e["event"] == "speech_mark" and e.get("mark") == "word"]
+    assert len(words) == len(plan.words)
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+@pytest.mark.parametrize("exhibit", ["mentor1_robot", "quadruped_robot"])
+def test_play_cli_trace_gives_the_experiments_metrics(
+    result: ExperimentResult,
+    corpus: Corpus,
+    profile: Profile,
+    tmp_path: Path,
+    system: str,
+    exhibit: str,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """`mentorguide play X --fast --seed S --trace t` then the metrics of t alone are the
+    experiment runner's for the same scenario, system and seed."""
+    seed = SEEDS - 1
+    item = corpus.get(exhibit)
+    source = item.folder / ("baseline.txt" if system == "baseline" else "scenario.txt")
+    out = tmp_path / "t.jsonl"
+    args = ["play", str(source), "--fast", "--seed", str(seed), "--system", system]
+    args += ["--tour", str(item.folder.parent / "tour.toml"), "--trace", str(out)]
+    args += ["--language", item.exhibit.language, "--repair"]
+    assert main(args) == 0, capsys.readouterr().err
+    run = next(r for r in result.of(system, exhibit) if r.seed == seed)  # type: ignore[arg-type]
+    events = read_trace(out)
+    assert any("pause" in e for e in events if e["event"] == "speech_mark")
+    assert compute_metrics(events, profile) == run.metrics
 
 
 @pytest.mark.browser

@@ -229,3 +229,28 @@ def test_player_cues_follow_espeak_marks(profile: Profile, corpus: Corpus) -> No
             request["t"] == request["planned_t"] == pytest.approx(times[f"t{tag.index}"], abs=1e-6)
         )
     assert check_trace(trace.events, profile) == []
+
+
+def test_pauses_come_from_the_audio_and_follow_the_text() -> None:
+    u = Utterance(
+        "Hello there, my friends. I am a robot.", marks=(), pauses=((25, 0.8),), language="en"
+    )
+    plan = _prepare(u)
+    assert plan.pauses is not None and len(plan.pauses) >= 2
+    assert all(t >= 0 and t + s <= plan.duration + 1e-6 for t, s in plan.pauses)
+    longest = max(plan.pauses, key=lambda p: p[1])
+    assert longest[1] == pytest.approx(0.8, abs=0.15)  # the <break> (with the full stop)
+    onsets = [w.t for w in plan.words]
+    for t, s in plan.pauses:  # no word starts inside a silence
+        assert not any(t + 0.02 < o < t + s - 0.02 for o in onsets)
+
+
+def test_pcm_silences_finds_runs_of_quiet_windows() -> None:
+    from array import array
+
+    from mentorguide.player.speech.espeak import pcm_silences
+
+    rate = 1000
+    loud, quiet = [3000, -3000] * 50, [10] * 300
+    pcm = array("h", loud + quiet + loud + [0] * 100 + loud + quiet).tobytes()
+    assert pcm_silences(pcm, rate) == ((0.1, 0.3), (0.7, 0.3))  # 0.1 s gap is too short

@@ -338,3 +338,83 @@ def test_settle_is_bounded_and_stop_still_runs(scenario: Scenario) -> None:
     done = result.trace.events[-1]
     assert done["reason"] == "settle_timeout"
     assert done["t"] == pytest.approx(result.speech_duration + 5.0)
+
+
+# ---------------------------------------------------------------------- the speech record
+
+
+def _flat(pairs: Any) -> list[float]:
+    return [x for pair in pairs for x in pair]
+
+
+def _marks(result: PlayResult, mark: str) -> list[dict[str, Any]]:
+    return [e for e in _events(result, "speech_mark") if e.get("mark") == mark]
+
+
+def test_the_trace_records_the_plans_pauses_and_words(
+    scenario: Scenario, profile: Profile, corpus: Corpus
+) -> None:
+    result, _, _ = _play(scenario, profile, corpus.tour)
+    plan = TimingModel(VirtualClock()).plan(scenario.utterance("en"))
+    assert plan.pauses  # "," "." and "<pause:0.6>"
+    t0 = _events(result, "speech_start")[0]["t"]
+    pauses = [(round(e["t"] - t0, 6), e["pause"]) for e in _marks(result, "pause")]
+    assert _flat(pauses) == pytest.approx(_flat(plan.pauses))
+    assert any(length == pytest.approx(0.6 + 0.4) for _, length in pauses)  # ". <pause:0.6>"
+    words = _marks(result, "word")
+    assert [(w["offset"], w["length"]) for w in words] == [(w.offset, w.length) for w in plan.words]
+    assert [w["t"] - t0 for w in words] == pytest.approx([w.t for w in plan.words])
+    assert [w["text"] for w in words][:3] == ["Hello", "and", "welcome"]
+    tags = [e for e in _events(result, "speech_mark") if e.get("mark") not in ("pause", "word")]
+    assert len(tags) == result.cues and all(e["mark"].startswith("t") for e in tags)
+    times = [e["t"] for e in result.trace.events]
+    assert times == sorted(times)  # recorded live, in time order
+    assert check_trace(result.trace.events, profile) == []
+
+
+def test_words_are_optional_pauses_are_not(scenario: Scenario, profile: Profile) -> None:
+    clock = VirtualClock()
+
+    async def main() -> PlayResult:
+        c = LoopClock()
+        trace = Trace(c.now)
+        d = Dispatcher(profile, SimRobot(profile), clock=c, trace=trace)
+        engine = TimingModel(c, words=False)
+        return await Player(d, engine, clock=c, trace=trace, words=False).play(scenario)
+
+    result = clock.run(main())
+    assert _marks(result, "word") == []
+    assert len(_marks(result, "pause")) == len(
+        TimingModel(VirtualClock()).plan(scenario.utterance("en")).pauses or ()
+    )
+
+
+def test_a_preempted_run_records_only_the_pauses_before_it(
+    scenario: Scenario, profile: Profile, corpus: Corpus
+) -> None:
+    result, _, _ = _play(scenario, profile, corpus.tour, preempt_at=3.0)
+    t0 = _events(result, "speech_start")[0]["t"]
+    assert result.preempted
+    assert all(e["t"] <= t0 + 3.0 for e in _marks(result, "pause") + _marks(result, "word"))
+    assert _marks(result, "word")
+
+
+def test_without_a_plan_live_words_and_their_gaps_are_recorded(
+    scenario: Scenario, profile: Profile, corpus: Corpus
+) -> None:
+    clock = VirtualClock()
+
+    async def main() -> PlayResult:
+        c = LoopClock()
+        trace = Trace(c.now)
+        d = Dispatcher(profile, SimRobot(profile), clock=c, trace=trace, tour=corpus.tour)
+        return await Player(d, _NoPlanSpeech(c), clock=c, trace=trace).play(scenario)
+
+    result = clock.run(main())
+    plan = TimingModel(VirtualClock()).plan(scenario.utterance("en"))
+    assert len(_marks(result, "word")) == len(plan.words)
+    t0 = _events(result, "speech_start")[0]["t"]
+    live = [(round(e["t"] - t0, 6), e["pause"]) for e in _marks(result, "pause")]
+    # the timing model's own words: the estimate finds exactly the planned pauses (the
+    # comma pauses of 0.2 s included, they are above the 0.15 s threshold)
+    assert _flat(live) == pytest.approx(_flat(plan.pauses or ()))

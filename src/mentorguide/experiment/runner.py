@@ -6,17 +6,17 @@ For each exhibit of a corpus, its ``scenario.txt`` plays on the multi-agent syst
 through the same :class:`~mentorguide.player.player.Player`, timing-model speech and
 simulated robot, in virtual time (the whole corpus takes a fraction of a second). A
 scenario with mistakes is played repaired, as the parser leaves it (dropped tags are
-dropped), and its diagnostics are counted. Each run's trace gets the speech pauses of
-its timing plan (``speech_mark`` events with ``pause``), so that silent animation can be
-measured from the trace, and its words (for the timeline's speech row); then
-:func:`~mentorguide.experiment.metrics.compute_metrics` measures it. ``seed`` drives
+dropped), and its diagnostics are counted. The player records the speech pauses
+(``speech_mark`` events with ``pause``, so that silent animation can be measured from the
+trace) and the words (for the timeline's speech row) itself, exactly as in
+``mentorguide play``; :func:`~mentorguide.experiment.metrics.compute_metrics` measures
+the trace. ``seed`` drives
 every random choice (listeners, background actions).
 """
 
 from __future__ import annotations
 
 import asyncio
-import bisect
 import csv
 import math
 import statistics
@@ -34,9 +34,9 @@ from mentorguide.experiment.baseline import BaselineController
 from mentorguide.experiment.metrics import Metrics, compute_metrics, metric_keys
 from mentorguide.language import Scenario, parse
 from mentorguide.player.player import Player
-from mentorguide.player.speech import TimingModel, split_words
+from mentorguide.player.speech import TimingModel
 from mentorguide.profile import Profile
-from mentorguide.protocols import Clock, Controller, Utterance
+from mentorguide.protocols import Clock, Controller
 from mentorguide.tour import Corpus, CorpusExhibit, Tour
 from mentorguide.trace import Trace, TraceEvent
 
@@ -45,12 +45,9 @@ __all__ = [
     "ExperimentResult",
     "RunResult",
     "System",
-    "annotate_pauses",
-    "annotate_words",
     "relative_change",
     "run_experiment",
     "run_scenario",
-    "speech_pauses",
 ]
 
 System = Literal["baseline", "multiagent"]
@@ -164,63 +161,6 @@ def _rounded(d: Mapping[str, float]) -> dict[str, float]:
     return {k: round(v, 4) for k, v in d.items()}
 
 
-# --------------------------------------------------------------------------- speech pauses
-
-
-def speech_pauses(engine: TimingModel, utterance: Utterance) -> list[tuple[float, float]]:
-    """Silences of the timing model's plan: (seconds from speech start, length).
-
-    A word lasts :meth:`TimingModel.word_duration`; whatever lies between its end and
-    the next word's start (punctuation pauses, ``<pause:…>``) is silence, and so is the
-    time from the last word's end to the end of speech.
-    """
-    plan = engine.plan(utterance)
-    words = split_words(utterance.text)
-    starts = [e.t for e in plan.words]
-    out: list[tuple[float, float]] = []
-    for k, word in enumerate(words[: len(starts)]):
-        end = starts[k] + engine.word_duration(word, utterance.language)
-        nxt = starts[k + 1] if k + 1 < len(starts) else plan.duration
-        if nxt - end > 1e-6:
-            out.append((round(end, 6), round(nxt - end, 6)))
-    if not words and plan.duration > 0:
-        out.append((0.0, plan.duration))
-    return out
-
-
-def annotate_pauses(events: list[TraceEvent], pauses: Sequence[tuple[float, float]]) -> None:
-    """Insert ``speech_mark`` events with ``pause`` (seconds) after the first speech start.
-
-    The pauses are relative to speech start; events stay in time order.
-    """
-    _insert(events, [(t, {"mark": "pause", "pause": length}) for t, length in pauses])
-
-
-def annotate_words(events: list[TraceEvent], utterance: Utterance, engine: TimingModel) -> None:
-    """Insert a ``speech_mark`` per spoken word (``mark: "word"``, ``offset``, ``length``)
-    at its planned time, so the timeline can place every word exactly."""
-    words = engine.plan(utterance).words
-    _insert(
-        events,
-        [(w.t, {"mark": "word", "offset": w.offset, "length": w.length}) for w in words],
-    )
-
-
-def _insert(events: list[TraceEvent], items: Sequence[tuple[float, dict[str, Any]]]) -> None:
-    t0 = next((float(e["t"]) for e in events if e["event"] == "speech_start"), None)
-    if t0 is None:
-        return
-    end = next((float(e["t"]) for e in events if e["event"] == "speech_end"), math.inf)
-    times = [float(e["t"]) for e in events]
-    for offset, fields in items:
-        t = round(t0 + offset, 6)
-        if t > end:  # speech was cut short (preempted)
-            continue
-        i = bisect.bisect_right(times, t)
-        events.insert(i, {"t": t, "event": "speech_mark", **fields})
-        times.insert(i, t)
-
-
 # --------------------------------------------------------------------------- one run
 
 
@@ -253,27 +193,22 @@ async def run_scenario(
 ) -> list[TraceEvent]:
     """Play one parsed scenario on one system (SimRobot, timing model); its trace events.
 
-    The speech pauses (and, with ``words``, every word) of the timing plan are recorded
-    in the trace as ``speech_mark`` events (:func:`annotate_pauses`, :func:`annotate_words`).
+    The player records the speech pauses (and, with ``words``, every word) of the
+    timing plan in the trace as ``speech_mark`` events.
 
     Must run on a loop whose clock is ``clock`` (a :class:`VirtualClock` for experiments).
     """
     trace = Trace(clock.now)
     robot = SimRobot(profile)
     controller = _controller(system, profile, robot, clock, trace, tour, seed)
-    engine = TimingModel(clock)
-    player = Player(controller, engine, clock=clock, trace=trace)
+    engine = TimingModel(clock, words=False)  # the player records words from the plan
+    player = Player(controller, engine, clock=clock, trace=trace, words=words)
     try:
         async with asyncio.timeout(_RUN_TIMEOUT):
             await player.play(scenario, language=language)
     except TimeoutError:
         trace.emit("done", reason=f"experiment: run did not finish within {_RUN_TIMEOUT:.0f} s")
-    events = list(trace.events)
-    utterance = scenario.utterance(language)
-    annotate_pauses(events, speech_pauses(engine, utterance))
-    if words:
-        annotate_words(events, utterance, engine)
-    return events
+    return list(trace.events)
 
 
 def _text_of(item: CorpusExhibit, system: System) -> str:

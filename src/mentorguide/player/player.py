@@ -6,7 +6,13 @@ mark's time), speech starts and the controller's agents are activated, each mark
 its tag's action (``controller.request(action, source="scenario", offset=…,
 planned_t=…)``), and after speech ends the player waits for the controller to settle
 (every agent idle, in default or in background), stops it (limbs to the safe pose) and
-records ``done``. :meth:`Player.preempt` cancels that task group (speech stops at once)
+records ``done``. Besides each tag's ``speech_mark``, the player records the speech itself
+so that metrics from the trace alone are complete (SPEC §7): every pause as a
+``speech_mark`` with ``mark: "pause"`` and ``pause`` (seconds of silence from ``t``) and,
+with ``words``, every word as a ``speech_mark`` with ``mark: "word"``, ``offset``,
+``length`` and ``text``, each at its speech time. Their source is the engine's plan when
+it prepares ahead (pauses estimated from word onsets if the plan has none), else the
+engine's live ``word`` events (a pause is then recorded when the next word shows it). :meth:`Player.preempt` cancels that task group (speech stops at once)
 and the controller's actions in the same clock tick; the safe-pose move runs in
 ``finally`` under its own deadline.
 """
@@ -20,7 +26,8 @@ from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 from mentorguide.language import Action, Scenario
-from mentorguide.player.speech.plan import SpeechPlan
+from mentorguide.player.speech.pauses import PAUSE_THRESHOLD, expected_end, pauses_from_onsets
+from mentorguide.player.speech.plan import Pause, SpeechPlan
 from mentorguide.player.summary import PlaySummary, summarize
 from mentorguide.player.timeline import Cue, Timeline, is_long_action
 from mentorguide.protocols import (
@@ -70,7 +77,9 @@ class Player:
     interactions by default) that much before their word, when the engine plans ahead.
     ``on_speech`` sees every speech event (the live view uses the words).
     ``settle_timeout`` bounds the wait for the agents to calm down after speech,
-    ``safe_timeout`` the safe-pose move after a preemption.
+    ``safe_timeout`` the safe-pose move after a preemption. ``words`` records every
+    spoken word in the trace (pauses are always recorded); without it a virtual-time
+    run is a little cheaper.
     """
 
     def __init__(
@@ -86,6 +95,7 @@ class Player:
         restart_clock: bool = True,
         settle_timeout: float = 120.0,
         safe_timeout: float = 10.0,
+        words: bool = True,
     ) -> None:
         if lead < 0:
             raise ValueError(f"Player: lead must be >= 0 seconds (got {lead})")
@@ -100,6 +110,7 @@ class Player:
         self.restart_clock = restart_clock
         self.settle_timeout = settle_timeout
         self.safe_timeout = safe_timeout
+        self.words = words
         self._task: asyncio.Task[Any] | None = None
         self._preempt_requested = False
         self._finished = asyncio.Event()
@@ -154,6 +165,9 @@ class _Run:
         self.t_end: float | None = None
         self.t_done: float | None = None
         self.group: asyncio.TaskGroup | None = None
+        self.plan: SpeechPlan | None = None
+        self.recorder: asyncio.Task[None] | None = None
+        self.last_word: tuple[float, str] | None = None  # live words (no plan)
 
     # ------------------------------------------------------------------ the run
 
@@ -165,6 +179,7 @@ class _Run:
             plan: SpeechPlan | None = None
             if isinstance(p.speech, PreparingSpeechEngine):
                 plan = await p.speech.prepare(self.utterance)
+            self.plan = plan
             self.timeline = Timeline.build(self.scenario, plan, lead=p.lead, is_long=p.is_long)
             self.cues = self.timeline.by_mark()
             start = getattr(p.clock, "start", None)
@@ -231,17 +246,89 @@ class _Run:
             if self.group is not None:
                 for early in self.timeline.early_cues:
                     self.group.create_task(self._send_early(early, event.t))
+                if self.plan is not None:
+                    items = self._speech_items(self.plan)
+                    if items:
+                        self.recorder = self.group.create_task(self._record(items, event.t))
         elif event.kind == "mark":
             name = event.name or ""
             p.trace.emit("speech_mark", mark=name, offset=event.offset, planned_t=round(event.t, 6))
             cue = self.cues.get(name)
             if cue is not None and name not in self.sent:
                 self._send(cue, event.t)
+        elif event.kind == "word":
+            if self.plan is None and event.offset is not None:
+                self._live_word(event)
         elif event.kind == "end":
+            if self.recorder is not None:
+                self.recorder.cancel()  # speech ended before its plan did
+                self.recorder = None
+            elif self.plan is None and self.t0 is not None:
+                self._live_gap(event.t)
             self.t_end = event.t
             p.trace.emit("speech_end")
         if p.on_speech is not None:
             p.on_speech(event)
+
+    # ------------------------------------------------------------------ speech record
+
+    def _speech_items(self, plan: SpeechPlan) -> list[tuple[float, dict[str, Any]]]:
+        """The plan's pauses (and words) as (seconds from speech start, trace fields)."""
+        text = self.utterance.text
+        words = plan.words
+        pauses: tuple[Pause, ...] | None = plan.pauses
+        if pauses is None:
+            onsets = [(w.t, _word_text(text, w)) for w in words]
+            pauses = pauses_from_onsets(onsets, plan.duration, self.utterance.language)
+        items: list[tuple[float, dict[str, Any]]] = [
+            (at, {"mark": "pause", "pause": seconds}) for at, seconds in pauses
+        ]
+        if self.p.words:
+            items += [
+                (
+                    w.t,
+                    {
+                        "mark": "word",
+                        "offset": w.offset,
+                        "length": w.length,
+                        "text": _word_text(text, w),
+                    },
+                )
+                for w in words
+            ]
+            items.sort(key=lambda item: item[0])  # stable: a pause before a word at one time
+        return items
+
+    async def _record(self, items: list[tuple[float, dict[str, Any]]], t0: float) -> None:
+        """Emit each item at its speech time (one timer per item, on the clock)."""
+        clock, trace = self.p.clock, self.p.trace
+        for at, fields in items:
+            t = t0 + at
+            await clock.sleep_until(t)
+            trace.emit("speech_mark", t=t, **fields)
+
+    def _live_word(self, event: SpeechEvent) -> None:
+        """A live word (engine without a plan): record it, and the pause before it."""
+        self._live_gap(event.t)
+        word = _word_text(self.utterance.text, event)
+        self.last_word = (event.t, word)
+        if self.p.words:
+            self.p.trace.emit(
+                "speech_mark",
+                t=event.t,
+                mark="word",
+                offset=event.offset,
+                length=event.length,
+                text=word,
+            )
+
+    def _live_gap(self, now: float) -> None:
+        """Record the silence between the last live word's expected end and ``now``."""
+        if self.last_word is None:
+            return
+        end = expected_end(self.last_word[0], self.last_word[1], self.utterance.language)
+        if now - end > PAUSE_THRESHOLD:
+            self.p.trace.emit("speech_mark", t=end, mark="pause", pause=round(now - end, 6))
 
     async def _send_early(self, cue: Cue, t0: float) -> None:
         assert cue.send_at is not None and cue.planned is not None
@@ -264,3 +351,9 @@ class _Run:
             if cue.mark not in self.sent:
                 planned = t0 + cue.planned if cue.planned is not None else self.p.clock.now()
                 self._send(cue, planned)
+
+
+def _word_text(text: str, event: SpeechEvent) -> str:
+    start = event.offset or 0
+    length = event.length if event.length is not None else 0
+    return text[start : start + length]

@@ -1,8 +1,8 @@
 """Speech engines: the timing model (no voice, any clock) and espeak-ng (real speech).
 
 Both implement :class:`mentorguide.protocols.SpeechEngine` and add ``prepare``, which
-returns the :class:`SpeechPlan` (every mark's time) before speech starts, so the player
-can send long actions early. :func:`open_speech` picks one by name.
+returns the :class:`SpeechPlan` (every mark's and word's time, and the pauses) before
+speech starts, so the player can send long actions early and record the pauses. :func:`open_speech` picks one by name.
 """
 
 from __future__ import annotations
@@ -11,15 +11,18 @@ from collections.abc import Callable
 from pathlib import Path
 
 from mentorguide.player.speech.espeak import EspeakEngine, build_ssml, espeak_available
-from mentorguide.player.speech.plan import SpeechPlan, Word, anchor_word, split_words
+from mentorguide.player.speech.pauses import PAUSE_THRESHOLD, pauses_from_onsets
+from mentorguide.player.speech.plan import Pause, SpeechPlan, Word, anchor_word, split_words
 from mentorguide.player.speech.timing_model import LANGUAGE_RATES, LanguageRate, TimingModel
 from mentorguide.protocols import Clock, SpeechEngine
 
 __all__ = [
     "LANGUAGE_RATES",
+    "PAUSE_THRESHOLD",
     "SPEECH_ENGINES",
     "EspeakEngine",
     "LanguageRate",
+    "Pause",
     "SpeechPlan",
     "TimingModel",
     "Word",
@@ -27,6 +30,7 @@ __all__ = [
     "build_ssml",
     "espeak_available",
     "open_speech",
+    "pauses_from_onsets",
     "split_words",
 ]
 

@@ -24,10 +24,11 @@ import logging
 import shutil
 import threading
 import wave
+from array import array
 from bisect import bisect_left, bisect_right
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
 from xml.sax.saxutils import escape
@@ -49,6 +50,7 @@ __all__ = [
     "audio_device_problem",
     "build_ssml",
     "espeak_available",
+    "pcm_silences",
 ]
 
 INSTALL_HINT = "sudo apt-get install espeak-ng libespeak-ng1  (Debian/Ubuntu)"
@@ -328,6 +330,39 @@ def _plan_from_run(
     return SpeechPlan(utterance, samples / rate, tuple(events))
 
 
+SILENCE_LEVEL = 328
+"""Peak amplitude (of 32767, i.e. 1 %) below which 10 ms of audio count as silent."""
+SILENCE_MIN = 0.15
+"""Seconds of continuous silence that make a pause (shorter gaps are articulation)."""
+_WINDOW_S = 0.01
+
+
+def pcm_silences(
+    pcm: bytes, rate: int, *, level: int = SILENCE_LEVEL, minimum: float = SILENCE_MIN
+) -> tuple[tuple[float, float], ...]:
+    """The pauses of 16-bit mono PCM: (start, seconds) of each run of 10 ms windows whose
+    peak stays below ``level`` for at least ``minimum`` seconds (lead-in, punctuation,
+    ``<break>`` and trailing silence alike), from the very audio that is played."""
+    samples = array("h")
+    samples.frombytes(pcm[: len(pcm) // 2 * 2])
+    window = max(1, round(rate * _WINDOW_S))
+    n = len(samples)
+    out: list[tuple[float, float]] = []
+    quiet_from: int | None = None
+    for i in range(0, n, window):
+        chunk = samples[i : i + window]
+        if max(chunk) < level and min(chunk) > -level:
+            if quiet_from is None:
+                quiet_from = i
+            continue
+        if quiet_from is not None and (i - quiet_from) >= minimum * rate:
+            out.append((round(quiet_from / rate, 6), round((i - quiet_from) / rate, 6)))
+        quiet_from = None
+    if quiet_from is not None and (n - quiet_from) >= minimum * rate:
+        out.append((round(quiet_from / rate, 6), round((n - quiet_from) / rate, 6)))
+    return tuple(out)
+
+
 def audio_device_problem() -> str | None:
     """Why PCM cannot be played here (``None`` = it can). aplay exits 0 even with no
     device, so this looks for the player and for a sound card."""
@@ -416,6 +451,7 @@ class EspeakEngine:
             library.abort()
             raise
         plan = _plan_from_run(utterance, positions, raw, len(pcm) // 2, rate)
+        plan = replace(plan, pauses=pcm_silences(pcm, rate))
         synthesis = Synthesis(pcm=pcm, rate=rate, plan=plan, ssml=ssml)
         self.last_synthesis = synthesis
         if self.wav is not None:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from mentorguide.protocols import SpeechEvent, Utterance
 
 __all__ = [
+    "Pause",
     "SpeechPlan",
     "Word",
     "anchor_word",
@@ -67,14 +68,25 @@ def mark_insert_position(text: str, words: tuple[Word, ...], offset: int) -> int
     return i
 
 
+Pause = tuple[float, float]
+"""A silence inside speech: (seconds from speech start, length in seconds)."""
+
+
 @dataclass(frozen=True, slots=True)
 class SpeechPlan:
     """The timed plan of one utterance: ``word`` and ``mark`` events with ``t`` in seconds
-    from speech start, in the order an engine reports them, and the speech's duration."""
+    from speech start, in the order an engine reports them, and the speech's duration.
+
+    ``pauses`` are the silences inside the speech (punctuation pauses, ``<pause:…>``) as
+    (start, seconds) in time order, when the engine knows them; ``None`` = unknown (the
+    player then estimates them from the gaps between word onsets, see
+    :func:`~mentorguide.player.speech.pauses.pauses_from_onsets`).
+    """
 
     utterance: Utterance
     duration: float
     events: tuple[SpeechEvent, ...]
+    pauses: tuple[Pause, ...] | None = None
 
     @property
     def marks(self) -> tuple[SpeechEvent, ...]:

@@ -18,7 +18,14 @@ from dataclasses import dataclass
 from mentorguide.player.speech.plan import SpeechPlan, Word, anchor_word, split_words
 from mentorguide.protocols import Clock, SpeechEvent, SpeechListener, Utterance
 
-__all__ = ["LANGUAGE_RATES", "SPIN", "LanguageRate", "TimingModel", "replay_plan"]
+__all__ = [
+    "LANGUAGE_RATES",
+    "SPIN",
+    "LanguageRate",
+    "TimingModel",
+    "replay_plan",
+    "word_seconds",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,6 +57,13 @@ def _syllables(word: str, language: str) -> float:
     if language == "en" and groups > 1 and lower.endswith("e") and not lower.endswith("le"):
         groups -= 1
     return max(1.0, groups + 1.2 * digits)
+
+
+def word_seconds(text: str, rate: LanguageRate, language: str, min_word: float = 0.12) -> float:
+    """How long a word takes at ``rate``: ``60 / wpm`` scaled by its syllables relative
+    to the language's mean, at least ``min_word``."""
+    seconds = 60.0 / rate.wpm * _syllables(text, language) / rate.mean_syllables
+    return max(min_word, seconds)
 
 
 def _gap_pause(gap: str, comma_pause: float, stop_pause: float) -> float:
@@ -100,10 +114,7 @@ class TimingModel:
         return self.rates.get(base) or self.rates.get("en") or LANGUAGE_RATES["en"]
 
     def word_duration(self, word: Word, language: str) -> float:
-        rate = self.rate(language)
-        base = 60.0 / rate.wpm
-        seconds = base * _syllables(word.text, language) / rate.mean_syllables
-        return max(self.min_word, seconds) / self.speed
+        return word_seconds(word.text, self.rate(language), language, self.min_word) / self.speed
 
     def plan(self, utterance: Utterance) -> SpeechPlan:
         """Every word's and mark's time (seconds from speech start) and the duration."""
@@ -119,6 +130,7 @@ class TimingModel:
         words = split_words(text)
         pauses = sorted(utterance.pauses)
         starts: list[float] = []
+        ends: list[float] = []  # each word's end: what lies before the next start is silence
         events: list[SpeechEvent] = []
         t = 0.0
         pi = 0
@@ -132,17 +144,19 @@ class TimingModel:
             starts.append(t)
             events.append(SpeechEvent("word", t, offset=word.start, length=word.end - word.start))
             t += self.word_duration(word, language)
+            ends.append(t)
         while pi < len(pauses):
             t += max(0.0, pauses[pi][1])
             pi += 1
         duration = t
         marks: list[SpeechEvent] = []
-        ends = [w.end for w in words]
+        word_ends = [w.end for w in words]
         for mark in utterance.marks:
-            anchor = anchor_word(words, mark.offset, ends)
+            anchor = anchor_word(words, mark.offset, word_ends)
             at = duration if anchor is None else starts[anchor]
             marks.append(SpeechEvent("mark", at, name=mark.name, offset=mark.offset))
-        return SpeechPlan(utterance, duration, _merge(marks, events))
+        silences = _silences(starts, ends, duration)
+        return SpeechPlan(utterance, duration, _merge(marks, events), pauses=silences)
 
     async def prepare(self, utterance: Utterance) -> SpeechPlan:
         """The plan :meth:`speak` will follow (for the player's early cues)."""
@@ -151,6 +165,21 @@ class TimingModel:
     async def speak(self, utterance: Utterance, listener: SpeechListener) -> None:
         """Report ``start``, each word and mark at its planned time, then ``end``."""
         await replay_plan(self.clock, self.plan(utterance), listener, words=self.words)
+
+
+def _silences(
+    starts: list[float], ends: list[float], duration: float
+) -> tuple[tuple[float, float], ...]:
+    """The plan's silences: from each word's end to the next word's start (or to the
+    end of speech) when that is longer than a microsecond; all of it with no words."""
+    out: list[tuple[float, float]] = []
+    for k, end in enumerate(ends):
+        nxt = starts[k + 1] if k + 1 < len(starts) else duration
+        if nxt - end > 1e-6:
+            out.append((round(end, 6), round(nxt - end, 6)))
+    if not ends and duration > 0:
+        out.append((0.0, duration))
+    return tuple(out)
 
 
 def _merge(marks: list[SpeechEvent], words: list[SpeechEvent]) -> tuple[SpeechEvent, ...]:
