@@ -6,9 +6,9 @@ Measures, on this machine and in this process, the wall time from calling
 
 * ``stored``: a store holding a few scenarios of the exhibit (the closest one is played);
 * ``base``: an empty store (the exhibit's hand-written ``scenario.txt`` is played);
-* ``non-routable host``: TEST-NET-1 (192.0.2.1) with a 0.05 s timeout, for comparison:
-  with a route, the client's timeout bounds the wait (times 1 + retries); with no route
-  (as on an offline machine) it fails at once;
+* ``silent host``: a local socket that accepts connections and never answers, with a
+  0.05 s timeout, for comparison: here the client's timeout bounds the wait (times
+  1 + retries, plus backoff). Every request of this bench stays on 127.0.0.1;
 * reference: ``fallback_scenario`` called directly (no LLM request at all), the floor.
 
 The client runs with its default retry settings (``max_retries=3``, ``backoff=0.5``): a
@@ -65,6 +65,10 @@ async def _main(runs: int) -> int:
     exhibit = corpus.get("mentor1_robot")
     asked = GenerationParams(length=1000, style="formal", audience="adults", language="en")
     dead = f"http://127.0.0.1:{_closed_port()}/v1"
+    listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(64)  # the kernel completes connections; nobody ever reads or answers
+    silent = f"http://127.0.0.1:{listener.getsockname()[1]}/v1"
     with tempfile.TemporaryDirectory() as tmp:
         full = ScenarioStore(Path(tmp) / "full")
         empty = ScenarioStore(Path(tmp) / "empty")
@@ -94,12 +98,11 @@ async def _main(runs: int) -> int:
             ("dead endpoint (refused), stored", *await _measure(lambda: dead_llm(full), runs)),
             ("dead endpoint (refused), base", *await _measure(lambda: dead_llm(empty), runs)),
             (
-                "non-routable host, timeout 0.05 s",
-                *await _measure(
-                    lambda: dead_llm(full, "http://192.0.2.1:9/v1", 0.05), max(3, runs // 10)
-                ),
+                "silent local host, timeout 0.05 s",
+                *await _measure(lambda: dead_llm(full, silent, 0.05), max(3, runs // 10)),
             ),
         ]
+    listener.close()
     reference = statistics.median(rows[0][1])
     print(f"fallback with the LLM endpoint dead ({runs} runs each; ms)")
     print(f"{'case':40} {'source':8} {'median':>8} {'p95':>8} {'max':>8} {'×ref':>7}")
