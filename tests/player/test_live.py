@@ -72,3 +72,35 @@ def test_a_closed_stream_never_breaks_the_run(profile: Profile) -> None:
     view = LiveView(profile, stream=_Closed(), tty=False)  # type: ignore[arg-type]
     _feed(view)  # no exception
     view.on_trace({"t": 1.0, "event": "cancel", "action_id": "a1", "agent": "right_arm"})
+
+
+def test_an_idle_resource_shows_the_pose_it_holds(profile: Profile) -> None:
+    view = LiveView(profile, stream=io.StringIO(), tty=True)
+    pose = {
+        "event": "start",
+        "action_id": "a2",
+        "action": "pose:left_arm;thinking",
+        "source": "scenario",
+        "resources": ["left_arm"],
+        "agent": "left_arm",
+    }
+    view.on_trace({"t": 0.0, **pose})
+    view.on_trace({"t": 1.0, "event": "complete", "action_id": "a2"})
+    wave = {
+        "event": "start",
+        "action_id": "a3",
+        "action": "anim:right_arm;wave;1",
+        "source": "scenario",
+        "resources": ["right_arm"],
+        "agent": "right_arm",
+    }
+    view.on_trace({"t": 1.0, **wave})
+    view.on_trace({"t": 3.0, "event": "complete", "action_id": "a3"})
+    frame = view.frame()
+    left = next(line for line in frame if line.strip().startswith("left_arm"))
+    right = next(line for line in frame if line.strip().startswith("right_arm"))
+    assert "holds pose:left_arm;thinking" in left
+    assert "holds" not in right  # an animation does not stay
+    view.on_trace({"t": 3.1, **pose, "action_id": "a4"})
+    view.on_trace({"t": 3.2, "event": "cancel", "action_id": "a4", "by": "a5"})
+    assert "holds" not in next(line for line in view.frame() if line.strip().startswith("left_arm"))

@@ -24,6 +24,8 @@ __all__ = ["LiveView"]
 _SENTENCE = re.compile(r"[^.!?…]+[.!?…]*[\"»”')]*")
 _BOLD, _DIM, _RESET, _CYAN, _YELLOW = "\x1b[1m", "\x1b[2m", "\x1b[0m", "\x1b[36m", "\x1b[33m"
 _CLEAR_LINE = "\x1b[2K"
+_HOLDING = ("pose:", "facial:", "brows:", "eyes:", "look:", "turn:")
+"""Actions whose result stays after they complete (an animation returns, a pose holds)."""
 
 
 @dataclass
@@ -59,6 +61,8 @@ class LiveView:
         self.width = width
         self.resources: tuple[str, ...] = profile.resources
         self.running: dict[str, _Running] = {}
+        self.held: dict[str, str] = {}
+        """What an idle resource still shows: the last pose, expression, gaze or heading."""
         self.text = ""
         self.word: tuple[int, int] | None = None
         self.t = 0.0
@@ -115,7 +119,11 @@ class LiveView:
         elif kind in ("complete", "cancel", "fail"):
             action_id = event.get("action_id")
             for resource in [r for r, x in self.running.items() if x.action_id == action_id]:
-                del self.running[resource]
+                finished = self.running.pop(resource)
+                if kind == "complete" and finished.action.startswith(_HOLDING):
+                    self.held[resource] = finished.action
+                else:
+                    self.held.pop(resource, None)
             if not self.tty and kind != "complete":
                 self._line(
                     f"[{self.t:6.1f} s]   {event.get('agent', '')!s:<22} ✕ {event.get('action', '')} {kind}"
@@ -157,7 +165,9 @@ class LiveView:
         for resource in self.resources:
             running = self.running.get(resource)
             if running is None:
-                lines.append(f"  {resource:<10} {_DIM}idle{_RESET}")
+                held = self.held.get(resource)
+                holds = f" · holds {held}" if held else ""
+                lines.append(f"  {resource:<10} {_DIM}idle{holds}{_RESET}")
                 continue
             colour = _CYAN if running.source == "scenario" else _DIM
             bar = _bar(running.progress)
