@@ -120,3 +120,28 @@ def test_not_an_exhibit_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str
     code = main(["generate", str(tmp_path)])
     assert code == 2
     assert "no meta.toml" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("arg", ["nosuch_folder/", "corpus/nosuch", "notes.txt"])
+def test_a_mistyped_path_is_an_error_not_a_description(
+    arg: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["generate", arg]) == 2
+    out, err = capsys.readouterr()
+    assert f"{arg}: no such exhibit folder or description file" in err
+    assert out == ""
+
+
+def test_a_one_word_description_is_still_a_description(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["generate", "Robots.", "--length", "60"]) == 0
+    assert "Robots." in capsys.readouterr().out
+
+
+def test_negative_length_names_the_flag(corpus: Corpus, capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["generate", str(corpus.get("soft_gripper").folder), "--length", "-5"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "--length: must be > 0" in err and "validation error" not in err

@@ -109,3 +109,24 @@ def test_play_writes_a_timeline_picture(tmp_path: Path, capsys: pytest.CaptureFi
     html = page.read_text(encoding="utf-8")
     assert "<svg" in html and "anim:right_arm;wave;1" in html and "Welcome" in html
     assert "<script src=" not in html and "https://" not in html
+
+
+def test_play_missing_file_says_what_to_give(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["play", str(tmp_path / "nope.txt"), "--fast"]) == 2
+    err = capsys.readouterr().err
+    assert "nope.txt" in err and "'-' to read stdin" in err
+
+
+@pytest.mark.parametrize("lead", ["-1", "nan", "inf", "soon"])
+def test_play_rejects_a_bad_lead_as_a_usage_error(
+    lead: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    src = tmp_path / "s.txt"
+    src.write_text("Hello <anim:right_arm;wave;1> there.", encoding="utf-8")
+    with pytest.raises(SystemExit) as exc:
+        main(["play", str(src), "--fast", f"--lead={lead}"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--lead" in err and ">= 0" in err and "Traceback" not in err

@@ -32,5 +32,9 @@ def load_profile_and_tour(args: argparse.Namespace) -> tuple[Profile, Tour | Non
 
 def fail(exc: MentorguideError | OSError) -> int:
     """Print an error for a person and return exit code 2."""
+    if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+        # `[Errno 2] No such file or directory: 'x'` reads like a crash; name the path first
+        print(f"mentorguide: error: {exc.filename}: {exc.strerror.lower()}", file=sys.stderr)
+        return 2
     print(f"mentorguide: error: {exc}", file=sys.stderr)
     return 2

@@ -135,7 +135,19 @@ def resolve_source(arg: str) -> tuple[CorpusExhibit | str, Tour | None]:
         return _exhibit_from_folder(path)
     if len(arg) < 4096 and path.is_file():
         return path.read_text(encoding="utf-8"), None
+    if _looks_like_a_path(arg):
+        raise ProfileError(
+            f"{arg}: no such exhibit folder or description file; check the path, or give "
+            f"the description text itself"
+        )
     return arg, None
+
+
+def _looks_like_a_path(arg: str) -> bool:
+    """One word with a folder separator or a text-file suffix: a mistyped path, not a text."""
+    if not arg or any(c.isspace() for c in arg):
+        return False
+    return "/" in arg or arg.lower().endswith((".txt", ".md", ".toml"))
 
 
 def _params(args: argparse.Namespace, source: CorpusExhibit | str) -> GenerationParams:
@@ -162,10 +174,10 @@ def _run(args: argparse.Namespace) -> int:
         source, corpus_tour = resolve_source(args.source)
         profile = load_profile(args.profile)
         tour = load_tour(args.tour) if args.tour else corpus_tour
-        params = _params(args, source)
-        prompts = PromptSet.load(params.language, args.prompts)
         if args.length is not None and args.length <= 0:
             raise ProfileError(f"--length: must be > 0 characters (got {args.length})")
+        params = _params(args, source)
+        prompts = PromptSet.load(params.language, args.prompts)
     except (MentorguideError, OSError, ValueError) as exc:
         if isinstance(exc, MentorguideError | OSError):
             return fail(exc)

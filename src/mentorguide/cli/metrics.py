@@ -46,11 +46,17 @@ def _run(args: argparse.Namespace) -> int:
         runs = []
         for path in args.traces:
             events = read_trace(path)
+            if not events:
+                raise ValueError(f"{path}: the file holds no trace events")
             runs.append((path, events, compute_metrics(events, profile)))
     except (MentorguideError, OSError) as exc:
         return fail(exc)
     except ValueError as exc:  # a malformed trace line: read_trace names file and line
-        print(f"mentorguide: error: {exc}", file=sys.stderr)
+        print(
+            f"mentorguide: error: {exc}; expected a JSONL trace, one event per line, as "
+            "written by `mentorguide play FILE --trace OUT.jsonl`",
+            file=sys.stderr,
+        )
         return 2
     if args.timeline is not None:
         from mentorguide.experiment.timeline_html import write_timeline

@@ -40,6 +40,19 @@ __all__ = [
 ]
 
 
+def _seconds(text: str) -> float:
+    """An argparse type: a number of seconds, at least 0 (argparse names the flag)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected seconds, a number >= 0 (got {text!r})"
+        ) from None
+    if not 0 <= value < float("inf"):  # also rejects nan
+        raise argparse.ArgumentTypeError(f"expected seconds >= 0 (got {text})")
+    return value
+
+
 def add_run_args(parser: argparse.ArgumentParser) -> None:
     """Flags shared by ``play`` and ``demo``: clock, speech, system, seed, backend."""
     parser.add_argument(
@@ -61,7 +74,7 @@ def add_run_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed for every random choice")
     parser.add_argument(
         "--lead",
-        type=float,
+        type=_seconds,
         default=0.0,
         help="send long actions (anim, exh) this many seconds before their word",
     )
@@ -256,7 +269,11 @@ def _play(args: argparse.Namespace) -> int:
         else:
             path = Path(args.file)
             if not path.is_file():
-                print(f"mentorguide play: error: {path}: no such file", file=sys.stderr)
+                print(
+                    f"mentorguide play: error: {path}: no such file; give the path of a "
+                    "scenario text file (or '-' to read stdin)",
+                    file=sys.stderr,
+                )
                 return 2
             source, name = path.read_text(encoding="utf-8"), str(path)
         profile = load_profile(args.profile)
