@@ -7,6 +7,7 @@ from typing import Any
 import pytest
 
 from mentorguide.control.android import AndroidAgent
+from mentorguide.control.commands import exhibit_plan
 from mentorguide.control.policy import Entry
 from mentorguide.language.actions import Exh, Look, Point, Turn
 from mentorguide.profile import Profile
@@ -129,5 +130,58 @@ def test_exhibit_on_the_left_points_with_the_left_arm(make: Any, run: Any) -> No
         assert turn["resources"] == ["carriage"]
         await h.at(5.0)
         assert h.outcome(exh)["event"] == "complete"
+
+    run(body)
+
+
+def test_rule4_composite_parts_use_the_planned_geometry(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        heading, arm, _ = exhibit_plan(h.profile, h.tour, "quadruped_robot")
+        exh = h.req("exh:quadruped_robot")
+        await h.at(5.0)
+        commands = {e.command.agent: e.command for e in h.robot.log if e.command.action_id != exh}
+        ex = h.tour.exhibit("quadruped_robot")
+        assert commands["carriage"].angle_deg == pytest.approx(heading, abs=0.05)
+        assert commands["head"].target == ex.position
+        assert commands[arm].kind == "point" and commands[arm].target == ex.position
+        assert h.outcome(exh)["event"] == "complete"
+
+    run(body)
+
+
+def test_rule4_delegate_is_traced_only_when_the_mirror_arm_takes_over(make: Any, run: Any) -> None:
+    """An exh that is then ignored never took the pointing over: no ``delegate``."""
+
+    async def body() -> None:
+        h = make()
+        h.req("anim:head;look_around;1", priority=5)  # the head is taken: exh is ignored
+        h.req("anim:right_arm;count_on_fingers;1")  # the preferred arm is busy
+        await h.at(0.5)
+        exh = h.req("exh:soft_gripper")
+        assert h.outcome(exh)["event"] == "ignore"
+        assert not h.of(exh, "delegate")
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_rule4_delayed_exh_decides_its_arm_when_it_starts(make: Any, run: Any) -> None:
+    """Delayed behind a nearly finished head gesture, the exh chooses its arm when it
+    is handled again: the preferred arm is free by then, so nothing is delegated."""
+
+    async def body() -> None:
+        h = make()
+        h.req("anim:head;look_around;1")  # 2.4 s
+        h.req("anim:right_arm;wave;1")  # 2.0 s: ends before the head's gesture
+        await h.at(2.0)
+        exh = h.req("exh:soft_gripper")  # the head is 83 % done: delayed
+        assert h.of(exh, "delay")
+        await h.at(6.0)
+        assert not h.of(exh, "delegate")
+        (point,) = h.events("start", parent=exh, agent="right_arm")
+        assert point["t"] == pytest.approx(2.4)
+        assert h.outcome(exh)["event"] == "complete"
+        assert h.problems() == []
 
     run(body)

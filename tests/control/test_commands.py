@@ -84,3 +84,31 @@ def test_tie_goes_to_the_right_arm(profile: Profile) -> None:
         {"audience": [[2.0, 0.0, 1.6]], "exhibit": [{"id": "ahead", "position": [4.0, 0.0, 1.0]}]}
     )
     assert exhibit_plan(profile, tour, "ahead")[1] == "right_arm"
+
+
+def _room(audience: list[list[float]], exhibit: list[float]) -> Tour:
+    return Tour.model_validate(
+        {"audience": audience, "exhibit": [{"id": "x", "position": exhibit}]}
+    )
+
+
+@pytest.mark.parametrize(
+    "audience,exhibit,heading,arm",
+    [
+        ([[2.0, 0.0, 1.6]], [0.0, 3.0, 1.0], 45.0, "left_arm"),  # exhibit on the left
+        ([[2.0, 0.0, 1.6]], [0.0, -3.0, 1.0], -45.0, "right_arm"),  # on the right
+        ([[2.0, 0.0, 1.6]], [5.0, 0.0, 1.0], 0.0, "right_arm"),  # straight ahead: tie
+        # exhibit straight ahead, audience to the left: the heading is left of the
+        # exhibit, so the exhibit is on the right of the heading
+        ([[2.0, 2.0, 1.6]], [5.0, 0.0, 1.0], 22.5, "right_arm"),
+        ([[2.0, -2.0, 1.6]], [5.0, 0.0, 1.0], -22.5, "left_arm"),
+        # audience ahead-left, exhibit far to the right: a wide half-way
+        ([[2.0, 2.0, 1.6]], [0.0, -3.0, 1.0], -22.5, "right_arm"),
+    ],
+)
+def test_rule4_heading_halfway_and_arm_on_the_exhibits_side(
+    profile: Profile, audience: list[list[float]], exhibit: list[float], heading: float, arm: str
+) -> None:
+    got_heading, preferred, mirror = exhibit_plan(profile, _room(audience, exhibit), "x")
+    assert got_heading == pytest.approx(heading)
+    assert (preferred, mirror) == (arm, "left_arm" if arm == "right_arm" else "right_arm")

@@ -118,3 +118,74 @@ def test_no_defaults_before_activation(make: Any, run: Any) -> None:
         assert h.outcome(ignored)["reason"] == "stopped"
 
     run(body)
+
+
+def test_defaults_quiet_period_counts_the_subtree(make: Any, run: Any) -> None:
+    """emotion's default waits for quiet on brows and eyes (its subtree)."""
+
+    async def body() -> None:
+        h = make()
+        await h.at(4.0)
+        h.req("brows:up")  # 0.3 s: ends at 4.3
+        await h.at(10.0)
+        (first, *_) = h.events("start", agent="emotion", source="default")
+        assert first["t"] == pytest.approx(9.3)
+
+    run(body)
+
+
+def test_defaults_quiet_period_counts_ancestors(make: Any, run: Any) -> None:
+    """An action of head_and_arms (grandparent of the arms, parent of the head) holds
+    their resources: their quiet periods restart when it ends."""
+
+    async def body() -> None:
+        h = make()
+        await h.at(2.0)
+        h.req("anim:head_and_arms;bow;1")  # 2.5 s: ends at 4.5
+        await h.at(16.0)
+        (head, *_) = h.events("start", agent="head", source="default")
+        assert head["t"] == pytest.approx(7.5)
+        for arm in ("right_arm", "left_arm"):
+            (first, *_) = h.events("start", agent=arm, source="default")
+            assert first["t"] == pytest.approx(14.5)
+
+    run(body)
+
+
+def test_defaults_quiet_period_ignores_unrelated_agents(make: Any, run: Any) -> None:
+    """A gesture of the right arm does not postpone the left arm's, head's or carriage's
+    default (they share no resource)."""
+
+    async def body() -> None:
+        h = make()
+        await h.at(1.0)
+        h.req("anim:right_arm;count_on_fingers;2")  # 6 s: ends at 7
+        await h.at(12.0)
+        first = {
+            agent: h.events("start", agent=agent, source="default")[0]["t"]
+            for agent in ("left_arm", "head", "carriage", "emotion")
+        }
+        assert first == {"left_arm": 10.0, "head": 3.0, "carriage": 6.0, "emotion": 5.0}
+        assert not h.events("start", agent="right_arm", source="default")
+
+    run(body)
+
+
+def test_defaults_background_needs_the_agent_in_default(make: Any, run: Any) -> None:
+    """Background comes ``background_delay`` after the default is in place; a scenario
+    action in between restarts the whole chain (quiet period, default, then background)."""
+
+    async def body() -> None:
+        h = make()
+        await h.at(20.0)
+        h.req("pose:left_arm;raised")  # 1 s: left arm quiet from 21 s
+        await h.at(60.0)
+        (default2,) = [
+            e for e in h.events("start", agent="left_arm", source="default") if e["t"] > 20
+        ]
+        assert default2["t"] == pytest.approx(31.0)
+        (bg, *_) = h.events("start", agent="left_arm", source="background")
+        assert bg["t"] == pytest.approx(50.0)  # default in place at 32 s, + 18 s
+        assert h.problems() == []
+
+    run(body)

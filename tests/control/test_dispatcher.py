@@ -5,6 +5,8 @@ from __future__ import annotations
 import asyncio
 from typing import Any
 
+import pytest
+
 from mentorguide.control import Dispatcher
 from mentorguide.protocols import Controller
 
@@ -189,5 +191,33 @@ def test_stop_is_bounded_by_a_backend_that_ignores_cancel(make: Any, run: Any) -
         }
         for task in list(h.dispatcher.forest._tasks):
             task.cancel()
+
+    run(body)
+
+
+def test_end_settle_waits_for_a_delayed_scenario_action(make: Any, run: Any) -> None:
+    """ "every agent idle, in default or in background": a delayed (pending) scenario
+    action is none of these."""
+
+    async def body() -> None:
+        h = make()
+        h.req("anim:right_arm;wave;1")
+        await h.at(1.8)
+        late = h.req("anim:right_arm;beckon;1")  # delayed to 2.0, runs 2.0 s
+        await h.dispatcher.settle()
+        assert h.clock.now() == pytest.approx(4.0)
+        assert h.outcome(late)["event"] == "complete"
+
+    run(body)
+
+
+def test_end_stop_cancels_defaults_and_background_naming_stop(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        await h.at(29.5)  # left arm background running (from 29 s)
+        (bg,) = h.events("start", agent="left_arm", source="background")
+        await h.dispatcher.stop()
+        assert h.outcome(bg["action_id"])["by"] == "stop"
+        assert h.problems() == []
 
     run(body)

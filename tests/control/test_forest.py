@@ -309,3 +309,65 @@ def test_interrupt_policy_never_delays_nor_ignores(profile: Any, tour: Any) -> N
         assert [p for p in check_trace(trace.events, profile) if p[:2] not in ("I2", "I5")] == []
 
     clock.run(main())
+
+
+def test_rule2_delayed_action_is_handled_again_when_its_blocker_fails(make: Any, run: Any) -> None:
+    from mentorguide.backends.sim import Fault
+
+    async def body() -> None:
+        h = make(faults=[Fault("fail", match="right_arm", at=0.9, times=1)])
+        wave = h.req("anim:right_arm;wave;1")  # 2 s, fails at 90 %
+        await h.at(1.6)
+        late = h.req("anim:right_arm;beckon;1")
+        assert h.of(late, "delay")
+        await h.at(2.5)
+        failed = h.outcome(wave)
+        assert failed["event"] == "fail"
+        (start,) = h.of(late, "start")
+        assert start["t"] == failed["t"]
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_rule5_cancelled_actions_are_not_resumed(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        wave = h.req("anim:right_arm;show_space;1")
+        await h.at(0.5)
+        pose = h.req("pose:right_arm;raised", priority=5)  # 1 s, cancels the gesture
+        assert h.outcome(wave)["by"] == pose
+        await h.at(9.0)
+        assert len(h.of(wave, "start")) == 1
+        again = [
+            e
+            for e in h.events("start", agent="right_arm")
+            if e["action"] == "anim:right_arm;show_space;1"
+        ]
+        assert len(again) == 1
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_trace_every_event_carries_the_common_keys(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        h.req("anim:right_arm;wave;1", offset=3, planned_t=0.0)
+        h.req("exh:quadruped_robot", offset=9, planned_t=0.0)
+        await h.at(0.3)
+        h.req("anim:left_arm;wave;1")
+        await h.at(40.0)
+        await h.dispatcher.stop()
+        keys = {"t", "event", "agent", "action_id", "action", "priority", "resources", "source"}
+        for e in h.trace.events:
+            assert keys <= e.keys(), e
+            assert e["source"] in ("scenario", "default", "background", "stop")
+            assert e["resources"] == sorted(e["resources"])
+        for e in h.events("cancel"):
+            assert e["by"]
+        for e in h.events("delay"):
+            assert e["waits_for"]
+        assert h.problems() == []
+
+    run(body)

@@ -241,3 +241,18 @@ def test_interrupt_part_of_a_composite_skips_its_parent(profile: Profile) -> Non
     request = _request(profile, "right_arm", 3, from_parent=True)
     d = interrupt(request, _holders(composite), now=0.5, stopped=False)
     assert (d.kind, d.rule, d.cancel) == ("execute", "no_conflict", ())
+
+
+def test_rule2_only_a_long_running_action_delays(profile: Profile) -> None:
+    """ "C is long-running (has a duration)": an instant action is never waited for."""
+    res = sorted(profile.subtree_resources["right_arm"])
+    scope = frozenset(("right_arm", *profile.ancestors["right_arm"]))
+    request = Request(
+        "right_arm", 3, res, "scenario", scope, frozenset(profile.ancestors["right_arm"])
+    )
+    instant = Entry("a1", "right_arm", 3, frozenset(res), "scenario", 0.0, 0.0)
+    d = resolve(request, {"right_arm": [instant]}, now=5.0, stopped=False)
+    assert (d.kind, d.rule) == ("ignore", "equal_priority_holds")
+    lower = Entry("a1", "right_arm", 2, frozenset(res), "scenario", 0.0, 0.0)
+    d = resolve(request, {"right_arm": [lower]}, now=5.0, stopped=False)
+    assert (d.kind, d.rule, d.cancel) == ("execute", "cancel_lower", (lower,))

@@ -247,21 +247,13 @@ class AgentForest:
             override_duration=duration,
             from_parent=from_parent,
         )
-        plan = (
-            self._plan_exhibit(run, action) if problem is None and isinstance(action, Exh) else None
-        )
+        if problem is None and isinstance(action, Exh):
+            self._plan_exhibit(run, action)  # the request names the resources it will hold
         now = self.clock.now()
         self._emit("request", run, now, offset=offset, planned_t=planned_t)
         if problem is not None:
             self._emit("ignore", run, now, reason=f"invalid: {problem}")
             return run
-        if plan is not None and plan.delegated:
-            self._emit(
-                "delegate",
-                run,
-                delegate=plan.arm,
-                reason=f"{plan.preferred} busy with {plan.busy_with}; {plan.arm} is free",
-            )
         self._handle(run, now)
         return run
 
@@ -340,6 +332,14 @@ class AgentForest:
         agent = self.agents[run.agent]
         plan = run.plan
         if plan is not None:
+            if plan.delegated:  # traced only when the mirror arm really takes over
+                self._emit(
+                    "delegate",
+                    run,
+                    now,
+                    delegate=plan.arm,
+                    reason=f"{plan.preferred} busy with {plan.busy_with}; {plan.arm} is free",
+                )
             run.duration = self._plan_duration(plan)
             self._hold(run)
             self._emit("start", run, now, duration=round(run.duration, 6))
@@ -521,6 +521,9 @@ class AgentForest:
                 if run.ended:
                     continue
                 self._unpark(run)
+                if run.plan is not None and isinstance(run.action, Exh):
+                    # a delayed exh chooses its arm again: the arms may have changed
+                    self._plan_exhibit(run, run.action)
                 self._handle(run)
         finally:
             self._draining = False
