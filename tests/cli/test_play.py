@@ -130,3 +130,17 @@ def test_play_rejects_a_bad_lead_as_a_usage_error(
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "--lead" in err and ">= 0" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("command", ["play", "demo"])
+@pytest.mark.parametrize("backend", ["zenoh", "ros"])
+def test_fast_with_a_remote_backend_is_refused(
+    command: str, backend: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    src = tmp_path / "s.txt"
+    src.write_text("Hello <anim:right_arm;wave;1> there.", encoding="utf-8")
+    target = [str(src)] if command == "play" else ["--out", str(tmp_path)]
+    assert main([command, *target, "--fast", "--backend", backend]) == 2
+    err = capsys.readouterr().err
+    assert "--fast (virtual time) works only with --backend sim" in err
+    assert "drop --fast" in err

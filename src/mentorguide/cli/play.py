@@ -163,6 +163,12 @@ def play_items(
     out: Callable[[str], None] = print,
 ) -> list[PlayResult]:
     """Play scenarios one after another on one robot (real or virtual time)."""
+    if args.fast and args.backend != "sim":
+        # a virtual clock jumps past every deadline while a remote robot moves in real time
+        raise BackendUnavailable(
+            f"--fast (virtual time) works only with --backend sim; the {args.backend} robot "
+            "moves in real time, so drop --fast (--quiet still hides the live view)"
+        )
     clock: VirtualClock | RealClock = VirtualClock() if args.fast else RealClock()
     return clock.run(_play_items(items, profile, tour, args, trace_path, out))
 
