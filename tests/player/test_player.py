@@ -418,3 +418,36 @@ def test_without_a_plan_live_words_and_their_gaps_are_recorded(
     # the timing model's own words: the estimate finds exactly the planned pauses (the
     # comma pauses of 0.2 s included, they are above the 0.15 s threshold)
     assert _flat(live) == pytest.approx(_flat(plan.pauses or ()))
+
+
+def test_after_speech_the_stop_waits_until_only_defaults_and_background_run(
+    profile: Profile, corpus: Corpus
+) -> None:
+    """SPEC §5: after speech ends the dispatcher waits until every agent is idle, in
+    default or in background, and only then stops (no scenario action is cut by it)."""
+    late = parse(
+        "Hello and welcome. <anim:right_arm;count_on_fingers;2> Bye!", profile, corpus.tour
+    )
+    result, _, _ = _play(late, profile, corpus.tour)  # the gesture (6 s) outlives speech
+    events = result.trace.events
+    stop_t = min(e["t"] for e in events if e["event"] == "request" and e["source"] == "stop")
+    scenario_ends = [
+        e
+        for e in events
+        if e["event"] in ("complete", "cancel", "fail") and e["source"] == "scenario"
+    ]
+    assert scenario_ends and all(e["t"] <= stop_t for e in scenario_ends)
+    assert not [e for e in scenario_ends if e.get("by") == "stop"]
+    end = _events(result, "speech_end")[0]["t"]
+    assert any(e["t"] > end for e in scenario_ends)  # the wait was real: it outlived speech
+
+
+def test_preempt_cancels_every_action_naming_preempt(
+    scenario: Scenario, profile: Profile, corpus: Corpus
+) -> None:
+    """SPEC §5/§7: a preempted scenario cancels what runs with ``by: "preempt"``."""
+    result, _, _ = _play(scenario, profile, corpus.tour, preempt_at=1.0)
+    cancels = [e for e in _events(result, "cancel") if e["source"] != "stop"]
+    assert cancels and {e["by"] for e in cancels} == {"preempt"}
+    assert all(e["t"] == pytest.approx(1.0) for e in cancels)
+    assert any(e["action"] == "anim:right_arm;wave;1" for e in cancels)
