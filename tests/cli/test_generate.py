@@ -145,3 +145,12 @@ def test_negative_length_names_the_flag(corpus: Corpus, capsys: pytest.CaptureFi
     assert code == 2
     err = capsys.readouterr().err
     assert "--length: must be > 0" in err and "validation error" not in err
+
+
+def test_a_binary_description_file_names_the_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "d.txt"
+    path.write_bytes(b"A robot \xf0\x28\x8c\x28 dog.")
+    assert main(["generate", str(path)]) == 2
+    assert f"{path}: not UTF-8 text" in capsys.readouterr().err

@@ -40,3 +40,11 @@ def test_a_played_trace_gives_metrics(tmp_path: Path, capsys: pytest.CaptureFixt
     assert main(["metrics", str(trace)]) == 0
     out = capsys.readouterr().out
     assert "Scenario duration, s" in out and "Interrupted actions" in out
+
+
+def test_a_binary_file_names_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "b.jsonl"
+    path.write_bytes(b'{"t": 0, "event": "start"}\n\xf0\x28\x8c\x28\n')
+    assert main(["metrics", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: not UTF-8 text" in err and "expected a JSONL trace" in err

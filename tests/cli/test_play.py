@@ -144,3 +144,12 @@ def test_fast_with_a_remote_backend_is_refused(
     err = capsys.readouterr().err
     assert "--fast (virtual time) works only with --backend sim" in err
     assert "drop --fast" in err
+
+
+def test_play_a_binary_file_is_an_error_not_a_traceback(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "b.txt"
+    path.write_bytes(b"Hello \xf0\x28\x8c\x28 there.")
+    assert main(["play", str(path), "--fast"]) == 2
+    assert f"{path}: not UTF-8 text" in capsys.readouterr().err

@@ -134,7 +134,12 @@ def resolve_source(arg: str) -> tuple[CorpusExhibit | str, Tour | None]:
             )
         return _exhibit_from_folder(path)
     if len(arg) < 4096 and path.is_file():
-        return path.read_text(encoding="utf-8"), None
+        try:
+            return path.read_text(encoding="utf-8"), None
+        except UnicodeDecodeError as exc:
+            raise ProfileError(
+                f"{path}: not UTF-8 text ({exc.reason}); a description file is plain UTF-8 text"
+            ) from exc
     if _looks_like_a_path(arg):
         raise ProfileError(
             f"{arg}: no such exhibit folder or description file; check the path, or give "

@@ -45,7 +45,10 @@ def _run(args: argparse.Namespace) -> int:
         profile = load_profile(args.profile)
         runs = []
         for path in args.traces:
-            events = read_trace(path)
+            try:
+                events = read_trace(path)
+            except UnicodeDecodeError as exc:
+                raise ValueError(f"{path}: not UTF-8 text ({exc.reason})") from exc
             if not events:
                 raise ValueError(f"{path}: the file holds no trace events")
             runs.append((path, events, compute_metrics(events, profile)))

@@ -284,6 +284,11 @@ def _play(args: argparse.Namespace) -> int:
             source, name = path.read_text(encoding="utf-8"), str(path)
         profile = load_profile(args.profile)
         tour = load_tour(args.tour) if args.tour else default_tour()
+    except UnicodeDecodeError as exc:
+        print(
+            f"mentorguide play: error: {args.file}: not UTF-8 text ({exc.reason})", file=sys.stderr
+        )
+        return 2
     except (MentorguideError, OSError) as exc:
         return fail(exc)
     if args.system not in available_systems():
