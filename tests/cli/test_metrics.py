@@ -48,3 +48,15 @@ def test_a_binary_file_names_the_file(tmp_path: Path, capsys: pytest.CaptureFixt
     assert main(["metrics", str(path)]) == 2
     err = capsys.readouterr().err
     assert f"{path}: not UTF-8 text" in err and "expected a JSONL trace" in err
+
+
+def test_timeline_into_a_folder_is_an_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    src, trace = tmp_path / "s.txt", tmp_path / "t.jsonl"
+    src.write_text("Hello <facial:joy> there.", encoding="utf-8")
+    assert main(["play", str(src), "--fast", "--quiet", "--trace", str(trace)]) == 0
+    capsys.readouterr()
+    assert main(["metrics", str(trace), "--timeline", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{tmp_path}:" in err and "Traceback" not in err

@@ -153,3 +153,14 @@ def test_play_a_binary_file_is_an_error_not_a_traceback(
     path.write_bytes(b"Hello \xf0\x28\x8c\x28 there.")
     assert main(["play", str(path), "--fast"]) == 2
     assert f"{path}: not UTF-8 text" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("flag", ["--trace", "--timeline"])
+def test_play_output_to_a_folder_is_refused_before_the_run(
+    flag: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    src = tmp_path / "s.txt"
+    src.write_text("Hello <anim:right_arm;wave;1> there.", encoding="utf-8")
+    assert main(["play", str(src), "--fast", flag, str(tmp_path)]) == 2
+    out, err = capsys.readouterr()
+    assert f"{flag} {tmp_path}: is a folder" in err and "summary" not in out

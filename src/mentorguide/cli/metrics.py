@@ -65,7 +65,10 @@ def _run(args: argparse.Namespace) -> int:
         from mentorguide.experiment.timeline_html import write_timeline
 
         path, events, _ = runs[0]
-        out = write_timeline(events, args.timeline, profile, title=path.name)
+        try:
+            out = write_timeline(events, args.timeline, profile, title=path.name)
+        except OSError as exc:
+            return fail(exc)
         print(f"timeline written to {out}", file=sys.stderr)
     if args.json:
         payload = [{"trace": str(p), **m.to_json()} for p, _, m in runs]

@@ -317,12 +317,20 @@ def _play(args: argparse.Namespace) -> int:
         print(f"{name}: {len(changes)} tag(s) changed before playing:")
         for line in changes:
             print(line)
+    for flag, out in (("--trace", args.trace), ("--timeline", args.timeline)):
+        if out is not None and Path(out).is_dir():  # say so before the run, not after it
+            print(
+                f"mentorguide play: error: {flag} {out}: is a folder; give a file name, "
+                f"e.g. {Path(out) / ('run.jsonl' if flag == '--trace' else 'run.html')}",
+                file=sys.stderr,
+            )
+            return 2
     item = Item(title=f"▶ {name}", scenario=scenario, language=args.language)
     try:
         results = play_items(
             [item], profile=profile, tour=tour, args=args, trace_path=lambda i, it: args.trace
         )
-    except MentorguideError as exc:
+    except (MentorguideError, OSError) as exc:
         return fail(exc)
     result = results[0]
     print()
@@ -334,12 +342,15 @@ def _play(args: argparse.Namespace) -> int:
     if args.timeline is not None:
         from mentorguide.experiment.timeline_html import write_timeline
 
-        write_timeline(
-            result.trace.events,
-            args.timeline,
-            profile,
-            title=f"mentorguide play: {name}",
-            text=scenario.text,
-        )
+        try:
+            write_timeline(
+                result.trace.events,
+                args.timeline,
+                profile,
+                title=f"mentorguide play: {name}",
+                text=scenario.text,
+            )
+        except OSError as exc:
+            return fail(exc)
         print(f"timeline written to {args.timeline} (open it in a browser)")
     return 0
