@@ -371,3 +371,42 @@ def test_trace_every_event_carries_the_common_keys(make: Any, run: Any) -> None:
         assert h.problems() == []
 
     run(body)
+
+
+def test_rule2_newest_delayed_gesture_supersedes_whatever_it_waits_behind(
+    make: Any, run: Any
+) -> None:
+    async def body() -> None:
+        h = make()
+        pose = h.req("pose:right_arm;raised")  # 1 s, priority 2
+        await h.at(0.8)
+        older = h.req("anim:right_arm;wave;1")  # priority 3: delayed behind the pose
+        await h.at(0.9)
+        newer = h.req("anim:right_arm;beckon;1")
+        assert h.outcome(older)["reason"] == "superseded"
+        (delay,) = h.of(newer, "delay")
+        assert delay["waits_for"] == pose
+        await h.at(1.5)
+        assert h.of(newer, "start")[0]["t"] == pytest.approx(1.0)
+        assert h.problems() == []
+
+    run(body)
+
+
+def test_rule2_a_newer_exh_that_executes_supersedes_the_delayed_one(make: Any, run: Any) -> None:
+    async def body() -> None:
+        h = make()
+        h.req("anim:right_arm;wave;1")  # 2.0 s
+        left = h.req("anim:left_arm;count_on_fingers;1")  # 3.0 s: no mirror arm is free
+        await h.at(1.6)
+        older = h.req("exh:soft_gripper")  # right side: waits for the wave (80 %)
+        assert h.of(older, "delay")
+        newer = h.req("exh:quadruped_robot")  # left side: the left gesture is at 53 %
+        assert h.outcome(older)["reason"] == "superseded"
+        assert h.outcome(left)["by"] == newer
+        assert h.of(newer, "start")[0]["t"] == pytest.approx(1.6)
+        await h.at(6.0)
+        assert h.outcome(newer)["event"] == "complete"
+        assert h.problems() == []
+
+    run(body)

@@ -256,3 +256,22 @@ def test_rule2_only_a_long_running_action_delays(profile: Profile) -> None:
     lower = Entry("a1", "right_arm", 2, frozenset(res), "scenario", 0.0, 0.0)
     d = resolve(request, {"right_arm": [lower]}, now=5.0, stopped=False)
     assert (d.kind, d.rule, d.cancel) == ("execute", "cancel_lower", (lower,))
+
+
+def test_newer_delay_supersedes_older_pending_of_higher_priority_than_the_blocker(
+    profile: Profile,
+) -> None:
+    """ "At most one delayed action per agent: a newer one supersedes it" also when the
+    pending action outranks the running one it waits for (pose 80 % done, anim waiting):
+    the agent's own pending action is not C for a request of at least its priority."""
+    pose = _entry(profile, "a1", "right_arm", 2, started=0.0, duration=1.0)
+    old = _entry(profile, "a2", "right_arm", 3, started=None)
+    d = resolve(
+        _request(profile, "right_arm", 3), _holders(pose, old), now=0.9, stopped=False, pending=old
+    )
+    assert (d.kind, d.waits_for, d.supersedes) == ("delay", pose, old)
+    # a lower-priority newcomer still meets the pending action as C
+    d = resolve(
+        _request(profile, "right_arm", 2), _holders(pose, old), now=0.9, stopped=False, pending=old
+    )
+    assert (d.kind, d.reason) == ("ignore", "a2")

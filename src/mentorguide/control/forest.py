@@ -298,18 +298,18 @@ class AgentForest:
             pending=agent.pending,
             threshold=self.threshold,
         )
+        if d.supersedes is not None:  # at most one delayed action per agent
+            old = d.supersedes
+            assert isinstance(old, Run)
+            self._unpark(old)
+            old.ended = True
+            self._emit("ignore", old, now, reason="superseded", by=run.action_id)
+            self._ended(old, "ignore")
         if d.kind == "ignore":
             self._emit("ignore", run, now, reason=d.reason, rule=d.rule)
             self._ended(run, "ignore")
         elif d.kind == "delay":
             assert d.waits_for is not None
-            if d.supersedes is not None:
-                old = d.supersedes
-                assert isinstance(old, Run)
-                self._unpark(old)
-                old.ended = True
-                self._emit("ignore", old, reason="superseded", by=run.action_id)
-                self._ended(old, "ignore")
             waits_for = d.waits_for
             assert isinstance(waits_for, Run)
             run.waits_for = waits_for

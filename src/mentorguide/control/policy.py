@@ -97,7 +97,8 @@ class Decision:
 
     ``reason`` names the conflicting action for an ignore (or ``stopped``); ``waits_for``
     is the action a delayed request waits for; ``supersedes`` is the agent's older
-    pending action that the delay replaces (ignored with reason ``superseded``).
+    pending action that the delayed or executed request replaces (ignored with reason
+    ``superseded``).
     Treat it as read-only (it is not frozen only because frozen dataclasses are slow
     to build, and one is built per request).
     """
@@ -175,10 +176,18 @@ def resolve(
         if not blocking:
             return Decision("execute", "preempt_default", cancel=preempted)
 
+    # The agent's own delayed action is not C for a request of at least its priority:
+    # the newer request supersedes it (if it is not ignored), whatever it waits behind.
+    p_a = request.priority
+    own_pending: tuple[Entry, ...] = ()
+    if pending is not None and pending.priority <= p_a and len(blocking) > 1:
+        rest = [e for e in blocking if e is not pending]
+        if len(rest) < len(blocking):
+            blocking, own_pending = rest, (pending,)
+
     # 2. The highest-priority conflicting action C; among equals the running one that is
     #    furthest along (a pending action only when nothing of its priority runs).
     c = blocking[0] if len(blocking) == 1 else max(blocking, key=lambda e: _rank(e, now))
-    p_a = request.priority
     p_c = c.priority
 
     if p_c > p_a:
@@ -196,7 +205,12 @@ def resolve(
         return Decision("delay", "delay_nearly_done", waits_for=nearly, supersedes=supersedes)
 
     lower = tuple(e for e in blocking if e.priority < p_a)
-    return Decision("execute", "cancel_lower", cancel=preempted + lower)
+    return Decision(
+        "execute",
+        "cancel_lower",
+        cancel=preempted + lower,
+        supersedes=own_pending[0] if own_pending else None,
+    )
 
 
 def interrupt(
