@@ -185,3 +185,38 @@ def test_rule4_delayed_exh_decides_its_arm_when_it_starts(make: Any, run: Any) -
         assert h.problems() == []
 
     run(body)
+
+
+@pytest.mark.parametrize(
+    "exhibit,heading,arm",
+    [("left", 45.0, "left_arm"), ("right", -45.0, "right_arm"), ("ahead", 0.0, "right_arm")],
+)
+def test_rule4_exh_on_the_robot_turns_halfway_and_points_with_the_arm_on_its_side(
+    make: Any, run: Any, exhibit: str, heading: float, arm: str
+) -> None:
+    """End to end on the simulated robot: audience straight ahead, exhibits on the left,
+    on the right and straight ahead (a tie: the right arm)."""
+    room = Tour.model_validate(
+        {
+            "audience": [[2.0, -0.5, 1.6], [2.0, 0.5, 1.6]],
+            "exhibit": [
+                {"id": "left", "position": [0.0, 3.0, 1.0]},
+                {"id": "right", "position": [0.0, -3.0, 1.0]},
+                {"id": "ahead", "position": [4.0, 0.0, 1.0]},
+            ],
+        }
+    )
+
+    async def body() -> None:
+        h = make(tour_=room)
+        exh = h.req(f"exh:{exhibit}")
+        await h.at(4.0)
+        (point,) = h.events("start", parent=exh, agent=arm)
+        assert point["action"] == f"point:{arm};{exhibit}"
+        (turn,) = [e.command for e in h.robot.log if e.command.agent == "carriage"]
+        assert turn.angle_deg == pytest.approx(heading)
+        assert h.robot.state.torso_deg == pytest.approx(heading)
+        assert h.outcome(exh)["event"] == "complete"
+        assert h.problems() == []
+
+    run(body)
