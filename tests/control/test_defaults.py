@@ -189,3 +189,21 @@ def test_defaults_background_needs_the_agent_in_default(make: Any, run: Any) -> 
         assert h.problems() == []
 
     run(body)
+
+
+def test_defaults_exh_restarts_only_the_quiet_periods_of_what_it_uses(make: Any, run: Any) -> None:
+    """The android is every limb's ancestor, but its exh holds only carriage, head and
+    one arm (SPEC §3): the arm it does not use keeps its quiet period (docs/control.md)."""
+
+    async def body() -> None:
+        h = make()
+        await h.at(8.0)
+        exh = h.req("exh:soft_gripper")  # right arm points until 10.5 s
+        await h.at(21.0)
+        (left, *_) = h.events("start", agent="left_arm", source="default")
+        assert left["t"] == pytest.approx(10.0)
+        end = h.outcome(exh)["t"]
+        (right, *_) = h.events("start", agent="right_arm", source="default")
+        assert right["t"] == pytest.approx(end + 10.0)
+
+    run(body)

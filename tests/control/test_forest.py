@@ -410,3 +410,25 @@ def test_rule2_a_newer_exh_that_executes_supersedes_the_delayed_one(make: Any, r
         assert h.problems() == []
 
     run(body)
+
+
+def test_timeout_of_a_composite_part_fails_that_part_and_its_composite_only(
+    make: Any, run: Any
+) -> None:
+    async def body() -> None:
+        h = make(faults=[Fault("hang", match="point", times=1)])
+        exh = h.req("exh:soft_gripper")  # point: 2.5 s → deadline 2.5 × 2 + 1 = 6 s
+        joy = h.req("facial:joy")
+        await h.at(7.0)
+        (point,) = h.events("request", parent=exh, agent="right_arm")
+        failed = h.outcome(point["action_id"])
+        assert failed["event"] == "fail" and "timeout" in failed["reason"]
+        assert failed["t"] == pytest.approx(6.0)
+        for part in h.events("request", parent=exh):
+            if part["agent"] != "right_arm":
+                assert h.outcome(part["action_id"])["event"] == "complete"
+        assert h.outcome(exh)["event"] == "fail"
+        assert h.outcome(joy)["event"] == "complete"
+        assert h.problems() == []
+
+    run(body)
