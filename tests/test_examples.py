@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -18,6 +19,8 @@ def test_there_are_examples() -> None:
 
 @pytest.mark.parametrize("script", EXAMPLES, ids=[p.stem for p in EXAMPLES])
 def test_example_runs(script: Path, tmp_path: Path) -> None:
+    if "zenoh" in script.stem and importlib.util.find_spec("zenoh") is None:
+        pytest.skip("needs the zenoh extra: pip install -e '.[zenoh]'")
     env = dict(os.environ, MENTORGUIDE_EXAMPLE_OUT=str(tmp_path), PYTHONUNBUFFERED="1")
     env.pop("OPENAI_API_KEY", None)
     proc = subprocess.run(

@@ -44,3 +44,17 @@ def test_bad_tour_names_key(tmp_path: Path) -> None:
         load_tour(f)
     with pytest.raises(ProfileError, match="not a corpus"):
         load_corpus(tmp_path / "missing")
+
+
+def test_a_misspelt_key_is_named_with_the_likely_fix(tmp_path: Path) -> None:
+    f = tmp_path / "tour.toml"
+    f.write_text('[[exhibit]]\nid = "a"\npostion = [1.0, 2.0, 0.0]\n', encoding="utf-8")
+    with pytest.raises(
+        ProfileError, match=r"unknown key 'exhibit.0.postion'; did you mean 'position'\?"
+    ):
+        load_tour(f)
+    f.write_text("audiance = [[2.0, 0.0, 1.6]]\n", encoding="utf-8")
+    with pytest.raises(ProfileError, match=r"unknown key 'audiance'; did you mean 'audience'\?"):
+        load_tour(f)
+    with pytest.raises(ProfileError, match=r"file not found; give the path of a TOML file"):
+        load_tour(tmp_path / "missing.toml")

@@ -39,3 +39,13 @@ def test_read_trace_names_bad_line(tmp_path: Path) -> None:
     f.write_text('{"t": 0}\n', encoding="utf-8")
     with pytest.raises(ValueError, match=r"t.jsonl:1: a trace event needs"):
         read_trace(f)
+
+
+def test_a_failed_write_leaves_no_temporary_file(tmp_path: Path) -> None:
+    target = tmp_path / "trace.jsonl"
+    target.mkdir()  # the rename onto a folder fails
+    trace = Trace()
+    trace.emit("speech_start", t=0.0)
+    with pytest.raises(OSError):
+        trace.write(target)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["trace.jsonl"]

@@ -9,6 +9,7 @@ Room frame, metres: the robot starts at the origin facing +x, +y is its left, z 
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from importlib import resources
@@ -41,6 +42,8 @@ class _Frozen(BaseModel):
 
 
 class Exhibit(_Frozen):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
     id: str
     title: str = ""
     language: str = "en"
@@ -55,7 +58,7 @@ class Tour(_Frozen):
     audience: tuple[Vec3, ...] = Field(default=((2.0, 0.0, 1.6),), min_length=1)
     exhibits: tuple[Exhibit, ...] = Field(default=(), alias="exhibit")
 
-    model_config = ConfigDict(frozen=True, extra="ignore", populate_by_name=True)
+    model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
 
     def exhibit(self, exhibit_id: str) -> Exhibit | None:
         for e in self.exhibits:
@@ -141,7 +144,10 @@ def _read_toml(path: Path) -> dict[str, Any]:
         with path.open("rb") as fh:
             return tomllib.load(fh)
     except FileNotFoundError as exc:
-        raise ProfileError(f"{path}: file not found") from exc
+        raise ProfileError(
+            f"{path}: file not found; give the path of a TOML file (the bundled tour is "
+            f"{bundled_corpus_path() / 'tour.toml'}, its layout is in docs/profiles.md)"
+        ) from exc
     except tomllib.TOMLDecodeError as exc:
         raise ProfileError(f"{path}: not valid TOML: {exc}") from exc
 
@@ -150,11 +156,40 @@ def _validate(model: type[_Frozen], data: dict[str, Any], path: Path) -> Any:
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        first = exc.errors()[0]
+        errors = exc.errors()
+        # A misspelt key shows up twice: as an unknown key and as a missing one. Name the
+        # unknown key first, with the key it most likely means.
+        unknown = [e for e in errors if e["type"] == "extra_forbidden"]
+        first = unknown[0] if unknown else errors[0]
         key = ".".join(str(p) for p in first["loc"])
+        if unknown:
+            known = _fields_at(model, first["loc"][:-1])
+            guess = difflib.get_close_matches(str(first["loc"][-1]), known, n=1)
+            hint = f"did you mean '{guess[0]}'?" if guess else f"known keys: {', '.join(known)}"
+            raise ProfileError(f"{path}: unknown key '{key}'; {hint}") from exc
         raise ProfileError(
             f"{path}: key '{key}': {first['msg']} (got {first.get('input')!r})"
         ) from exc
+
+
+def _fields_at(model: type[BaseModel], loc: tuple[int | str, ...]) -> list[str]:
+    """The keys (aliases where set) of the model found at ``loc`` inside ``model``."""
+    current: type[BaseModel] = model
+    for part in loc:
+        if isinstance(part, int):
+            continue  # an index into a list: same model
+        field = next((f for n, f in current.model_fields.items() if part in (n, f.alias)), None)
+        if field is None:
+            return []
+        nested = [
+            a
+            for a in (field.annotation, *getattr(field.annotation, "__args__", ()))
+            if isinstance(a, type) and issubclass(a, BaseModel)
+        ]
+        if not nested:
+            return []
+        current = nested[0]
+    return [f.alias or n for n, f in current.model_fields.items()]
 
 
 def load_tour(path: str | Path) -> Tour:
