@@ -14,7 +14,18 @@ from dataclasses import dataclass
 
 import pytest
 
+from mentorguide.protocols import Command
+
 _MAIN = "import sys; from mentorguide.cli import main; sys.exit(main())"
+
+
+def command(action_id: str = "a1", **fields: object) -> Command:
+    """A backend command for tests: a head nod unless told otherwise; the resources
+    default to the agent's own (right for the leaf agents these tests use)."""
+    base: dict[str, object] = {"agent": "head", "kind": "anim", "name": "nodding", "duration": 0.8}
+    base.update(fields)
+    base.setdefault("resources", (base["agent"],))
+    return Command(action_id=action_id, **base)  # type: ignore[arg-type]
 
 
 def free_port() -> int:

@@ -17,9 +17,9 @@ import pytest
 from mentorguide.backends import open_backend
 from mentorguide.errors import ActuatorFailed, BackendUnavailable
 from mentorguide.profile import Profile
-from mentorguide.protocols import Actuator, Command
+from mentorguide.protocols import Actuator
 
-from .conftest import RobotProcess, free_port
+from .conftest import RobotProcess, command, free_port
 
 StartRobot = Callable[..., RobotProcess]
 
@@ -79,23 +79,11 @@ async def actuator(
         yield await stack.enter_async_context(open_backend(name, profile, **options))
 
 
-def _cmd(action_id: str, **kw: object) -> Command:
-    base: dict[str, object] = {
-        "agent": "head",
-        "kind": "anim",
-        "name": "nodding",
-        "duration": 0.8,
-        "resources": ("head",),
-    }
-    base.update(kw)
-    return Command(action_id=action_id, **base)  # type: ignore[arg-type]
-
-
 async def test_completes_with_rising_progress(actuator: Actuator) -> None:
     seen: list[float] = []
     async with asyncio.timeout(10):
         await actuator.perform(
-            _cmd("a", kind="look", target=(2.0, 0.5, 1.6), duration=0.5), seen.append
+            command("a", kind="look", target=(2.0, 0.5, 1.6), duration=0.5), seen.append
         )
     assert seen and seen == sorted(seen) and seen[-1] == pytest.approx(1.0)
 
@@ -104,7 +92,7 @@ async def test_cancel_stops_promptly_and_the_agent_is_free_again(actuator: Actua
     loop = asyncio.get_running_loop()
     async with asyncio.timeout(10):
         task = asyncio.create_task(
-            actuator.perform(_cmd("b", name="look_around", duration=2.4), lambda f: None)
+            actuator.perform(command("b", name="look_around", duration=2.4), lambda f: None)
         )
         await asyncio.sleep(0.4)
         t0 = loop.time()
@@ -112,14 +100,14 @@ async def test_cancel_stops_promptly_and_the_agent_is_free_again(actuator: Actua
         with pytest.raises(asyncio.CancelledError):
             await task
         assert loop.time() - t0 < 1.0
-        await actuator.perform(_cmd("c", duration=0.3), lambda f: None)
+        await actuator.perform(command("c", duration=0.3), lambda f: None)
 
 
 async def test_an_impossible_command_fails_with_the_reason(actuator: Actuator) -> None:
     async with asyncio.timeout(10):
         with pytest.raises(ActuatorFailed, match="moonwalk"):
             await actuator.perform(
-                _cmd(
+                command(
                     "d", kind="pose", agent="right_arm", name="moonwalk", resources=("right_arm",)
                 ),
                 lambda f: None,
@@ -132,7 +120,7 @@ async def test_independent_agents_run_at_once(actuator: Actuator) -> None:
     async with asyncio.timeout(10):
         await asyncio.gather(
             actuator.perform(
-                _cmd(
+                command(
                     "e",
                     kind="pose",
                     agent="right_arm",
@@ -143,7 +131,7 @@ async def test_independent_agents_run_at_once(actuator: Actuator) -> None:
                 lambda f: None,
             ),
             actuator.perform(
-                _cmd(
+                command(
                     "f",
                     kind="pose",
                     agent="left_arm",
@@ -154,7 +142,7 @@ async def test_independent_agents_run_at_once(actuator: Actuator) -> None:
                 lambda f: None,
             ),
             actuator.perform(
-                _cmd(
+                command(
                     "g",
                     kind="turn",
                     agent="carriage",

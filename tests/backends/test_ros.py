@@ -16,10 +16,10 @@ import pytest
 
 from mentorguide.errors import ActuatorFailed, BackendUnavailable
 from mentorguide.profile import Profile
-from mentorguide.protocols import Command, SpeechEvent, SpeechMark, Utterance
+from mentorguide.protocols import SpeechEvent, SpeechMark, Utterance
 from mentorguide.tour import Corpus
 
-from .conftest import RobotProcess
+from .conftest import RobotProcess, command
 
 
 def _ros_ready() -> str | None:
@@ -50,12 +50,6 @@ def _ns() -> str:
     return f"t{uuid.uuid4().hex[:8]}"
 
 
-def _cmd(action_id: str, **kw: object) -> Command:
-    base: dict[str, object] = {"agent": "head", "kind": "anim", "name": "nodding", "duration": 0.8}
-    base.update(kw)
-    return Command(action_id=action_id, **base)  # type: ignore[arg-type]
-
-
 async def test_goals_complete_cancel_and_speak(
     profile: Profile, sim_robot_process: StartRobot
 ) -> None:
@@ -69,21 +63,22 @@ async def test_goals_complete_cancel_and_speak(
         assert isinstance(robot, RosRobot)
         seen: list[float] = []
         await robot.perform(
-            _cmd("a", kind="pose", agent="right_arm", name="raised", duration=0.5), seen.append
+            command("a", kind="pose", agent="right_arm", name="raised", duration=0.5), seen.append
         )
         assert seen and seen[-1] == 1.0
         await robot.perform(
-            _cmd("b", kind="turn", agent="carriage", angle_deg=30.0, duration=0.3), lambda f: None
+            command("b", kind="turn", agent="carriage", angle_deg=30.0, duration=0.3),
+            lambda f: None,
         )
         task = asyncio.create_task(
-            robot.perform(_cmd("c", name="look_around", duration=2.4), lambda f: None)
+            robot.perform(command("c", name="look_around", duration=2.4), lambda f: None)
         )
         await asyncio.sleep(0.6)
         task.cancel()
         with pytest.raises(asyncio.CancelledError):
             await task
         with pytest.raises(ActuatorFailed, match=r"aborted.*no pose 'moonwalk'"):
-            await robot.perform(_cmd("d", kind="pose", name="moonwalk"), lambda f: None)
+            await robot.perform(command("d", kind="pose", name="moonwalk"), lambda f: None)
         speech = backend_speech(robot, RealClock())
         assert speech is not None
         events: list[SpeechEvent] = []
@@ -118,7 +113,7 @@ async def test_killed_robot_fails_pending_goal_quickly(
     rp = sim_robot_process("--ros", "--robot", ns, env=_ENV)
     async with asyncio.timeout(30), open_backend("ros", profile, namespace=ns) as robot:
         task = asyncio.create_task(
-            robot.perform(_cmd("k", name="look_around", duration=10.0), lambda f: None)
+            robot.perform(command("k", name="look_around", duration=10.0), lambda f: None)
         )
         await asyncio.sleep(0.6)
         rp.proc.kill()
@@ -165,7 +160,7 @@ async def test_cancel_right_after_sending_is_always_confirmed(
         slowest = 0.0
         for i in range(20):
             task = asyncio.create_task(
-                robot.perform(_cmd(f"q{i}", name="look_around", duration=2.4), lambda f: None)
+                robot.perform(command(f"q{i}", name="look_around", duration=2.4), lambda f: None)
             )
             await asyncio.sleep((i % 5) * 0.002)
             t0 = time.perf_counter()

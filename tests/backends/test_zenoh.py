@@ -20,11 +20,11 @@ from mentorguide.backends.zenoh import ZenohRobot, import_zenoh, watch_trace, ze
 from mentorguide.clock import RealClock
 from mentorguide.errors import ActuatorFailed, BackendUnavailable
 from mentorguide.profile import Profile
-from mentorguide.protocols import Command, SpeechEvent, SpeechMark, Utterance
+from mentorguide.protocols import SpeechEvent, SpeechMark, Utterance
 from mentorguide.tour import Corpus
 from mentorguide.trace import Trace
 
-from .conftest import RobotProcess, free_port
+from .conftest import RobotProcess, command, free_port
 
 pytestmark = pytest.mark.zenoh
 
@@ -33,18 +33,6 @@ StartRobot = Callable[..., RobotProcess]
 
 def _endpoint() -> str:
     return f"tcp/127.0.0.1:{free_port()}"
-
-
-def _cmd(action_id: str, **kw: object) -> Command:
-    base: dict[str, object] = {
-        "agent": "head",
-        "kind": "anim",
-        "name": "nodding",
-        "duration": 0.8,
-        "resources": ("head",),
-    }
-    base.update(kw)
-    return Command(action_id=action_id, **base)  # type: ignore[arg-type]
 
 
 async def test_command_completes_with_streamed_progress(
@@ -56,7 +44,7 @@ async def test_command_completes_with_streamed_progress(
     async with asyncio.timeout(15), open_backend("zenoh", profile, endpoint=ep) as robot:
         t0 = time.perf_counter()
         await robot.perform(
-            _cmd(
+            command(
                 "a1",
                 kind="pose",
                 agent="right_arm",
@@ -83,7 +71,7 @@ async def test_cancel_reaches_the_remote_actuator(
     async with asyncio.timeout(15), open_backend("zenoh", profile, endpoint=ep) as robot:
         assert isinstance(robot, ZenohRobot)
         task = asyncio.create_task(
-            robot.perform(_cmd("long", name="look_around", duration=2.4), lambda f: None)
+            robot.perform(command("long", name="look_around", duration=2.4), lambda f: None)
         )
         await asyncio.sleep(0.6)
         task.cancel()
@@ -91,7 +79,7 @@ async def test_cancel_reaches_the_remote_actuator(
             await task
         state = await robot.state()
         # the robot is free again: a new command on the same agent runs to the end
-        await robot.perform(_cmd("next", duration=0.3), lambda f: None)
+        await robot.perform(command("next", duration=0.3), lambda f: None)
     entry = next(e for e in state["log"] if e["action_id"] == "long")
     assert entry["outcome"] == "cancelled"
     assert 0.1 < entry["fraction"] < 0.6
@@ -103,11 +91,11 @@ async def test_robot_failure_is_reported(profile: Profile, sim_robot_process: St
     async with asyncio.timeout(15), open_backend("zenoh", profile, endpoint=ep) as robot:
         with pytest.raises(ActuatorFailed, match=r"left_arm.*injected fault"):
             await robot.perform(
-                _cmd("f", agent="left_arm", kind="pose", name="raised", resources=("left_arm",)),
+                command("f", agent="left_arm", kind="pose", name="raised", resources=("left_arm",)),
                 lambda f: None,
             )
         with pytest.raises(ActuatorFailed, match="no pose 'moonwalk'"):
-            await robot.perform(_cmd("g", kind="pose", name="moonwalk"), lambda f: None)
+            await robot.perform(command("g", kind="pose", name="moonwalk"), lambda f: None)
 
 
 async def test_killing_the_robot_mid_command_fails_quickly(
@@ -117,7 +105,7 @@ async def test_killing_the_robot_mid_command_fails_quickly(
     rp = sim_robot_process("--zenoh", ep)
     async with asyncio.timeout(15), open_backend("zenoh", profile, endpoint=ep) as robot:
         task = asyncio.create_task(
-            robot.perform(_cmd("k", name="look_around", duration=5.0), lambda f: None)
+            robot.perform(command("k", name="look_around", duration=5.0), lambda f: None)
         )
         await asyncio.sleep(0.5)
         rp.proc.kill()
@@ -127,7 +115,7 @@ async def test_killing_the_robot_mid_command_fails_quickly(
         assert time.perf_counter() - t0 < 3.0
         await asyncio.sleep(0.2)
         with pytest.raises((BackendUnavailable, ActuatorFailed), match=r"gone|went away"):
-            await robot.perform(_cmd("after"), lambda f: None)
+            await robot.perform(command("after"), lambda f: None)
 
 
 async def test_nothing_at_the_endpoint_is_reported(profile: Profile) -> None:
@@ -269,7 +257,7 @@ async def test_cancel_right_after_sending_is_always_confirmed(
         slowest = 0.0
         for i in range(40):
             task = asyncio.create_task(
-                robot.perform(_cmd(f"q{i}", name="look_around", duration=2.4), lambda f: None)
+                robot.perform(command(f"q{i}", name="look_around", duration=2.4), lambda f: None)
             )
             await asyncio.sleep((i % 5) * 0.002)
             t0 = time.perf_counter()
