@@ -198,8 +198,11 @@ class AgentForest:
         limit = timeout if timeout is not None else max(1.0, self.timeout_margin)
         try:
             async with asyncio.timeout(limit):
-                while self._tasks:
-                    await asyncio.gather(*list(self._tasks), return_exceptions=True)
+                # Wait on the tasks still running only: since CPython 3.12 gather() over
+                # finished tasks returns without yielding, so the done-callbacks that
+                # empty ``_tasks`` would never run and a `while self._tasks` would spin.
+                while pending := [task for task in self._tasks if not task.done()]:
+                    await asyncio.gather(*pending, return_exceptions=True)
         except TimeoutError:
             return False
         return True
