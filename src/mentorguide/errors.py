@@ -6,6 +6,7 @@ caller can catch one root::
     MentorguideError
     ├── ProfileError          (also ValueError)  a robot profile or tour file is invalid
     ├── ScenarioError         (also ValueError)  a scenario cannot be used (e.g. lint errors)
+    ├── OperatorCommandError  (also ValueError)  an operator command is malformed
     ├── BackendError                             a robot backend misbehaved
     │   ├── BackendUnavailable                   not installed / peer not reachable
     │   ├── ActuatorFailed                       an actuator reported failure
@@ -33,6 +34,7 @@ __all__ = [
     "LLMResponseError",
     "LLMUnavailable",
     "MentorguideError",
+    "OperatorCommandError",
     "ProfileError",
     "ScenarioError",
     "SpeechError",
@@ -50,6 +52,10 @@ class ProfileError(MentorguideError, ValueError):
 
 class ScenarioError(MentorguideError, ValueError):
     """A scenario cannot be played as given (for example it has error diagnostics)."""
+
+
+class OperatorCommandError(MentorguideError, ValueError):
+    """An operator command (keys, script, Zenoh, console) is malformed; names the source."""
 
 
 class BackendError(MentorguideError):
