@@ -154,3 +154,28 @@ def test_a_binary_description_file_names_the_file(
     path.write_bytes(b"A robot \xf0\x28\x8c\x28 dog.")
     assert main(["generate", str(path)]) == 2
     assert f"{path}: not UTF-8 text" in capsys.readouterr().err
+
+
+def test_userinfo_in_base_url_is_refused_and_nothing_is_sent(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("MG_CLI_KEY", "sk-cli-SECRET-123456")
+    with FakeChatServer([FakeReply.answer(NARRATIVE), FakeReply.answer(TAGGED)]) as server:
+        code = main(
+            [
+                "generate",
+                NARRATIVE,
+                "--llm",
+                "openai",
+                "--api-key-env",
+                "MG_CLI_KEY",
+                "--base-url",
+                f"http://user:hunter2@127.0.0.1:{server.port}/v1",
+            ]
+        )
+        sent = server.requests
+    out, err = capsys.readouterr()
+    assert code == 2 and out == ""
+    assert "user name or password" in err and "MG_CLI_KEY" in err
+    assert "hunter2" not in err and "sk-cli-SECRET" not in err
+    assert sent == []  # not silently sent as Basic auth

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import socket
 import time
-from collections.abc import Iterator
+from collections.abc import AsyncIterator, Iterator
 
 import httpx
 import pytest
 
-from mentorguide.errors import LLMResponseError, LLMUnavailable
+from mentorguide.errors import GenerationError, LLMResponseError, LLMUnavailable
 from mentorguide.generation.fake_server import FakeChatServer, FakeReply
 from mentorguide.generation.llm import OpenAIChatClient, public_url
 from mentorguide.protocols import ChatClient, ChatMessage
@@ -225,7 +225,9 @@ def test_public_url_drops_credentials() -> None:
         public_url("https://user:pw@example.org:8443/v1/?key=abc#x")
         == "https://example.org:8443/v1"
     )
-    assert "pw" not in repr(OpenAIChatClient("https://user:pw@example.org/v1"))
+    with pytest.raises(GenerationError) as info:
+        OpenAIChatClient("https://user:pw@example.org/v1")
+    assert "pw" not in str(info.value) and "user:pw" not in str(info.value)
 
 
 def test_bad_settings() -> None:
@@ -233,3 +235,148 @@ def test_bad_settings() -> None:
         OpenAIChatClient(timeout=0)
     with pytest.raises(ValueError, match="max_retries"):
         OpenAIChatClient(max_retries=-1)
+
+
+# ---------------------------------------------------------------------- secrets (SPEC §12)
+
+OTHER_KEY = "sk-proj-OTHERsecret9876543210abcdef"
+
+
+async def _message_for(key_env: str, reply: FakeReply, **kw: object) -> str:
+    with FakeChatServer([reply]) as server:
+        async with _client(server, key_env, max_retries=0, **kw) as llm:
+            with pytest.raises((LLMResponseError, LLMUnavailable)) as info:
+                await llm.complete(MESSAGES)
+    return str(info.value)
+
+
+def _assert_clean(message: str) -> None:
+    for secret in (
+        KEY,
+        KEY[:12],
+        KEY[-12:],
+        OTHER_KEY,
+        OTHER_KEY[:14],
+        "dXNlcjpodW50ZXIy",
+        "hunter2",
+    ):
+        assert secret not in message, (secret, message)
+
+
+async def test_a_non_json_reply_quoting_the_key_is_scrubbed(key_env: str) -> None:
+    # a proxy's HTML page that echoes the request headers, key at the start
+    html = f"<html>Authorization: Bearer {KEY}</html>"
+    message = await _message_for(key_env, FakeReply.raw(html, content_type="text/html"))
+    assert "not JSON" in message
+    _assert_clean(message)
+
+
+async def test_a_key_cut_by_the_quote_limit_is_scrubbed_before_the_cut(key_env: str) -> None:
+    # the quote keeps 60 characters: the key straddles that limit
+    body = "<html>" + "x" * 40 + " " + KEY + "</html>"
+    message = await _message_for(key_env, FakeReply.raw(body, content_type="text/html"))
+    assert "not JSON" in message
+    _assert_clean(message)
+
+
+async def test_a_malformed_streamed_chunk_quoting_the_key_is_scrubbed(key_env: str) -> None:
+    chunk = f"data: {{oops Bearer {KEY} }}\n\n".encode()
+    reply = FakeReply(headers=(("Content-Type", "text/event-stream"),), chunks=(chunk,))
+    message = await _message_for(key_env, reply, stream=True)
+    assert "streamed event" in message
+    _assert_clean(message)
+
+
+@pytest.mark.parametrize(
+    "echo",
+    [
+        f"bad header Authorization: Bearer {OTHER_KEY}",
+        "bad header authorization: Basic dXNlcjpodW50ZXIy",
+        f'headers: {{"Authorization": "Bearer {OTHER_KEY}"}}',
+        "upstream http://user:hunter2@10.0.0.7:8080/v1 refused",
+        f"your key {OTHER_KEY} is revoked",
+    ],
+)
+async def test_echoed_authorization_values_and_userinfo_are_scrubbed(
+    key_env: str, echo: str
+) -> None:
+    for reply in (FakeReply.error(400, echo), FakeReply.raw(echo, status=400)):
+        message = await _message_for(key_env, reply)
+        assert "400" in message
+        _assert_clean(message)
+
+
+async def test_a_5xx_body_echoing_the_key_is_scrubbed(key_env: str) -> None:
+    message = await _message_for(key_env, FakeReply.raw(f"oops {KEY}", status=503))
+    assert "503" in message
+    _assert_clean(message)
+
+
+def test_userinfo_in_the_base_url_is_refused_before_any_request() -> None:
+    with FakeChatServer([FakeReply.answer("unused")]) as server:
+        url = f"http://user:hunter2@127.0.0.1:{server.port}/v1"
+        with pytest.raises(GenerationError, match="user name or password") as info:
+            OpenAIChatClient(url)
+    assert "hunter2" not in str(info.value) and not server.requests
+
+
+# ---------------------------------------------------------------------- reply size cap
+
+
+async def test_a_reply_over_the_cap_is_refused(key_env: str) -> None:
+    huge = FakeReply.answer("x" * 50_000)
+    with FakeChatServer([huge]) as server:
+        async with _client(server, key_env, max_reply_bytes=10_000) as llm:
+            with pytest.raises(LLMResponseError, match="larger than 10000 bytes"):
+                await llm.complete(MESSAGES)
+    assert len(server.requests) == 1  # not retried
+
+
+async def test_a_chunked_reply_over_the_cap_is_refused_while_reading() -> None:
+    # no Content-Length: the cap is enforced while the body streams in
+    async def body() -> AsyncIterator[bytes]:
+        for _ in range(1000):
+            yield b"x" * 65536  # 64 MB if it were all read
+
+    seen: list[int] = []
+
+    async def counting() -> AsyncIterator[bytes]:
+        async for chunk in body():
+            seen.append(len(chunk))
+            yield chunk
+
+    transport = httpx.MockTransport(lambda request: httpx.Response(200, content=counting()))
+    llm = OpenAIChatClient(
+        "http://mock/v1", "m", transport=transport, max_retries=0, max_reply_bytes=200_000
+    )
+    with pytest.raises(LLMResponseError, match="larger than 200000 bytes"):
+        await llm.complete(MESSAGES)
+    await llm.aclose()
+    assert sum(seen) < 400_000  # stopped reading at the cap
+
+
+async def test_a_streamed_reply_over_the_cap_is_refused(key_env: str) -> None:
+    pieces = ["word " * 100] * 100  # ~60 kB of events
+    with FakeChatServer([FakeReply.streamed(pieces)]) as server:
+        async with _client(server, key_env, stream=True, max_reply_bytes=20_000) as llm:
+            with pytest.raises(LLMResponseError, match="larger than 20000 bytes"):
+                await llm.complete(MESSAGES)
+
+
+async def test_a_streamed_line_without_end_over_the_cap_is_refused(key_env: str) -> None:
+    # one "line" that never ends: aiter_lines() would buffer all of it
+    chunk = b"data: " + b"x" * 60_000
+    reply = FakeReply(headers=(("Content-Type", "text/event-stream"),), chunks=(chunk,))
+    with FakeChatServer([reply]) as server:
+        async with _client(server, key_env, stream=True, max_reply_bytes=20_000) as llm:
+            with pytest.raises(LLMResponseError, match="larger than 20000 bytes"):
+                await llm.complete(MESSAGES)
+
+
+async def test_streaming_split_across_chunks_still_reads(key_env: str) -> None:
+    event = b'data: {"choices": [{"delta": {"content": "\xc3\xa9t\xc3\xa9"}}]}\n\ndata: [DONE]\n\n'
+    chunks = tuple(event[i : i + 7] for i in range(0, len(event), 7))  # splits inside UTF-8
+    reply = FakeReply(headers=(("Content-Type", "text/event-stream"),), chunks=chunks)
+    with FakeChatServer([reply]) as server:
+        async with _client(server, key_env, stream=True) as llm:
+            assert await llm.complete(MESSAGES) == "été"

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from mentorguide._secrets import scrub
 from mentorguide.errors import MentorguideError
 from mentorguide.profile import Profile, load_profile
 from mentorguide.tour import Tour, load_tour
@@ -31,10 +32,11 @@ def load_profile_and_tour(args: argparse.Namespace) -> tuple[Profile, Tour | Non
 
 
 def fail(exc: MentorguideError | OSError) -> int:
-    """Print an error for a person and return exit code 2."""
+    """Print an error for a person (secrets scrubbed) and return exit code 2."""
     if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
         # `[Errno 2] No such file or directory: 'x'` reads like a crash; name the path first
-        print(f"mentorguide: error: {exc.filename}: {exc.strerror.lower()}", file=sys.stderr)
-        return 2
-    print(f"mentorguide: error: {exc}", file=sys.stderr)
+        text = f"{exc.filename}: {exc.strerror.lower()}"
+    else:
+        text = str(exc)
+    print(f"mentorguide: error: {scrub(text)}", file=sys.stderr)
     return 2

@@ -21,10 +21,16 @@ import sys
 import tomllib
 from pathlib import Path
 
+from mentorguide._secrets import scrub, url_has_userinfo
 from mentorguide.cli._common import add_profile_args, fail
-from mentorguide.errors import MentorguideError, ProfileError
+from mentorguide.errors import GenerationError, MentorguideError, ProfileError
 from mentorguide.generation.fallback import GenerationOutcome, generate_or_fallback
-from mentorguide.generation.llm import DEFAULT_BASE_URL, DEFAULT_MODEL, OpenAIChatClient
+from mentorguide.generation.llm import (
+    DEFAULT_BASE_URL,
+    DEFAULT_MODEL,
+    OpenAIChatClient,
+    public_url,
+)
 from mentorguide.generation.prompts import PromptSet
 from mentorguide.generation.store import ScenarioStore
 from mentorguide.profile import Profile, load_profile
@@ -171,10 +177,19 @@ def _params(args: argparse.Namespace, source: CorpusExhibit | str) -> Generation
 
 
 def _progress(line: str) -> None:
-    print(f"· {line}", file=sys.stderr, flush=True)
+    print(f"· {scrub(line)}", file=sys.stderr, flush=True)
 
 
 def _run(args: argparse.Namespace) -> int:
+    if args.llm == "openai" and url_has_userinfo(args.base_url):
+        return fail(
+            GenerationError(
+                f"--base-url {public_url(args.base_url)}: a user name or password in the URL "
+                f"(user:pass@host) is refused: it would be sent as Basic auth instead of the "
+                f"API key. Give the URL without it and put the key in the environment "
+                f"variable {args.api_key_env} (--api-key-env)"
+            )
+        )
     try:
         source, corpus_tour = resolve_source(args.source)
         profile = load_profile(args.profile)
@@ -200,9 +215,9 @@ def _run(args: argparse.Namespace) -> int:
         else:
             print("not saved (give --store DIR to keep it)", file=sys.stderr)
         for note in outcome.result.notes if outcome.result is not None else ():
-            print(f"note: {note}", file=sys.stderr)
+            print(f"note: {scrub(note)}", file=sys.stderr)
         return 0
-    print(f"mentorguide: warning: {outcome.reason}", file=sys.stderr)
+    print(f"mentorguide: warning: {scrub(outcome.reason)}", file=sys.stderr)
     return EXIT_FALLBACK
 
 

@@ -3,8 +3,11 @@
 OpenAI, Ollama, vLLM and the llama.cpp server all speak ``POST {base_url}/chat/completions``;
 this client talks to any of them. The API key comes from an environment variable and is
 sent only in the ``Authorization`` header: it is never printed, never part of ``repr``,
-an error message or the metadata (messages are scrubbed of it, in case a server echoes
-it back). Every request runs under a timeout; 429, 5xx, timeouts and connection errors are
+an error message or the metadata: every message that quotes a reply, a URL or an
+exception passes through :func:`mentorguide._secrets.scrub` (the key, any
+``Authorization`` value, URL user-info), in case a server echoes them back. A base URL with
+user-info (``http://user:pass@host/v1``) is refused, since httpx would send it as Basic
+auth. A reply larger than ``max_reply_bytes`` (streamed or not) is not read further. Every request runs under a timeout; 429, 5xx, timeouts and connection errors are
 retried a bounded number of times with exponential backoff that honours ``Retry-After``
 (capped). A refused connection is retried at most once, after a tiny pause: nothing is
 listening, and the caller's fallback should not wait for long backoffs. 401/403, 404,
@@ -28,11 +31,13 @@ from urllib.parse import urlsplit, urlunsplit
 
 import httpx
 
-from mentorguide.errors import LLMResponseError, LLMUnavailable
+from mentorguide._secrets import quote, register_secret, scrub, url_has_userinfo
+from mentorguide.errors import GenerationError, LLMResponseError, LLMUnavailable
 from mentorguide.protocols import ChatMessage
 
 __all__ = [
     "DEFAULT_BASE_URL",
+    "DEFAULT_MAX_REPLY_BYTES",
     "DEFAULT_MODEL",
     "OpenAIChatClient",
     "ScriptedChatClient",
@@ -41,6 +46,8 @@ __all__ = [
 
 DEFAULT_BASE_URL = "https://api.openai.com/v1"
 DEFAULT_MODEL = "gpt-4o"
+DEFAULT_MAX_REPLY_BYTES = 4 * 1024 * 1024
+"""The largest reply read (4 MiB): a scenario file is at most 1 MB (SPEC §2)."""
 
 _RETRY_STATUS = frozenset({408, 409, 425, 429, 500, 502, 503, 504})
 _REFUSED_RETRIES = 1
@@ -70,7 +77,8 @@ class OpenAIChatClient:
     of extra attempts after a retryable failure; the n-th retry waits
     ``backoff * 2**(n-1)`` seconds, or the server's ``Retry-After`` when it is larger, both
     capped at ``max_backoff``. With ``stream=True`` the reply is read as server-sent events
-    and each piece is passed to ``on_delta``.
+    and each piece is passed to ``on_delta``. A reply body over ``max_reply_bytes`` is an
+    :class:`~mentorguide.errors.LLMResponseError` (reading stops there).
     """
 
     def __init__(
@@ -86,11 +94,23 @@ class OpenAIChatClient:
         stream: bool = False,
         on_delta: Callable[[str], None] | None = None,
         transport: httpx.AsyncBaseTransport | None = None,
+        max_reply_bytes: int = DEFAULT_MAX_REPLY_BYTES,
     ) -> None:
+        if url_has_userinfo(base_url):
+            raise GenerationError(
+                f"base URL {public_url(base_url)}: a user name or password in the URL "
+                f"(user:pass@host) is refused: it would be sent as Basic auth instead of the "
+                f"API key, and could end up in logs. Give the URL without it and put the key "
+                f"in the environment variable {api_key_env}"
+            )
         if timeout <= 0:
             raise ValueError(f"OpenAIChatClient: timeout must be > 0 seconds (got {timeout})")
         if max_retries < 0:
             raise ValueError(f"OpenAIChatClient: max_retries must be >= 0 (got {max_retries})")
+        if max_reply_bytes <= 0:
+            raise ValueError(
+                f"OpenAIChatClient: max_reply_bytes must be > 0 (got {max_reply_bytes})"
+            )
         self.base_url = base_url.rstrip("/")
         self.model = model
         self.api_key_env = api_key_env
@@ -100,8 +120,10 @@ class OpenAIChatClient:
         self.max_backoff = max_backoff
         self.stream = stream
         self.on_delta = on_delta
+        self.max_reply_bytes = max_reply_bytes
         self.requests_sent = 0
         self._key = os.environ.get(api_key_env) or None
+        register_secret(self._key)
         self._transport = transport
         self._http: httpx.AsyncClient | None = None
 
@@ -203,17 +225,14 @@ class OpenAIChatClient:
         self.requests_sent += 1
         try:
             async with asyncio.timeout(self.timeout * 2 if self.stream else self.timeout + 1.0):
-                if self.stream:
-                    async with client.stream(
-                        "POST", self.endpoint, json=body, headers=headers
-                    ) as response:
-                        if response.status_code != 200:
-                            await response.aread()
-                            self._check_status(response)
+                async with client.stream(
+                    "POST", self.endpoint, json=body, headers=headers
+                ) as response:
+                    if response.status_code != 200:
+                        self._check_status(response, await self._read_capped(response))
+                    if self.stream:
                         return await self._read_stream(response)
-                response = await client.post(self.endpoint, json=body, headers=headers)
-                self._check_status(response)
-                return self._content(response)
+                    return self._content(await self._read_capped(response))
         except httpx.ConnectError as exc:
             raise _Retryable("connection failed", refused=_is_refused(exc)) from exc
         except (httpx.TimeoutException, TimeoutError) as exc:
@@ -225,74 +244,133 @@ class OpenAIChatClient:
                 self._scrub(f"LLM endpoint {self.public_base_url}: request failed: {exc}")
             ) from exc
 
-    def _check_status(self, response: httpx.Response) -> None:
+    def _too_big(self) -> LLMResponseError:
+        return LLMResponseError(
+            f"LLM endpoint {self.public_base_url}: the reply is larger than "
+            f"{self.max_reply_bytes} bytes, reading stopped there (max_reply_bytes); a "
+            f"scenario is at most 1 MB, so check --base-url and the server"
+        )
+
+    async def _read_capped(self, response: httpx.Response) -> bytes:
+        """The body, read chunk by chunk, refused once it exceeds ``max_reply_bytes``."""
+        declared = response.headers.get("content-length", "")
+        if declared.isdigit() and int(declared) > self.max_reply_bytes:
+            raise self._too_big()
+        parts: list[bytes] = []
+        total = 0
+        async for chunk in response.aiter_bytes():
+            total += len(chunk)
+            if total > self.max_reply_bytes:
+                raise self._too_big()
+            parts.append(chunk)
+        return b"".join(parts)
+
+    def _check_status(self, response: httpx.Response, raw: bytes) -> None:
         status = response.status_code
         if status == 200:
             return
         where = f"LLM endpoint {self.public_base_url}"
-        detail = self._scrub(_error_detail(response))
+        detail = _error_detail(raw, self._key)
         if status in _RETRY_STATUS:
             raise _Retryable(f"HTTP {status} {detail}".rstrip(), retry_after=_retry_after(response))
         if status in (401, 403):
             raise LLMResponseError(
-                f"{where}: HTTP {status} (not authorised) {detail}; set a valid API key in the "
-                f"environment variable {self.api_key_env} (it is never printed)"
+                self._scrub(
+                    f"{where}: HTTP {status} (not authorised) {detail}; set a valid API key in "
+                    f"the environment variable {self.api_key_env} (it is never printed)"
+                )
             )
         if status == 404:
             raise LLMResponseError(
-                f"{where}: HTTP 404 for {public_url(self.endpoint)} with model {self.model!r} "
-                f"{detail}; check --base-url (it usually ends in /v1) and --model"
+                self._scrub(
+                    f"{where}: HTTP 404 for {public_url(self.endpoint)} with model "
+                    f"{self.model!r} {detail}; check --base-url (it usually ends in /v1) and "
+                    f"--model"
+                )
             )
         if 500 <= status < 600:
             raise _Retryable(f"HTTP {status} {detail}".rstrip())
-        raise LLMResponseError(f"{where}: HTTP {status} {detail}; the request was refused")
+        raise LLMResponseError(
+            self._scrub(f"{where}: HTTP {status} {detail}; the request was refused")
+        )
 
-    def _content(self, response: httpx.Response) -> str:
+    def _content(self, raw: bytes) -> str:
         where = f"LLM endpoint {self.public_base_url}"
         try:
-            data = response.json()
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            data = json.loads(raw)
+        except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
+            start = quote(raw.decode("utf-8", "replace"), 60, self._key)
             raise LLMResponseError(
-                f"{where}: the reply is not JSON (starts with {response.text[:60]!r}); "
+                f"{where}: the reply is not JSON (starts with {start!r}); "
                 f"is --base-url an OpenAI-compatible API?"
             ) from exc
         try:
             content: object = data["choices"][0]["message"]["content"]
         except (KeyError, IndexError, TypeError) as exc:
+            found = sorted(data)[:20] if isinstance(data, dict) else type(data).__name__
             raise LLMResponseError(
-                f"{where}: expected choices[0].message.content in the reply, found keys "
-                f"{sorted(data) if isinstance(data, dict) else type(data).__name__}"
+                self._scrub(
+                    f"{where}: expected choices[0].message.content in the reply, found keys {found}"
+                )
             ) from exc
         if not isinstance(content, str) or not content.strip():
             raise LLMResponseError(f"{where}: the reply's message content is empty")
         return content
 
     async def _read_stream(self, response: httpx.Response) -> str:
-        where = f"LLM endpoint {self.public_base_url}"
         pieces: list[str] = []
-        async for line in response.aiter_lines():
-            if not line.startswith("data:"):
-                continue
-            payload = line[5:].strip()
-            if payload == "[DONE]":
-                break
-            try:
-                delta = json.loads(payload)["choices"][0].get("delta", {}).get("content") or ""
-            except (json.JSONDecodeError, KeyError, IndexError, TypeError, AttributeError) as exc:
-                raise LLMResponseError(
-                    f"{where}: a streamed event is not a chat-completions chunk: {payload[:60]!r}"
-                ) from exc
-            if delta:
-                pieces.append(delta)
-                if self.on_delta is not None:
-                    self.on_delta(delta)
+        total = 0
+        buffer = b""
+        async for chunk in response.aiter_bytes():
+            total += len(chunk)
+            if total > self.max_reply_bytes:
+                raise self._too_big()
+            buffer += chunk
+            *lines, buffer = buffer.split(b"\n")
+            for line in lines:
+                if self._stream_line(line, pieces):
+                    return self._streamed_text(pieces)
+        if buffer:
+            self._stream_line(buffer, pieces)
+        return self._streamed_text(pieces)
+
+    def _stream_line(self, raw: bytes, pieces: list[str]) -> bool:
+        """Take one server-sent-event line; ``True`` at ``[DONE]``."""
+        line = raw.decode("utf-8", "replace").strip()
+        if not line.startswith("data:"):
+            return False
+        payload = line[5:].strip()
+        if payload == "[DONE]":
+            return True
+        try:
+            delta = json.loads(payload)["choices"][0].get("delta", {}).get("content") or ""
+        except (
+            json.JSONDecodeError,
+            KeyError,
+            IndexError,
+            TypeError,
+            AttributeError,
+            RecursionError,
+        ):
+            raise LLMResponseError(
+                f"LLM endpoint {self.public_base_url}: a streamed event is not a "
+                f"chat-completions chunk: {quote(payload, 60, self._key)!r}"
+            ) from None
+        if delta:
+            pieces.append(delta)
+            if self.on_delta is not None:
+                self.on_delta(delta)
+        return False
+
+    def _streamed_text(self, pieces: list[str]) -> str:
+        where = f"LLM endpoint {self.public_base_url}"
         text = "".join(pieces)
         if not text.strip():
             raise LLMResponseError(f"{where}: the streamed reply is empty")
         return text
 
     def _scrub(self, text: str) -> str:
-        return text.replace(self._key, "***") if self._key else text
+        return scrub(text, self._key)
 
 
 @functools.cache
@@ -336,18 +414,19 @@ def _retry_after(response: httpx.Response) -> float | None:
     return seconds if seconds >= 0 else None
 
 
-def _error_detail(response: httpx.Response) -> str:
+def _error_detail(raw: bytes, key: str | None) -> str:
+    """The server's complaint, scrubbed, then shortened (in that order)."""
     try:
-        data = response.json()
-    except (json.JSONDecodeError, UnicodeDecodeError, ValueError):
-        text = response.text.strip()
-        return f"({text[:120]})" if text else ""
+        data = json.loads(raw)
+    except (json.JSONDecodeError, UnicodeDecodeError, ValueError, RecursionError):
+        text = raw.decode("utf-8", "replace").strip()
+        return f"({quote(text, 120, key)})" if text else ""
     if isinstance(data, dict):
         err = data.get("error")
         if isinstance(err, dict) and isinstance(err.get("message"), str):
-            return f"({err['message'][:200]})"
+            return f"({quote(err['message'], 200, key)})"
         if isinstance(err, str):
-            return f"({err[:200]})"
+            return f"({quote(err, 200, key)})"
     return ""
 
 
