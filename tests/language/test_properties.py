@@ -99,7 +99,9 @@ def _canonical_actions() -> st.SearchStrategy[Action]:
         )
     )
     values = lambda t: st.sampled_from(p.tags[t].values)  # noqa: E731
-    number = st.decimals(min_value=-50, max_value=50, places=2).map(float)
+    # the whole of each SPEC §2 range, bounds included
+    coord = st.decimals(min_value=-100, max_value=100, places=2).map(float)
+    angle = st.decimals(min_value=-360, max_value=360, places=2).map(float)
     return st.one_of(
         pose,
         anim,
@@ -107,11 +109,9 @@ def _canonical_actions() -> st.SearchStrategy[Action]:
         values("brows").map(lambda v: Brows(position=v)),
         values("eyes").map(lambda v: Eyes(tint=v)),
         st.sampled_from(["audience", "listener", "soft_gripper"]).map(lambda v: Look(target=v)),
-        st.tuples(number, number, number).map(
-            lambda xyz: Look(target=",".join(_fmt(v) for v in xyz))
-        ),
-        number.map(lambda v: Turn(target=_fmt(v))),
-        st.decimals(min_value=0, max_value=10, places=1).map(lambda v: Pause(seconds=float(v))),
+        st.tuples(coord, coord, coord).map(lambda xyz: Look(target=",".join(_fmt(v) for v in xyz))),
+        angle.map(lambda v: Turn(target=_fmt(v))),
+        st.decimals(min_value="0.1", max_value=30, places=1).map(lambda v: Pause(seconds=float(v))),
     )
 
 

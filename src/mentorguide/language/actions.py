@@ -10,12 +10,26 @@ turn → carriage, exh → android).
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, field_validator
+
+PAUSE_MAX_S = 30.0
+"""The longest pause (SPEC §2: 0 < s <= 30)."""
+COORD_MAX_M = 100.0
+"""The largest |x|, |y|, |z| of a look point, in metres (SPEC §2)."""
+ANGLE_MAX_DEG = 360.0
+"""Turn angles are -360..360 degrees (SPEC §2)."""
+TIMES_MAX = 10
+"""Repetitions of an animation are 1..10 (SPEC §2)."""
 
 __all__ = [
+    "ANGLE_MAX_DEG",
+    "COORD_MAX_M",
+    "PAUSE_MAX_S",
     "TAG_TYPES",
+    "TIMES_MAX",
     "Action",
     "Anim",
     "Brows",
@@ -71,7 +85,7 @@ class Anim(_Tag):
     type: Literal["anim"] = "anim"
     agent: str
     name: str
-    times: int = Field(default=1, ge=1, le=10)
+    times: int = Field(default=1, ge=1, le=TIMES_MAX)
 
     def params(self) -> tuple[str, ...]:
         return (self.agent, self.name, str(self.times))
@@ -121,6 +135,14 @@ class Look(_Tag):
         """The target as coordinates when it is written as ``x,y,z``."""
         return _parse_xyz(self.target)
 
+    @field_validator("target")
+    @classmethod
+    def _bounded(cls, target: str) -> str:
+        xyz = _parse_xyz(target)
+        if xyz is not None and not all(math.isfinite(v) and abs(v) <= COORD_MAX_M for v in xyz):
+            raise ValueError(f"a look point is finite and within {COORD_MAX_M:g} m (got {target})")
+        return target
+
 
 class Turn(_Tag):
     """Rotate the torso to ``audience``, an exhibit id, or an angle in degrees."""
@@ -139,6 +161,17 @@ class Turn(_Tag):
         except ValueError:
             return None
 
+    @field_validator("target")
+    @classmethod
+    def _bounded(cls, target: str) -> str:
+        try:
+            angle = float(target)
+        except ValueError:
+            return target
+        if not (math.isfinite(angle) and abs(angle) <= ANGLE_MAX_DEG):
+            raise ValueError(f"a turn angle is -360..360 degrees (got {target})")
+        return target
+
 
 class Exh(_Tag):
     """Interact with an exhibit: turn to it, look at it and point at it (composite)."""
@@ -154,7 +187,7 @@ class Pause(_Tag):
     """Silence in speech for ``seconds``."""
 
     type: Literal["pause"] = "pause"
-    seconds: float = Field(ge=0.0)
+    seconds: float = Field(gt=0.0, le=PAUSE_MAX_S, allow_inf_nan=False)
 
     def params(self) -> tuple[str, ...]:
         return (format_number(self.seconds),)

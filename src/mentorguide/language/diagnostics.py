@@ -11,7 +11,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-__all__ = ["CODES", "Diagnostic", "Severity"]
+__all__ = ["CODES", "QUOTE_LIMIT", "Diagnostic", "Severity", "shorten"]
+
+QUOTE_LIMIT = 60
+"""The most characters of input text a diagnostic quotes (a 1 MB param is not echoed)."""
+
+
+def shorten(text: str, limit: int = QUOTE_LIMIT) -> str:
+    """``text`` cut to ``limit`` characters with ``…`` and the length, for quoting input."""
+    if len(text) <= limit:
+        return text
+    return f"{text[: limit - 1]}… ({len(text)} characters)"
+
 
 Severity = Literal["error", "warning", "info"]
 """``error``: the tag is dropped; ``warning``: it was repaired; ``info``: a remark."""
@@ -39,8 +50,12 @@ CODES: dict[str, tuple[Severity, str]] = {
     ),
     "unknown-exhibit": ("error", "an exhibit id the tour does not have"),
     "missing-param": ("error", "a required parameter is missing"),
-    "bad-param": ("error", "a parameter of the wrong kind (not a number, not an id)"),
-    "out-of-range": ("error", "a number outside its range (repetitions 1..10, pause >= 0)"),
+    "bad-param": ("error", "a parameter of the wrong kind (not a number, not finite, not an id)"),
+    "out-of-range": (
+        "error",
+        "a number outside its range (repetitions 1..10, 0 < pause <= 30 s, coordinates within "
+        "100 m, angles -360..360 degrees)",
+    ),
 }
 """Every diagnostic code, its severity and what it means (the docs table mirrors this)."""
 

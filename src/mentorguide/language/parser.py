@@ -27,7 +27,7 @@ from lark import Lark, LarkError, UnexpectedInput
 
 from mentorguide.errors import ScenarioError
 from mentorguide.language.actions import Action, Pause
-from mentorguide.language.diagnostics import Diagnostic
+from mentorguide.language.diagnostics import Diagnostic, shorten
 from mentorguide.language.repair import WRAPPERS, find_wrapper, unescape_latex
 from mentorguide.language.ssml import break_element, mark_element, render_ssml
 from mentorguide.language.transform import RawTag, TagTransformer
@@ -175,7 +175,7 @@ def _param_cols(body: str) -> tuple[int, ...]:
 
 
 def _syntax_message(body: str, exc: UnexpectedInput) -> str:
-    shown = f"<{body}>"
+    shown = shorten(f"<{body}>")
     if ":" not in body:
         return f"cannot read {shown} as a tag: no ':' after the type (expected <TYPE:PARAM;...>)"
     if body.lstrip().startswith(":"):
@@ -206,7 +206,7 @@ def _read(body: str, validator: Validator) -> _Reading:
         except UnexpectedInput as exc:
             outcome = Outcome(None, (), Note("syntax", _syntax_message(body, exc)))
         except LarkError as exc:  # pragma: no cover - any other lark complaint
-            outcome = Outcome(None, (), Note("syntax", f"cannot read <{body}>: {exc}"))
+            outcome = Outcome(None, (), Note("syntax", f"cannot read {shorten(body)}: {exc}"))
         if _SPACE.search(text):
             pre.append(Note("whitespace", "spaces inside the tag removed"))
     if text != text.lower():
@@ -285,10 +285,11 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
                 Diagnostic(
                     "error",
                     "unclosed-tag",
-                    f"tag '{raw}' is not closed before {where}; it is dropped and not spoken",
+                    f"tag '{shorten(raw)}' is not closed before {where}; it is dropped and "
+                    "not spoken",
                     line,
                     tag_col,
-                    f"<{body.strip()}>",
+                    shorten(f"<{body.strip()}>"),
                 )
             )
             continue
@@ -301,7 +302,7 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
                 Diagnostic(
                     "error",
                     err.code,
-                    f"{err.message}; the tag {raw} is dropped",
+                    f"{err.message}; the tag {shorten(raw)} is dropped",
                     line,
                     tag_col + _col_of(reading, err.param),
                     err.fix,
@@ -337,7 +338,7 @@ def _report(
             Diagnostic(
                 "warning",
                 "wrapper",
-                f"{wrapper[2]} around the tag removed; {raw} became {canonical}",
+                f"{wrapper[2]} around the tag removed; {shorten(raw)} became {canonical}",
                 line,
                 col,
                 canonical,

@@ -17,7 +17,16 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from mentorguide.language.actions import TAG_TYPES, Action, format_number
+from mentorguide.language.actions import (
+    ANGLE_MAX_DEG,
+    COORD_MAX_M,
+    PAUSE_MAX_S,
+    TAG_TYPES,
+    TIMES_MAX,
+    Action,
+    format_number,
+)
+from mentorguide.language.diagnostics import shorten as _q
 from mentorguide.language.repair import nearest, normalize_name
 from mentorguide.language.transform import RawTag, build_model
 from mentorguide.profile.model import Profile
@@ -141,8 +150,19 @@ class Validator:
             return self._build("exh", {"exhibit": self._exhibit(value, 0, notes)})
         seconds = self._number(value, 0, "pause seconds", notes)
         if seconds < 0:
-            raise _Drop("out-of-range", f"a pause cannot be negative (got {value})", 0)
-        self._renumbered(value, format_number(seconds), 0, notes)
+            raise _Drop("out-of-range", f"a pause cannot be negative (got {_q(value)})", 0)
+        if seconds > PAUSE_MAX_S:
+            raise _Drop(
+                "out-of-range",
+                f"a pause is at most {PAUSE_MAX_S:g} s (got {_q(value)})",
+                0,
+                f"<pause:{PAUSE_MAX_S:g}>",
+            )
+        canonical = format_number(seconds)
+        seconds = float(canonical)  # what the tag renders as, so render() round-trips
+        if seconds <= 0:
+            raise _Drop("out-of-range", f"a pause must be longer than 0 s (got {_q(value)})", 0)
+        self._renumbered(value, canonical, 0, notes)
         return self._build("pause", {"seconds": seconds})
 
     # ------------------------------------------------------------------ pieces
@@ -153,15 +173,15 @@ class Validator:
             return t
         if t in TYPE_SYNONYMS:
             new = TYPE_SYNONYMS[t]
-            notes.append(Note("synonym", f"tag type '{written}' read as '{new}'"))
+            notes.append(Note("synonym", f"tag type '{_q(written)}' read as '{new}'"))
             return new
         hit = nearest(t, TAG_TYPES)
         if hit is None:
             raise _Drop(
                 "unknown-type",
-                f"unknown tag type '{written}'; the types are {', '.join(TAG_TYPES)}",
+                f"unknown tag type '{_q(written)}'; the types are {', '.join(TAG_TYPES)}",
             )
-        notes.append(Note("near-miss", f"tag type '{written}' read as '{hit[0]}'"))
+        notes.append(Note("near-miss", f"tag type '{_q(written)}' read as '{hit[0]}'"))
         return hit[0]
 
     def _arity(self, type_: str, params: list[str], n: int, notes: list[Note]) -> None:
@@ -173,7 +193,7 @@ class Validator:
             )
         if len(params) > n:
             extra = ";".join(params[n:])
-            notes.append(Note("extra-param", f"extra parameters '{extra}' ignored", n))
+            notes.append(Note("extra-param", f"extra parameters '{_q(extra)}' ignored", n))
             del params[n:]
 
     def _pose_or_anim(self, type_: str, params: list[str], notes: list[Note]) -> Action:
@@ -200,32 +220,41 @@ class Validator:
                     reps = params[2] if len(params) > 2 and params[2].isdigit() else "1"
                     raise self._elsewhere(drop, name, reps) from None
         elif not _AGENT_ID.fullmatch(name):
-            raise _Drop("bad-param", f"'{params[1]}' is not a name", 1)
+            raise _Drop("bad-param", f"'{_q(params[1])}' is not a name", 1)
         if type_ == "pose":
             if len(params) > 2:
                 extra = ";".join(params[2:])
-                notes.append(Note("extra-param", f"extra parameters '{extra}' ignored", 2))
+                notes.append(Note("extra-param", f"extra parameters '{_q(extra)}' ignored", 2))
             return self._build("pose", {"agent": agent, "name": name})
         times = 1
         if len(params) < 3 or not params[2]:
             notes.append(Note("default-param", "repetitions not given, using 1", 2))
         else:
             value = self._number(params[2], 2, "repetitions", notes)
-            if value != int(value):
-                raise _Drop("bad-param", f"repetitions must be a whole number (got {params[2]})", 2)
-            times = int(value)
-            self._renumbered(params[2], str(times), 2, notes)
-            if not 1 <= times <= 10:
-                clamped = min(10, max(1, times))
+            if abs(value) > 1e6:  # out of range whatever it is; int() of 1e308 is 309 digits
                 raise _Drop(
                     "out-of-range",
-                    f"repetitions must be 1..10 (got {params[2]})",
+                    f"repetitions must be 1..{TIMES_MAX} (got {_q(params[2])})",
+                    2,
+                    f"<anim:{agent};{name};{TIMES_MAX if value > 0 else 1}>",
+                )
+            if value != int(value):
+                raise _Drop(
+                    "bad-param", f"repetitions must be a whole number (got {_q(params[2])})", 2
+                )
+            times = int(value)
+            self._renumbered(params[2], str(times), 2, notes)
+            if not 1 <= times <= TIMES_MAX:
+                clamped = min(TIMES_MAX, max(1, times))
+                raise _Drop(
+                    "out-of-range",
+                    f"repetitions must be 1..{TIMES_MAX} (got {_q(params[2])})",
                     2,
                     f"<anim:{agent};{name};{clamped}>",
                 )
             if len(params) > 3:
                 extra = ";".join(params[3:])
-                notes.append(Note("extra-param", f"extra parameters '{extra}' ignored", 3))
+                notes.append(Note("extra-param", f"extra parameters '{_q(extra)}' ignored", 3))
         return self._build("anim", {"agent": agent, "name": name, "times": times})
 
     def _elsewhere(self, drop: _Drop, name: str, reps: str) -> _Drop:
@@ -247,7 +276,7 @@ class Validator:
         name = normalize_name(written)
         if self.profile is None:
             if not _AGENT_ID.fullmatch(name):
-                raise _Drop("bad-param", f"'{written}' is not an agent name", 0)
+                raise _Drop("bad-param", f"'{_q(written)}' is not an agent name", 0)
             return name
         if name in self._agents:
             return name
@@ -255,11 +284,11 @@ class Validator:
         if hit is None:
             raise _Drop(
                 "unknown-agent",
-                f"unknown agent '{written}'; {self.profile.name} has {', '.join(self._agents)}",
+                f"unknown agent '{_q(written)}'; {self.profile.name} has {', '.join(self._agents)}",
                 0,
             )
         how = "a synonym of" if hit[1] == "synonym" else "read as"
-        notes.append(Note(hit[1], f"agent '{written}' is {how} '{hit[0]}'", 0))
+        notes.append(Note(hit[1], f"agent '{_q(written)}' is {how} '{hit[0]}'", 0))
         return hit[0]
 
     def _catalog_name(
@@ -275,7 +304,7 @@ class Validator:
         name = normalize_name(written)
         if catalog is None:
             if not _AGENT_ID.fullmatch(name):
-                raise _Drop("bad-param", f"'{written}' is not a name", index)
+                raise _Drop("bad-param", f"'{_q(written)}' is not a name", index)
             return name
         if name in catalog:
             return name
@@ -283,10 +312,10 @@ class Validator:
         if hit is None:
             raise _Drop(
                 "unknown-name",
-                f"unknown {what} '{written}'; known: {', '.join(catalog)}",
+                f"unknown {what} '{_q(written)}'; known: {', '.join(catalog)}",
                 index,
             )
-        notes.append(Note("near-miss", f"{what} '{written}' read as '{hit[0]}'", index))
+        notes.append(Note("near-miss", f"{what} '{_q(written)}' read as '{hit[0]}'", index))
         return hit[0]
 
     def _number(self, written: str, index: int, what: str, notes: list[Note]) -> float:
@@ -294,22 +323,24 @@ class Validator:
         try:
             value = float(text)
         except ValueError:
-            raise _Drop("bad-param", f"{what} must be a number (got '{written}')", index) from None
+            raise _Drop(
+                "bad-param", f"{what} must be a number (got '{_q(written)}')", index
+            ) from None
         if not math.isfinite(value):
-            raise _Drop("bad-param", f"{what} must be a finite number (got '{written}')", index)
+            raise _Drop("bad-param", f"{what} must be a finite number (got '{_q(written)}')", index)
         return value
 
     def _renumbered(self, written: str, canonical: str, index: int, notes: list[Note]) -> None:
         """Note a number written otherwise than its canonical text (``0.50`` → ``0.5``)."""
         plain = "".join(written.split())
         if plain != canonical:
-            notes.append(Note("number-format", f"'{plain}' written as '{canonical}'", index))
+            notes.append(Note("number-format", f"'{_q(plain)}' written as '{canonical}'", index))
 
     def _exhibit(self, written: str, index: int, notes: list[Note]) -> str:
         name = normalize_name(written)
         if self._exhibits is None:
             if not _ID.fullmatch(name):
-                raise _Drop("bad-param", f"'{written}' is not an exhibit id", index)
+                raise _Drop("bad-param", f"'{_q(written)}' is not an exhibit id", index)
             return name
         if name in self._exhibits:
             return name
@@ -318,10 +349,10 @@ class Validator:
             tour = self.tour.name if self.tour is not None else "the tour"
             raise _Drop(
                 "unknown-exhibit",
-                f"exhibit '{written}' is not in {tour!r}; it has {', '.join(self._exhibits)}",
+                f"exhibit '{_q(written)}' is not in {tour!r}; it has {', '.join(self._exhibits)}",
                 index,
             )
-        notes.append(Note("near-miss", f"exhibit '{written}' read as '{hit[0]}'", index))
+        notes.append(Note("near-miss", f"exhibit '{_q(written)}' read as '{hit[0]}'", index))
         return hit[0]
 
     def _target(self, type_: str, written: str, notes: list[Note]) -> str:
@@ -332,8 +363,17 @@ class Validator:
         if type_ == "look" and "," in written:
             parts = written.split(",")
             if len(parts) != 3:
-                raise _Drop("bad-param", f"a look point is x,y,z in metres (got '{written}')", 0)
+                raise _Drop(
+                    "bad-param", f"a look point is x,y,z in metres (got '{_q(written)}')", 0
+                )
             xyz = [self._number(p, 0, "a look coordinate", notes) for p in parts]
+            if any(abs(v) > COORD_MAX_M for v in xyz):
+                raise _Drop(
+                    "out-of-range",
+                    f"a look point is within {COORD_MAX_M:g} m of the room's origin in x, y "
+                    f"and z (got '{_q(written)}')",
+                    0,
+                )
             point = ",".join(format_number(v) for v in xyz)
             self._renumbered(written, point, 0, notes)
             return point
@@ -352,7 +392,16 @@ class Validator:
                 pass
             else:
                 if not math.isfinite(angle):
-                    raise _Drop("bad-param", f"a turn angle must be finite (got '{written}')", 0)
+                    raise _Drop(
+                        "bad-param", f"a turn angle must be finite (got '{_q(written)}')", 0
+                    )
+                if abs(angle) > ANGLE_MAX_DEG:
+                    raise _Drop(
+                        "out-of-range",
+                        f"a turn angle is -{ANGLE_MAX_DEG:g}..{ANGLE_MAX_DEG:g} degrees "
+                        f"(got '{_q(written)}')",
+                        0,
+                    )
                 degrees = format_number(angle)
                 self._renumbered(written, degrees, 0, notes)
                 return degrees
@@ -360,22 +409,22 @@ class Validator:
             return name
         hit = nearest(name, keywords)
         if hit is not None:
-            notes.append(Note("near-miss", f"{type_} target '{written}' read as '{hit[0]}'", 0))
+            notes.append(Note("near-miss", f"{type_} target '{_q(written)}' read as '{hit[0]}'", 0))
             return hit[0]
         if self._exhibits is None:
             if not _ID.fullmatch(name):
-                raise _Drop("bad-param", f"'{written}' is not a {type_} target", 0)
+                raise _Drop("bad-param", f"'{_q(written)}' is not a {type_} target", 0)
             return name
         hit = nearest(name, self._exhibits)
         if hit is None:
             what = "audience, listener, x,y,z" if type_ == "look" else "audience, an angle"
             raise _Drop(
                 "unknown-exhibit",
-                f"{type_} target '{written}' is neither {what} nor an exhibit of the tour "
+                f"{type_} target '{_q(written)}' is neither {what} nor an exhibit of the tour "
                 f"({', '.join(self._exhibits)})",
                 0,
             )
-        notes.append(Note("near-miss", f"exhibit '{written}' read as '{hit[0]}'", 0))
+        notes.append(Note("near-miss", f"exhibit '{_q(written)}' read as '{hit[0]}'", 0))
         return hit[0]
 
     def _build(self, type_: str, fields: dict[str, object]) -> Action:
