@@ -36,7 +36,20 @@ EventKind = Literal[
     "complete",
     "fail",
     "done",
+    "pause",
+    "resume",
+    "header",
+    "tour_start",
+    "nav_start",
+    "nav_progress",
+    "nav_done",
+    "nav_fail",
+    "exhibit_start",
+    "exhibit_done",
+    "operator",
+    "tour_done",
 ]
+"""Scenario events (SPEC §7), the player's ``pause``/``resume`` (§11) and the tour's (§10)."""
 EVENT_KINDS: frozenset[str] = frozenset(EventKind.__args__)  # type: ignore[attr-defined]
 TERMINAL_EVENTS: frozenset[str] = frozenset({"ignore", "complete", "cancel", "fail"})
 """Every ``request`` ends in exactly one of these."""

@@ -21,13 +21,16 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import re
+from bisect import bisect_left, bisect_right
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Protocol, runtime_checkable
 
 from mentorguide.language import Action, Scenario
+from mentorguide.operator import CommandResult
 from mentorguide.player.speech.pauses import PAUSE_THRESHOLD, expected_end, pauses_from_onsets
-from mentorguide.player.speech.plan import Pause, SpeechPlan
+from mentorguide.player.speech.plan import Pause, SpeechPlan, Word, split_words
 from mentorguide.player.summary import PlaySummary, summarize
 from mentorguide.player.timeline import Cue, Timeline, is_long_action
 from mentorguide.protocols import (
@@ -36,6 +39,7 @@ from mentorguide.protocols import (
     SpeechEngine,
     SpeechEvent,
     SpeechListener,
+    SpeechMark,
     Utterance,
 )
 from mentorguide.trace import Trace
@@ -112,6 +116,7 @@ class Player:
         self.safe_timeout = safe_timeout
         self.words = words
         self._task: asyncio.Task[Any] | None = None
+        self._run: _Run | None = None
         self._preempt_requested = False
         self._finished = asyncio.Event()
 
@@ -127,6 +132,7 @@ class Player:
         self._preempt_requested = False
         self._finished = asyncio.Event()
         run = _Run(self, scenario, scenario.utterance(language))
+        self._run = run
         try:
             return await run.execute()
         except asyncio.CancelledError:
@@ -136,7 +142,36 @@ class Player:
             raise
         finally:
             self._task = None
+            self._run = None
             self._finished.set()
+
+    @property
+    def paused(self) -> bool:
+        """Speech is paused (or about to pause at the end of the current sentence)."""
+        run = self._run
+        return run is not None and run.pausing
+
+    def pause(self) -> CommandResult:
+        """Stop speech at the end of the current sentence (SPEC §11); later tags wait.
+
+        Running actions finish and the agents stay active (defaults go on). Refused
+        with ``already_paused`` or ``not_applicable`` (nothing is being spoken).
+        """
+        run = self._run
+        if run is None:
+            return CommandResult("not_applicable", "nothing is playing")
+        return run.request_pause()
+
+    def resume(self) -> CommandResult:
+        """Speak on from the start of the next sentence, re-planned from that offset.
+
+        A pause that has not reached its sentence end yet is withdrawn. Refused with
+        ``not_paused`` when speech is not paused.
+        """
+        run = self._run
+        if run is None:
+            return CommandResult("not_applicable", "nothing is playing")
+        return run.request_resume()
 
     async def preempt(self) -> None:
         """Stop the scenario now: speech, every cue and every action; limbs go safe.
@@ -151,8 +186,18 @@ class Player:
         await self._finished.wait()
 
 
+_SENTENCE_END = re.compile(r"[.!?…]|\n")
+"""What ends a sentence in the gap between two words (SPEC §11: ``. ! ? …`` or a line end)."""
+
+
 class _Run:
-    """The state of one scenario run (kept off the Player so runs never share it)."""
+    """The state of one scenario run (kept off the Player so runs never share it).
+
+    Speech is spoken in *segments*: the whole utterance, unless a pause cuts it at a
+    sentence end; the resumed rest is a new utterance from the next sentence's first
+    word (offsets shifted by ``base``), planned again by the engine. Offsets in events
+    and in the trace are always those of the whole utterance.
+    """
 
     def __init__(self, player: Player, scenario: Scenario, utterance: Utterance) -> None:
         self.p = player
@@ -168,6 +213,23 @@ class _Run:
         self.plan: SpeechPlan | None = None
         self.recorder: asyncio.Task[None] | None = None
         self.last_word: tuple[float, str] | None = None  # live words (no plan)
+        # segments and pause state
+        self.words: tuple[Word, ...] = split_words(utterance.text)
+        self.base = 0  # offset of the current segment in the whole text
+        self.segment = utterance
+        self.seg_t0: float | None = None
+        self.speaking = False
+        self.speech_over = False  # the last segment ended (settle phase)
+        self.speak_task: asyncio.Task[None] | None = None
+        self.early_tasks: list[asyncio.Task[None]] = []
+        self.pausing = False  # a pause was accepted (stop pending or stopped)
+        self.paused = False  # speech has stopped for the pause
+        self.stop_at: float | None = None
+        self.mark_cut: int | None = None  # marks at or after this offset wait for resume
+        self.resume_word: int | None = None  # index in self.words of the next sentence
+        self.stopper: asyncio.Task[None] | None = None
+        self.resumed = asyncio.Event()
+        self.live_offset: int | None = None  # last live word offset (engines without a plan)
 
     # ------------------------------------------------------------------ the run
 
@@ -176,24 +238,34 @@ class _Run:
         finished = False
         reason: str | None = "preempt"
         try:
-            plan: SpeechPlan | None = None
-            if isinstance(p.speech, PreparingSpeechEngine):
-                plan = await p.speech.prepare(self.utterance)
-            self.plan = plan
-            self.timeline = Timeline.build(self.scenario, plan, lead=p.lead, is_long=p.is_long)
-            self.cues = self.timeline.by_mark()
+            await self._prepare_segment()
             start = getattr(p.clock, "start", None)
             if p.restart_clock and callable(start):
                 start()
-            try:
-                async with asyncio.TaskGroup() as group:
-                    self.group = group
-                    group.create_task(p.speech.speak(self.utterance, self._on_speech))
-            except BaseExceptionGroup as group_error:
-                reason = "error"
-                if len(group_error.exceptions) == 1:  # surface the one real error
-                    raise group_error.exceptions[0] from None
-                raise
+            while True:
+                if not self.paused:  # (paused before its first word: nothing to say yet)
+                    try:
+                        async with asyncio.TaskGroup() as group:
+                            self.group = group
+                            self.speak_task = group.create_task(
+                                p.speech.speak(self.segment, self._on_speech)
+                            )
+                    except BaseExceptionGroup as group_error:
+                        reason = "error"
+                        if len(group_error.exceptions) == 1:  # surface the one real error
+                            raise group_error.exceptions[0] from None
+                        raise
+                    finally:
+                        self.group = None
+                        self.speak_task = None
+                if not self.pausing:
+                    break
+                if not self.paused:  # speech ended before the sentence end it waited for
+                    self._mark_paused(p.clock.now(), nothing_left=True)
+                await self.resumed.wait()
+                if not await self._next_segment():
+                    break
+            self.speech_over = True
             self._send_unsent()  # marks an engine failed to report still get their tags
             reason = None
             try:
@@ -215,6 +287,39 @@ class _Run:
             p.trace.emit("done", t=self.t_done, reason=reason)
         return self.result(preempted=False)
 
+    async def _prepare_segment(self) -> None:
+        """Plan the current segment (the engine resynthesises it) and its cue times."""
+        p = self.p
+        plan: SpeechPlan | None = None
+        if isinstance(p.speech, PreparingSpeechEngine):
+            plan = await p.speech.prepare(self.segment)
+        self.plan = plan
+        self.timeline = Timeline.build(self.scenario, plan, lead=p.lead, is_long=p.is_long)
+        self.cues = self.timeline.by_mark()
+
+    async def _next_segment(self) -> bool:
+        """After a resume: the rest of the text from the next sentence, planned again.
+        ``False`` when nothing is left to say."""
+        k = self.resume_word
+        self.pausing = self.paused = False
+        self.stop_at = self.mark_cut = self.resume_word = None
+        self.stopper = None
+        self.resumed = asyncio.Event()
+        if k is None or k >= len(self.words):
+            return False
+        cut = self.words[k].start
+        first = self.words[k - 1].end if k > 0 else 0  # marks between the sentences
+        u = self.utterance
+        marks = tuple(
+            SpeechMark(m.name, max(0, m.offset - cut)) for m in u.marks if m.offset >= first
+        )
+        pauses = tuple((max(0, o - cut), sec) for o, sec in u.pauses if o >= first)
+        self.base = cut
+        self.segment = Utterance(u.text[cut:], u.language, marks, pauses)
+        self.last_word = None
+        await self._prepare_segment()
+        return True
+
     async def _abort(self) -> None:
         """Cancel every action and move to the safe pose, within ``safe_timeout``."""
         with contextlib.suppress(TimeoutError, asyncio.CancelledError):
@@ -235,17 +340,170 @@ class _Run:
             summary=summarize(events),
         )
 
+    # ------------------------------------------------------------------ pause / resume
+
+    def request_pause(self) -> CommandResult:
+        if self.pausing:
+            return CommandResult("already_paused", "speech is already paused")
+        if self.speech_over:
+            return CommandResult("not_applicable", "speech has ended; the exhibit is finishing")
+        now = self.p.clock.now()
+        self.pausing = True
+        if not self.speaking:  # not started yet: pause before the first word
+            self.resume_word = self._word_index_at_or_after(self.base)
+            self.mark_cut = self.base
+            self._mark_paused(now)
+            return CommandResult.accepted("paused before speech")
+        k = self._sentence_end(self._current_word(now))
+        self.resume_word = k + 1 if k is not None else self._word_index_at_or_after(self.base)
+        self.mark_cut = self.words[k].end if k is not None else self.base
+        if self.resume_word >= len(self.words):  # the last sentence: it ends by itself
+            return CommandResult.accepted("speech pauses at its end")
+        stop_at = self._stop_time(k, now)
+        self.stop_at = stop_at
+        if stop_at is not None and self.group is not None:
+            self.stopper = self.group.create_task(self._stop_later(stop_at))
+        return CommandResult.accepted("speech pauses at the end of the sentence")
+
+    def request_resume(self) -> CommandResult:
+        if not self.pausing:
+            return CommandResult("not_paused", "speech is not paused")
+        if not self.paused:  # the sentence end is not reached yet: withdraw the pause
+            if self.stopper is not None:
+                self.stopper.cancel()
+            self.pausing = False
+            self.stop_at = self.mark_cut = self.resume_word = None
+            self.stopper = None
+            return CommandResult.accepted("pause withdrawn before the sentence ended")
+        self.resumed.set()
+        return CommandResult.accepted("speech resumes at the next sentence")
+
+    def _word_index_at_or_after(self, offset: int) -> int:
+        return bisect_left([w.start for w in self.words], offset)
+
+    def _current_word(self, now: float) -> int | None:
+        """Index (in the whole text) of the word being spoken at ``now``, if any."""
+        if self.plan is not None and self.seg_t0 is not None:
+            at = now - self.seg_t0
+            onset_offsets = [w.offset for w in self.plan.words if w.t <= at + 1e-9]
+            if not onset_offsets:
+                return None
+            offset = self.base + (onset_offsets[-1] or 0)
+        elif self.live_offset is not None:
+            offset = self.live_offset
+        else:
+            return None
+        starts = [w.start for w in self.words]
+        k = bisect_right(starts, offset) - 1
+        return k if k >= 0 else None
+
+    def _sentence_end(self, k: int | None) -> int | None:
+        """The last word of the sentence holding word ``k`` (None: before any word)."""
+        if k is None:
+            return None
+        text, words = self.utterance.text, self.words
+        while k + 1 < len(words) and not _SENTENCE_END.search(
+            text[words[k].end : words[k + 1].start]
+        ):
+            k += 1
+        return k
+
+    def _stop_time(self, k: int | None, now: float) -> float | None:
+        """Clock time at which word ``k`` has been spoken (``now`` at the latest
+        possible: never in the past); ``None`` when the engine gives no plan."""
+        if k is None:
+            return now
+        plan, t0 = self.plan, self.seg_t0
+        if plan is None or t0 is None:
+            return None  # live engine: stopped when the next sentence's first word shows
+        rel_end = self.words[k].end - self.base
+        rel_start = self.words[k].start - self.base
+        onsets = {w.offset: w.t for w in plan.words}
+        onset = onsets.get(rel_start)
+        later = [w.t for w in plan.words if (w.offset or 0) >= rel_end]
+        nxt = later[0] if later else plan.duration
+        if onset is None:
+            return max(now, t0 + nxt)
+        silences = plan.pauses
+        if silences is None:
+            text = self.segment.text
+            silences = pauses_from_onsets(
+                [(w.t, _word_text(text, w)) for w in plan.words],
+                plan.duration,
+                self.segment.language,
+            )
+        ends = [start for start, _ in silences if start >= onset - 1e-9]
+        end = min(ends[0], nxt) if ends else nxt
+        return max(now, t0 + end)
+
+    async def _stop_later(self, at: float) -> None:
+        await self.p.clock.sleep_until(at)
+        self._stop_speech(at)
+
+    def _stop_speech(self, at: float) -> None:
+        """The sentence end is reached: speech stops here, the run waits for resume."""
+        if self.speak_task is not None and not self.speak_task.done():
+            self.speak_task.cancel()
+        for task in self.early_tasks:
+            task.cancel()
+        self.early_tasks = []
+        if self.recorder is not None:
+            self.recorder.cancel()
+            self.recorder = None
+        self.speaking = False
+        self._mark_paused(at)
+        if self.p.on_speech is not None:
+            self.p.on_speech(SpeechEvent("end", at))
+
+    def _mark_paused(self, at: float, *, nothing_left: bool = False) -> None:
+        if self.paused:
+            return
+        self.paused = True
+        if nothing_left:
+            self.resume_word = len(self.words)
+        k = self.resume_word
+        offset = (
+            self.words[k].start
+            if k is not None and k < len(self.words)
+            else len(self.utterance.text)
+        )
+        self.p.trace.emit("pause", t=at, offset=offset)
+
     # ------------------------------------------------------------------ speech events
 
-    def _on_speech(self, event: SpeechEvent) -> None:
+    def _on_speech(self, raw: SpeechEvent) -> None:
         p = self.p
+        event = raw
+        if raw.offset is not None and self.base:
+            event = replace(raw, offset=raw.offset + self.base)
+        if (
+            self.pausing
+            and self.mark_cut is not None
+            and event.kind in ("mark", "word")
+            and event.offset is not None
+            and event.offset >= self.mark_cut
+        ):
+            if self.stop_at is None and not self.paused:  # live engine: stop here
+                self._stop_speech(event.t)
+            return  # after the pause point: waits for resume
         if event.kind == "start":
-            self.t0 = event.t
-            p.trace.emit("speech_start", text=self.utterance.text, language=self.utterance.language)
-            p.controller.activate()
+            self.seg_t0 = event.t
+            self.speaking = True
+            first = self.t0 is None
+            if first:
+                self.t0 = event.t
+                p.trace.emit(
+                    "speech_start", text=self.utterance.text, language=self.utterance.language
+                )
+                p.controller.activate()
+            else:
+                p.trace.emit("resume", t=event.t, offset=self.base)
             if self.group is not None:
                 for early in self.timeline.early_cues:
-                    self.group.create_task(self._send_early(early, event.t))
+                    if early.mark not in self.sent:
+                        self.early_tasks.append(
+                            self.group.create_task(self._send_early(early, event.t))
+                        )
                 if self.plan is not None:
                     items = self._speech_items(self.plan)
                     if items:
@@ -257,16 +515,20 @@ class _Run:
             if cue is not None and name not in self.sent:
                 self._send(cue, event.t)
         elif event.kind == "word":
+            if event.offset is not None:
+                self.live_offset = event.offset
             if self.plan is None and event.offset is not None:
                 self._live_word(event)
         elif event.kind == "end":
+            self.speaking = False
             if self.recorder is not None:
                 self.recorder.cancel()  # speech ended before its plan did
                 self.recorder = None
             elif self.plan is None and self.t0 is not None:
                 self._live_gap(event.t)
-            self.t_end = event.t
-            p.trace.emit("speech_end")
+            if not self.pausing or self.resume_word is None or self.resume_word >= len(self.words):
+                self.t_end = event.t
+                p.trace.emit("speech_end")
         if p.on_speech is not None:
             p.on_speech(event)
 
@@ -274,12 +536,12 @@ class _Run:
 
     def _speech_items(self, plan: SpeechPlan) -> list[tuple[float, dict[str, Any]]]:
         """The plan's pauses (and words) as (seconds from speech start, trace fields)."""
-        text = self.utterance.text
+        text = self.segment.text
         words = plan.words
         pauses: tuple[Pause, ...] | None = plan.pauses
         if pauses is None:
             onsets = [(w.t, _word_text(text, w)) for w in words]
-            pauses = pauses_from_onsets(onsets, plan.duration, self.utterance.language)
+            pauses = pauses_from_onsets(onsets, plan.duration, self.segment.language)
         items: list[tuple[float, dict[str, Any]]] = [
             (at, {"mark": "pause", "pause": seconds}) for at, seconds in pauses
         ]
@@ -289,7 +551,7 @@ class _Run:
                     w.t,
                     {
                         "mark": "word",
-                        "offset": w.offset,
+                        "offset": (w.offset or 0) + self.base,
                         "length": w.length,
                         "text": _word_text(text, w),
                     },
@@ -305,6 +567,8 @@ class _Run:
         for at, fields in items:
             t = t0 + at
             await clock.sleep_until(t)
+            if self.stop_at is not None and t >= self.stop_at - 1e-9:
+                return  # the pause point: the rest is recorded after resume
             trace.emit("speech_mark", t=t, **fields)
 
     def _live_word(self, event: SpeechEvent) -> None:
@@ -333,6 +597,8 @@ class _Run:
     async def _send_early(self, cue: Cue, t0: float) -> None:
         assert cue.send_at is not None and cue.planned is not None
         await self.p.clock.sleep_until(t0 + cue.send_at)
+        if self.pausing and self.mark_cut is not None and cue.tag.offset >= self.mark_cut:
+            return  # after the pause point: sent again, re-planned, after resume
         if cue.mark not in self.sent:
             self._send(cue, t0 + cue.planned)
 
@@ -346,7 +612,7 @@ class _Run:
         )
 
     def _send_unsent(self) -> None:
-        t0 = self.t0 if self.t0 is not None else self.p.clock.now()
+        t0 = self.seg_t0 if self.seg_t0 is not None else self.p.clock.now()
         for cue in self.timeline:
             if cue.mark not in self.sent:
                 planned = t0 + cue.planned if cue.planned is not None else self.p.clock.now()

@@ -437,19 +437,20 @@ class EspeakEngine:
         """Synthesise on the worker thread: audio plus the plan timed from its samples."""
         library = _get_library()
         ssml, positions = build_ssml(utterance)
-        loop = asyncio.get_running_loop()
-        future = loop.run_in_executor(
-            library.executor,
-            library.synthesize,
-            ssml,
-            self._voice_for(utterance.language),
-            self._wpm_for(utterance.language),
-        )
-        try:
-            pcm, raw, rate = await future
-        except asyncio.CancelledError:
-            library.abort()
-            raise
+        voice, wpm = self._voice_for(utterance.language), self._wpm_for(utterance.language)
+        if getattr(self.clock, "is_virtual", False):
+            # A virtual loop jumps to its next timer while it waits for a thread, so a
+            # synthesis would seem to take seconds (a resume re-plans mid-run): block the
+            # loop for the few milliseconds instead, and virtual time stands still.
+            pcm, raw, rate = library.executor.submit(library.synthesize, ssml, voice, wpm).result()
+        else:
+            loop = asyncio.get_running_loop()
+            future = loop.run_in_executor(library.executor, library.synthesize, ssml, voice, wpm)
+            try:
+                pcm, raw, rate = await future
+            except asyncio.CancelledError:
+                library.abort()
+                raise
         plan = _plan_from_run(utterance, positions, raw, len(pcm) // 2, rate)
         plan = replace(plan, pauses=pcm_silences(pcm, rate))
         synthesis = Synthesis(pcm=pcm, rate=rate, plan=plan, ssml=ssml)
