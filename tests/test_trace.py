@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from mentorguide.trace import TERMINAL_EVENTS, Trace, read_trace
 
@@ -49,3 +51,27 @@ def test_a_failed_write_leaves_no_temporary_file(tmp_path: Path) -> None:
     with pytest.raises(OSError):
         trace.write(target)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["trace.jsonl"]
+
+
+def test_an_event_stamped_in_the_past_is_written_at_the_last_time() -> None:
+    """Issue 10: 92 of 666 events of a real-time trace were out of time order."""
+    now = [2.0]
+    trace = Trace(clock=lambda: now[0])
+    seen: list[float] = []
+    trace.add_sink(lambda e: seen.append(e["t"]))
+    trace.emit("start", action_id="a2")
+    trace.emit("speech_mark", t=1.5, mark="pause", pause=0.3)  # read the clock earlier
+    now[0] = 2.5
+    trace.emit("complete", action_id="a2")
+    assert [e["t"] for e in trace.events] == [2.0, 2.0, 2.5] == seen
+    assert trace.last_t == 2.5
+
+
+@given(st.lists(st.floats(min_value=-1e6, max_value=1e6), max_size=50))
+def test_written_times_never_go_back(times: list[float]) -> None:
+    trace = Trace()
+    for t in times:
+        trace.emit("progress", t=t)
+    stamps = [e["t"] for e in trace.events]
+    assert stamps == sorted(stamps)
+    assert all(s >= round(t, 6) for s, t in zip(stamps, times, strict=True))

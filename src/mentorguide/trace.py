@@ -57,7 +57,7 @@ TERMINAL_EVENTS: frozenset[str] = frozenset({"ignore", "complete", "cancel", "fa
 TraceEvent = dict[str, Any]
 """``{"t": float, "event": EventKind, ...}``; keys per SPEC §7: agent, action_id, action,
 priority, resources, source, reason, by, offset, planned_t, parent, delegate, waits_for,
-progress, text."""
+progress, text, since."""
 
 Sink = Callable[[TraceEvent], None]
 
@@ -65,16 +65,27 @@ Sink = Callable[[TraceEvent], None]
 class Trace:
     """An append-only list of events with optional live sinks (file, Zenoh, live view).
 
-    ``clock`` gives each event's ``t`` unless the caller passes one.
+    ``clock`` gives each event's ``t`` unless the caller passes one. Events are written
+    in non-decreasing ``t`` (SPEC §7): an event stamped earlier than the last one
+    written (a real-time caller that read the clock before another writer got in) is
+    stamped at that last time instead, so the file, the live sinks and the list always
+    agree on one order, the order of writing. Callers that decide several events at
+    once read the clock once and pass the same ``t`` to each.
     """
 
     def __init__(self, clock: Callable[[], float] | None = None) -> None:
         self.events: list[TraceEvent] = []
         self._clock = clock
         self._sinks: list[Sink] = []
+        self._last_t = float("-inf")
 
     def bind_clock(self, clock: Callable[[], float]) -> None:
         self._clock = clock
+
+    @property
+    def last_t(self) -> float:
+        """The ``t`` of the last event written (``-inf`` before the first)."""
+        return self._last_t
 
     def add_sink(self, sink: Sink) -> None:
         """Call ``sink(event)`` for every event emitted from now on."""
@@ -84,10 +95,19 @@ class Trace:
         self._sinks.remove(sink)
 
     def emit(self, event: str, t: float | None = None, **fields: Any) -> TraceEvent:
-        """Record one event; ``None``-valued fields are left out."""
+        """Record one event; ``None``-valued fields are left out.
+
+        ``t`` is the event's time (default: the clock now); it is never earlier than
+        the last written event's (see the class docstring).
+        """
         if t is None:
             t = self._clock() if self._clock is not None else 0.0
-        record: TraceEvent = {"t": round(t, 6), "event": event}
+        stamp = round(t, 6)
+        if stamp < self._last_t:
+            stamp = self._last_t
+        else:
+            self._last_t = stamp
+        record: TraceEvent = {"t": stamp, "event": event}
         for key, value in fields.items():
             if value is not None:
                 record[key] = value

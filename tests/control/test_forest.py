@@ -7,6 +7,7 @@ from typing import Any
 import pytest
 
 from mentorguide.backends.sim import Fault
+from mentorguide.clock import LoopClock
 
 
 def test_two_gestures_on_the_same_arm(make: Any, run: Any) -> None:
@@ -432,3 +433,59 @@ def test_timeout_of_a_composite_part_fails_that_part_and_its_composite_only(
         assert h.problems() == []
 
     run(body)
+
+
+class _LoadedClock(LoopClock):
+    """Real time under load: every read of the clock is 10 µs later than the one before."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.reads = 0
+
+    def now(self) -> float:
+        self.reads += 1
+        return super().now() + self.reads * 1e-5
+
+
+def test_under_load_a_decision_is_stamped_once_cancels_before_the_start(
+    profile: Any, tour: Any
+) -> None:
+    """Issue 10: a start was stamped before the cancel of the action it pre-empted."""
+    from mentorguide.backends.sim import SimRobot
+    from mentorguide.clock import VirtualClock
+    from mentorguide.control import check_trace
+    from mentorguide.control.forest import AgentForest
+    from mentorguide.language import parse_action
+    from mentorguide.trace import Trace
+
+    clock, trace = _LoadedClock(), Trace()
+
+    async def main() -> None:
+        clock.start()
+        trace.bind_clock(clock.now)
+        forest = AgentForest(profile, SimRobot(profile), clock=clock, trace=trace, tour=tour)
+        forest.set_stopped(False)
+        forest.request(parse_action("pose:right_arm;raised", profile))
+        forest.request(parse_action("pose:left_arm;raised", profile))
+        await clock.sleep(0.2)
+        forest.request(parse_action("anim:both_arms;clap;1", profile))  # cancels both poses
+        await clock.sleep(0.5)
+        forest.request(parse_action("exh:soft_gripper", profile))  # cancels the clap
+        await clock.sleep(0.2)
+        await forest.halt("stop")
+
+    VirtualClock().run(main())
+    events = trace.events
+    assert check_trace(events, profile) == []
+    for cause in ("a3", "a4"):
+        decision = [
+            e
+            for e in events
+            if (e.get("action_id") == cause and e["event"] in ("request", "start"))
+            or (e["event"] == "cancel" and e.get("by") == cause)
+        ]
+        kinds = [e["event"] for e in decision]
+        assert kinds[0] == "request" and "cancel" in kinds
+        assert kinds.index("start") > max(i for i, k in enumerate(kinds) if k == "cancel")
+        stamps = {e["t"] for e in decision if e["event"] in ("request", "cancel", "start")}
+        assert len(stamps) == 1, f"{cause}: one clock read per decision, got {decision}"

@@ -32,16 +32,16 @@ POSE = ("pose:right_arm;raised", 2, ["right_arm"])
 
 
 def _safe_stop(t: float, n: int = 10) -> list[dict[str, Any]]:
-    out = []
+    out, ends = [], []
     for i, agent in enumerate(("head", "right_arm", "left_arm")):
         aid = f"s{n + i}"
         args = (f"pose:{agent};neutral", 100, [agent])
         out += [
             _ev(t, "request", aid, *args, source="stop", agent=agent),
             _ev(t, "start", aid, *args, source="stop", agent=agent, duration=1.0),
-            _ev(t + 1, "complete", aid, *args, source="stop", agent=agent),
         ]
-    return out
+        ends.append(_ev(t + 1, "complete", aid, *args, source="stop", agent=agent))
+    return out + ends  # written in time order (O1)
 
 
 def _problems(profile: Profile, events: list[dict[str, Any]]) -> str:
@@ -190,3 +190,49 @@ def test_speech_start_ends_the_stopped_period(profile: Profile) -> None:
         _ev(3, "complete", "a2", *POSE),
     ]
     assert check_trace(events, profile) == []
+
+
+def test_o1_time_going_back_is_caught(profile: Profile) -> None:
+    events = [
+        _ev(1.0, "request", "a1", *POSE),
+        _ev(1.0, "start", "a1", *POSE, duration=1.0),
+        _ev(0.5, "request", "a2", *POSE),
+        _ev(0.5, "ignore", "a2", *POSE, reason="a1"),
+    ]
+    assert "O1: event 3 (request a2) at t=0.5 is written after event 2 at t=1.0" in _problems(
+        profile, events
+    )
+
+
+# The issue's trace (real time, under load): the cancel of a85 was stamped after the
+# start of a87 that pre-empted it, and written first, so t went back in the file.
+_LEFT_ANIM = ("anim:left_arm;scratch_myself;1", 1, ["left_arm"])
+_LEFT_WAVE = ("anim:left_arm;wave;1", 3, ["left_arm"])
+
+
+def test_o2_the_issues_cancel_stamped_after_the_start_is_caught(profile: Profile) -> None:
+    events = [
+        _ev(20.0, "request", "a85", *_LEFT_ANIM, source="background"),
+        _ev(20.0, "start", "a85", *_LEFT_ANIM, source="background", duration=2.8),
+        _ev(29.303347, "request", "a87", *_LEFT_WAVE),
+        _ev(29.303375, "cancel", "a85", *_LEFT_ANIM, source="background", by="a87"),
+        _ev(29.303347, "start", "a87", *_LEFT_WAVE, duration=2.0),
+    ]
+    found = _problems(profile, events)
+    assert "O1: event 5 (start a87) at t=29.303347" in found
+    assert "O2: a85 was cancelled by a87 at t=29.303375, later than a87 started" in found
+
+
+def test_o2_a_cancel_written_after_the_start_it_makes_room_for_is_caught(
+    profile: Profile,
+) -> None:
+    events = [
+        _ev(0.0, "request", "a1", *POSE),
+        _ev(0.0, "start", "a1", *POSE, duration=1.0),
+        _ev(0.2, "request", "a2", *WAVE),
+        _ev(0.2, "start", "a2", *WAVE, duration=2.0),
+        _ev(0.2, "cancel", "a1", *POSE, by="a2"),
+    ]
+    found = _problems(profile, events)
+    assert "O2: a1 (pose:right_arm;raised) cancelled by a2 at t=0.2 is written after a2" in found
+    assert "O1" not in found  # same t: only the causal order is wrong

@@ -414,7 +414,10 @@ def test_without_a_plan_live_words_and_their_gaps_are_recorded(
     plan = TimingModel(VirtualClock()).plan(scenario.utterance("en"))
     assert len(_marks(result, "word")) == len(plan.words)
     t0 = _events(result, "speech_start")[0]["t"]
-    live = [(round(e["t"] - t0, 6), e["pause"]) for e in _marks(result, "pause")]
+    pauses = _marks(result, "pause")
+    live = [(round(e["since"] - t0, 6), e["pause"]) for e in pauses]
+    # written once known (the next word), saying when it began: the trace never goes back
+    assert all(e["t"] >= e["since"] + e["pause"] - 1e-6 for e in pauses)
     # the timing model's own words: the estimate finds exactly the planned pauses (the
     # comma pauses of 0.2 s included, they are above the 0.15 s threshold)
     assert _flat(live) == pytest.approx(_flat(plan.pauses or ()))

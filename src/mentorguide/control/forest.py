@@ -149,11 +149,12 @@ class AgentForest:
 
     def cancel_all(self, by: str) -> None:
         """Cancel every running and pending action, naming ``by`` as the cause."""
+        now = self.clock.now()  # one decision, one time: every cancel shares it
         for run in list(self.alive.values()):
             if run.parent is None:
-                self._cancel(run, by)
+                self._cancel(run, by, now)
         for run in list(self.alive.values()):
-            self._cancel(run, by)
+            self._cancel(run, by, now)
         self._drain()
 
     async def halt(self, by: str) -> None:
@@ -220,6 +221,7 @@ class AgentForest:
         parent: str | None,
         agent: str | None,
         duration: float | None,
+        now: float | None = None,
     ) -> Run:
         self._count += 1
         aid = f"a{self._count}"
@@ -252,7 +254,8 @@ class AgentForest:
         )
         if problem is None and isinstance(action, Exh):
             self._plan_exhibit(run, action)  # the request names the resources it will hold
-        now = self.clock.now()
+        if now is None:
+            now = self.clock.now()
         self._emit("request", run, now, offset=offset, planned_t=planned_t)
         if problem is not None:
             self._emit("ignore", run, now, reason=f"invalid: {problem}")
@@ -321,9 +324,11 @@ class AgentForest:
             self._hold(run)
             self._emit("delay", run, now, waits_for=waits_for.action_id, rule=d.rule)
         else:
+            # SPEC §7, causal: each victim's cancel is written before the start that
+            # pre-empts it, at the same time (read once for the whole decision)
             for victim in d.cancel:
                 assert isinstance(victim, Run)
-                self._cancel(victim, run.action_id)
+                self._cancel(victim, run.action_id, now)
             self._start(run, now)
 
     # ------------------------------------------------------------------ execution
@@ -359,12 +364,13 @@ class AgentForest:
                     run.action_id,
                     part_agent,
                     None,
+                    now,
                 )
                 if part.started is not None and not part.ended:
                     run.parts.append(part)
                     run.open_parts += 1
             if run.open_parts == 0 and not run.ended:
-                self._finish(run, Outcome.COMPLETE)
+                self._finish(run, Outcome.COMPLETE, now=now)
             return
         if run.override_duration is not None:
             run.duration = run.override_duration
@@ -446,42 +452,50 @@ class AgentForest:
             run.next_mark += 0.25
         self._emit("progress", run, progress=round(min(fraction, 1.0), 3))
 
-    def _finish(self, run: Run, outcome: Outcome, reason: str | None = None) -> None:
+    def _finish(
+        self, run: Run, outcome: Outcome, reason: str | None = None, now: float | None = None
+    ) -> None:
         if run.ended:
             return
+        if now is None:
+            now = self.clock.now()
         run.ended = True  # first, so that ending parts does not end the composite again
         if run.backstop is not None:
             run.backstop.cancel()
         self._release(run)
-        self._emit(outcome.value, run, reason=reason)
+        self._emit(outcome.value, run, now, reason=reason)
         for part in run.parts:
             if not part.ended:
-                self._finish(part, outcome, reason=f"composite {run.action_id} ended: {reason}")
+                self._finish(
+                    part, outcome, reason=f"composite {run.action_id} ended: {reason}", now=now
+                )
         self.agents[run.agent].end(run, outcome)
-        self._after_end(run, outcome.value)
+        self._after_end(run, outcome.value, now)
 
-    def _cancel(self, run: Run, by: str) -> None:
+    def _cancel(self, run: Run, by: str, now: float | None = None) -> None:
         if run.ended:
             return
+        if now is None:
+            now = self.clock.now()
         if run.started is None:  # pending: it never started, so no end()
             self._unpark(run)
             run.ended = True
-            self._emit("cancel", run, by=by)
+            self._emit("cancel", run, now, by=by)
             self._ended(run, "cancel")
             return
         run.ended = True  # first, so that cancelling parts does not finish the composite
         if run.backstop is not None:
             run.backstop.cancel()
         self._release(run)
-        self._emit("cancel", run, by=by)
+        self._emit("cancel", run, now, by=by)
         for part in run.parts:  # a cancel runs down the composite's parts
-            self._cancel(part, by)
+            self._cancel(part, by, now)
         self.agents[run.agent].end(run, Outcome.CANCEL)
         if run.task is not None:
             run.task.cancel()
-        self._after_end(run, "cancel")
+        self._after_end(run, "cancel", now)
 
-    def _after_end(self, run: Run, outcome: str) -> None:
+    def _after_end(self, run: Run, outcome: str, now: float | None = None) -> None:
         """Bookkeeping shared by every end of a started action."""
         if run.waiting:
             self._queue.extend(run.waiting)
@@ -496,6 +510,7 @@ class AgentForest:
                     parent,
                     Outcome.FAIL if parent.part_failed else Outcome.COMPLETE,
                     reason="a part failed" if parent.part_failed else None,
+                    now=now,
                 )
         self._ended(run, outcome)
 

@@ -16,7 +16,11 @@ every run of the system can be held against the same rules. It reads only the ev
 - I6 at a stop or preempt, every executing action ends at once, and every limb with a
   safe pose is sent to it;
 - I7 while stopped (after a stop, until the next ``speech_start``) nothing but the stop's
-  safe poses starts.
+  safe poses starts;
+- O1 events are written in non-decreasing ``t`` (SPEC §7: a reader that sorts by time
+  must see the order of writing);
+- O2 causality: the ``cancel`` of an action pre-empted by X is written before X's
+  ``start`` and stamped no later (otherwise a reader sees two actions on one resource).
 """
 
 from __future__ import annotations
@@ -55,7 +59,7 @@ class _Act:
 
 
 def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]:
-    """Every violated invariant I1–I7, in words (empty when the trace is fine)."""
+    """Every violated invariant I1–I7 and O1–O2, in words (empty when the trace is fine)."""
     threshold = profile.control.delay_threshold
     acts: dict[str, _Act] = {}
     problems: list[str] = []
@@ -64,6 +68,9 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
     stop_t: float | None = None
     stop_requests: set[str] = set()
     stop_starts: list[tuple[float, set[str]]] = []
+    last_t = float("-inf")
+    last_line = 0
+    cancels_by: dict[str, list[tuple[float, str]]] = {}  # cause → (t, cancelled id)
 
     def parent_chain(a: _Act) -> set[str]:
         chain: set[str] = set()
@@ -81,9 +88,16 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
         running = {aid for ids in executing.values() for aid in ids}
         stop_starts.append((t, running))
 
-    for ev in events:
+    for line, ev in enumerate(events, start=1):
         kind = ev.get("event")
         t = float(ev.get("t", 0.0))
+        if t < last_t:
+            problems.append(
+                f"O1: event {line} ({kind} {ev.get('action_id') or ''}) at t={t} is written "
+                f"after event {last_line} at t={last_t}: time goes back"
+            )
+        else:
+            last_t, last_line = t, line
         if kind == "speech_start":
             _close_stop(stop_starts, acts, profile, stop_requests, problems)
             stopped, stop_t = False, None
@@ -121,6 +135,12 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
                 problems.append(f"I5: {aid} delayed on unknown action {a.delayed_on!r}")
             continue
         if kind == "start":
+            for cancel_t, victim in cancels_by.pop(aid, ()):
+                if cancel_t > t + _EPS:
+                    problems.append(
+                        f"O2: {victim} was cancelled by {aid} at t={cancel_t}, later than "
+                        f"{aid} started (t={t}); the cancel must be stamped no later"
+                    )
             if a.delayed_on is not None:
                 _check_resumed(a, acts, t, problems)
             a.started = t
@@ -158,6 +178,14 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
             if by in ("stop", "preempt"):
                 begin_stop(t)
             else:
+                cause = acts.get(by)
+                if cause is not None and cause.started is not None:
+                    problems.append(
+                        f"O2: {aid} ({a.action}) cancelled by {by} at t={t} is written after "
+                        f"{by} started (t={cause.started}); the cancel must come first"
+                    )
+                else:
+                    cancels_by.setdefault(by, []).append((t, aid))
                 _check_cancel(a, by, acts, t, threshold, problems)
         elif kind == "ignore":
             reason = str(ev.get("reason", ""))

@@ -263,7 +263,8 @@ def speech_intervals(events: Sequence[TraceEvent]) -> list[Interval]:
     """When the robot is speaking: each ``speech_start``…``speech_end`` pair, minus pauses.
 
     A pause is a ``speech_mark`` (or ``speech_pause``-named mark) carrying
-    ``"pause": SECONDS``: silence from its ``t`` for that long. Speech still open at the
+    ``"pause": SECONDS``: silence from its ``t`` (or from ``since``, for a pause recorded
+    once it was over) for that long. Speech still open at the
     end of the trace runs to the trace's last event.
     """
     spans: list[Interval] = []
@@ -283,7 +284,9 @@ def speech_intervals(events: Sequence[TraceEvent]) -> list[Interval]:
         elif kind == "speech_mark":
             pause = _pause_of(e)
             if pause is not None:
-                pauses.append((t, t + pause))
+                since = e.get("since")
+                begin = float(since) if isinstance(since, int | float) else t
+                pauses.append((begin, begin + pause))
     if open_t is not None:
         spans.append((open_t, last_t))
     return subtract(spans, pauses)

@@ -8,7 +8,8 @@ planned_t=…)``), and after speech ends the player waits for the controller to 
 (every agent idle, in default or in background), stops it (limbs to the safe pose) and
 records ``done``. Besides each tag's ``speech_mark``, the player records the speech itself
 so that metrics from the trace alone are complete (SPEC §7): every pause as a
-``speech_mark`` with ``mark: "pause"`` and ``pause`` (seconds of silence from ``t``) and,
+``speech_mark`` with ``mark: "pause"`` and ``pause`` (seconds of silence from ``t``, or
+from ``since`` when it was only known afterwards) and,
 with ``words``, every word as a ``speech_mark`` with ``mark: "word"``, ``offset``,
 ``length`` and ``text``, each at its speech time. Their source is the engine's plan when
 it prepares ahead (pauses estimated from word onsets if the plan has none), else the
@@ -587,12 +588,19 @@ class _Run:
             )
 
     def _live_gap(self, now: float) -> None:
-        """Record the silence between the last live word's expected end and ``now``."""
+        """Record the silence between the last live word's expected end and ``now``.
+
+        It is known only now, and the trace never goes back (SPEC §7): the pause is
+        written at ``now`` and says when it began in ``since`` (``pause`` seconds from
+        ``since``).
+        """
         if self.last_word is None:
             return
         end = expected_end(self.last_word[0], self.last_word[1], self.utterance.language)
         if now - end > PAUSE_THRESHOLD:
-            self.p.trace.emit("speech_mark", t=end, mark="pause", pause=round(now - end, 6))
+            self.p.trace.emit(
+                "speech_mark", mark="pause", pause=round(now - end, 6), since=round(end, 6)
+            )
 
     async def _send_early(self, cue: Cue, t0: float) -> None:
         assert cue.send_at is not None and cue.planned is not None
