@@ -58,3 +58,91 @@ def test_a_misspelt_key_is_named_with_the_likely_fix(tmp_path: Path) -> None:
         load_tour(f)
     with pytest.raises(ProfileError, match=r"file not found; give the path of a TOML file"):
         load_tour(tmp_path / "missing.toml")
+
+
+# --------------------------------------------------------------------------- SPEC §10
+
+
+def test_old_tour_files_load_unchanged_with_tour_defaults(corpus: Corpus) -> None:
+    tour = corpus.tour  # the shared corpus: no stands, no intro
+    assert tour.intro is None and tour.outro is None
+    assert (tour.base_speed, tour.base_turn_rate, tour.recover_timeout) == (0.4, 45.0, 30.0)
+    assert all(e.stand is None and e.audience is None for e in tour.exhibits)
+    assert tour.start_pose.as_list() == [0.0, 0.0, 0.0]
+
+
+def test_bundled_tour_has_stands_intro_and_outro() -> None:
+    tour = load_tour(bundled_corpus_path() / "tour.toml")
+    assert tour.intro is not None and tour.intro.text and "welcome" in tour.intro.text
+    assert tour.outro is not None and tour.outro.text and "Goodbye" in tour.outro.text
+    assert all(e.stand is not None for e in tour.exhibits)
+
+
+def test_intro_text_or_file_and_a_missing_file_is_named(tmp_path: Path) -> None:
+    f = tmp_path / "tour.toml"
+    (tmp_path / "hi.txt").write_text("Hello <facial:joy> all.", encoding="utf-8")
+    f.write_text('[intro]\nfile = "hi.txt"\n[outro]\ntext = "Bye."\n', encoding="utf-8")
+    tour = load_tour(f)
+    assert tour.intro is not None and tour.intro.text == "Hello <facial:joy> all."
+    assert tour.outro is not None and tour.outro.text == "Bye."
+    f.write_text('[intro]\nfile = "nope.txt"\n', encoding="utf-8")
+    with pytest.raises(ProfileError, match=r"key 'intro.file': cannot read .*nope.txt"):
+        load_tour(f)
+    f.write_text("[intro]\n", encoding="utf-8")
+    with pytest.raises(ProfileError, match=r"key 'intro'.*give text"):
+        load_tour(f)
+    f.write_text("base_speed = 0\n", encoding="utf-8")
+    with pytest.raises(ProfileError, match=r"key 'base_speed'"):
+        load_tour(f)
+
+
+def test_the_audience_moves_rigidly_with_the_robot() -> None:
+    from mentorguide.tour import RobotPose, Tour
+
+    tour = Tour(audience=((2.0, 0.0, 1.6), (2.0, 1.0, 1.5)))
+    moved = tour.audience_at(RobotPose(x=5.0, y=-1.0, heading=90.0))
+    assert moved[0] == pytest.approx((5.0, 1.0, 1.6))  # 2 m in front of the robot, now +y
+    assert moved[1] == pytest.approx((4.0, 1.0, 1.5))  # its left is now -x
+    seen = tour.seen_from(RobotPose(x=5.0, y=-1.0, heading=90.0))
+    assert seen.bearing_deg(seen.audience_centre) == pytest.approx(
+        tour.bearing_deg(tour.audience_centre)
+    )
+    # a point straight ahead of the turned robot has bearing 0; its left is +90
+    assert seen.bearing_deg((5.0, 3.0, 0.0)) == pytest.approx(0.0)
+    assert seen.bearing_deg((4.0, -1.0, 0.0)) == pytest.approx(90.0)
+
+
+def test_an_exhibit_audience_replaces_the_moved_one(tmp_path: Path) -> None:
+    f = tmp_path / "tour.toml"
+    f.write_text(
+        '[[exhibit]]\nid = "a"\nposition = [1.0, 1.0, 1.0]\nstand = [3.0, 0.0, 180.0]\n'
+        "audience = [[1.0, 0.0, 1.6]]\n",
+        encoding="utf-8",
+    )
+    tour = load_tour(f)
+    ex = tour.exhibits[0]
+    assert ex.stand_pose is not None and ex.stand_pose.heading == 180.0
+    assert tour.seen_from(ex.stand_pose, ex).audience == ((1.0, 0.0, 1.6),)
+
+
+def test_exhibit_geometry_comes_from_the_current_pose() -> None:
+    from mentorguide.control.commands import exhibit_plan
+    from mentorguide.profile import load_profile
+    from mentorguide.tour import RobotPose
+
+    prof = load_profile("mentor1")
+    tour = load_tour(bundled_corpus_path() / "tour.toml")
+    # surgical_robot_model seen from the start: far away on the right
+    heading0, arm0, _ = exhibit_plan(prof, tour, "surgical_robot_model")
+    ex = tour.exhibit("surgical_robot_model")
+    assert ex is not None and ex.stand_pose is not None
+    seen = tour.seen_from(ex.stand_pose, ex)
+    heading, arm, _ = exhibit_plan(prof, seen, "surgical_robot_model")
+    assert arm == arm0 == "right_arm"
+    audience, target = seen.bearing_deg(seen.audience_centre), seen.bearing_deg(ex.position)
+    assert target == pytest.approx(-47.3, abs=0.1)  # from the stand, not from the start
+    assert heading == pytest.approx((audience + target) / 2)
+    # the same exhibit seen from a pose facing the other way is on the left
+    behind = tour.seen_from(RobotPose(x=11.5, y=-2.0, heading=180.0))
+    assert exhibit_plan(prof, behind, "surgical_robot_model")[1] == "left_arm"
+    assert heading != pytest.approx(heading0)

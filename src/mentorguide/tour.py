@@ -1,7 +1,9 @@
 """Tours and corpora (SPEC §3): the room, the audience and the exhibits, as typed data.
 
 A *tour file* (TOML) gives ``name``, ``robot_start``, ``audience`` (listener head
-positions) and ``[[exhibit]]`` entries in visiting order. A *corpus* is a folder with a
+positions) and ``[[exhibit]]`` entries in visiting order; optionally (SPEC §10)
+``[intro]``/``[outro]`` (``text`` or ``file``), per exhibit ``stand`` = [x, y, heading]
+and ``audience``, ``base_speed``, ``base_turn_rate`` and ``recover_timeout``. A *corpus* is a folder with a
 ``tour.toml`` and one folder per exhibit (``description.txt``, ``meta.toml``,
 ``scenario.txt``, ``baseline.txt`` and, for test data, ``expected.toml``).
 Room frame, metres: the robot starts at the origin facing +x, +y is its left, z is up.
@@ -16,7 +18,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from mentorguide.errors import ProfileError
 
@@ -27,7 +29,9 @@ __all__ = [
     "Expected",
     "ExpectedMistake",
     "GenerationParams",
+    "RobotPose",
     "Tour",
+    "TourSpeech",
     "Vec3",
     "bundled_corpus_path",
     "load_corpus",
@@ -41,6 +45,30 @@ class _Frozen(BaseModel):
     model_config = ConfigDict(frozen=True, extra="ignore")
 
 
+class RobotPose(_Frozen):
+    """Where the robot base is: ``x``, ``y`` (metres, room frame) and ``heading``
+    (degrees, 0 = +x, positive = to the left)."""
+
+    x: float = 0.0
+    y: float = 0.0
+    heading: float = 0.0
+
+    def distance_to(self, other: RobotPose) -> float:
+        return math.hypot(other.x - self.x, other.y - self.y)
+
+    def as_list(self) -> list[float]:
+        return [round(self.x, 6), round(self.y, 6), round(self.heading, 6)]
+
+
+def _wrap(angle: float) -> float:
+    a = math.fmod(angle, 360.0)
+    if a <= -180.0:
+        a += 360.0
+    elif a > 180.0:
+        a -= 360.0
+    return a
+
+
 class Exhibit(_Frozen):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -48,17 +76,84 @@ class Exhibit(_Frozen):
     title: str = ""
     language: str = "en"
     position: Vec3
+    stand: tuple[float, float, float] | None = None
+    """Where the robot stands to present it: [x, y, heading_deg]; absent: where it is."""
+    audience: tuple[Vec3, ...] | None = Field(default=None, min_length=1)
+    """Listener heads while it is presented; absent: the tour's, moved with the robot."""
+
+    @property
+    def stand_pose(self) -> RobotPose | None:
+        if self.stand is None:
+            return None
+        return RobotPose(x=self.stand[0], y=self.stand[1], heading=self.stand[2])
+
+
+class TourSpeech(_Frozen):
+    """The tour's ``[intro]`` or ``[outro]``: a scenario (with tags) as ``text`` or in a
+    ``file`` relative to the tour file (read at load time into ``text``)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    text: str | None = None
+    file: str | None = None
+    language: str | None = None
+
+    @model_validator(mode="after")
+    def _one_of(self) -> TourSpeech:
+        if self.text is None and self.file is None:
+            raise ValueError('give text = "..." or file = "intro.txt"')
+        return self
 
 
 class Tour(_Frozen):
-    """The room: where the robot starts, where the listeners stand, where exhibits are."""
+    """The room: where the robot starts, where the listeners stand, where exhibits are.
+
+    Bearings (:meth:`bearing_deg`) are in the robot's frame, from ``robot_start`` and
+    ``robot_heading``; :meth:`seen_from` gives the same room seen from another pose (the
+    tour moves the robot between exhibits), with the audience moved along.
+    """
 
     name: str = "tour"
     robot_start: Vec3 = (0.0, 0.0, 0.0)
+    robot_heading: float = 0.0
     audience: tuple[Vec3, ...] = Field(default=((2.0, 0.0, 1.6),), min_length=1)
     exhibits: tuple[Exhibit, ...] = Field(default=(), alias="exhibit")
+    intro: TourSpeech | None = None
+    outro: TourSpeech | None = None
+    base_speed: float = Field(default=0.4, gt=0, le=5.0)
+    base_turn_rate: float = Field(default=45.0, gt=0, le=720.0)
+    recover_timeout: float = Field(default=30.0, ge=0, le=3600.0)
 
     model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
+
+    @property
+    def start_pose(self) -> RobotPose:
+        return RobotPose(x=self.robot_start[0], y=self.robot_start[1], heading=self.robot_heading)
+
+    def audience_at(self, pose: RobotPose, exhibit: Exhibit | None = None) -> tuple[Vec3, ...]:
+        """The listeners while the robot is at ``pose``: the exhibit's own audience, or
+        the tour's (given for ``start_pose``) moved rigidly with the robot."""
+        if exhibit is not None and exhibit.audience is not None:
+            return exhibit.audience
+        start = self.start_pose
+        turn = math.radians(pose.heading - start.heading)
+        c, s = math.cos(turn), math.sin(turn)
+        out = []
+        for x, y, z in self.audience:
+            dx, dy = x - start.x, y - start.y
+            out.append((pose.x + c * dx - s * dy, pose.y + s * dx + c * dy, z))
+        return tuple(out)
+
+    def seen_from(self, pose: RobotPose, exhibit: Exhibit | None = None) -> Tour:
+        """This tour as the controller sees it with the robot at ``pose`` (bearings from
+        there, the audience where it stands then)."""
+        return self.model_copy(
+            update={
+                "robot_start": (pose.x, pose.y, self.robot_start[2]),
+                "robot_heading": pose.heading,
+                "audience": self.audience_at(pose, exhibit),
+            }
+        )
 
     def exhibit(self, exhibit_id: str) -> Exhibit | None:
         for e in self.exhibits:
@@ -80,10 +175,12 @@ class Tour(_Frozen):
         )
 
     def bearing_deg(self, point: Vec3) -> float:
-        """Heading from the robot to ``point`` in degrees (0 = +x, positive = left)."""
+        """Direction from the robot to ``point`` in degrees, in the robot's frame (0 =
+        straight ahead, positive = left; at the default start that is the room's +x)."""
         dx = point[0] - self.robot_start[0]
         dy = point[1] - self.robot_start[1]
-        return math.degrees(math.atan2(dy, dx))
+        bearing = math.degrees(math.atan2(dy, dx))
+        return bearing if self.robot_heading == 0.0 else _wrap(bearing - self.robot_heading)
 
 
 class GenerationParams(_Frozen):
@@ -193,10 +290,23 @@ def _fields_at(model: type[BaseModel], loc: tuple[int | str, ...]) -> list[str]:
 
 
 def load_tour(path: str | Path) -> Tour:
-    """Load a tour file (TOML)."""
+    """Load a tour file (TOML); an intro/outro ``file`` is read relative to it."""
     p = Path(path)
     tour: Tour = _validate(Tour, _read_toml(p), p)
-    return tour
+    update: dict[str, TourSpeech] = {}
+    for key in ("intro", "outro"):
+        speech: TourSpeech | None = getattr(tour, key)
+        if speech is not None and speech.text is None and speech.file is not None:
+            f = p.parent / speech.file
+            try:
+                text = f.read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError) as exc:
+                raise ProfileError(
+                    f"{p}: key '{key}.file': cannot read {f} ({exc}); give a UTF-8 scenario "
+                    f'file relative to the tour file, or write text = "..." instead'
+                ) from exc
+            update[key] = speech.model_copy(update={"text": text})
+    return tour.model_copy(update=update) if update else tour
 
 
 def load_corpus(folder: str | Path) -> Corpus:
