@@ -13,9 +13,10 @@ caller can catch one root::
     │   └── ActuatorTimeout                      an actuator did not answer in time
     ├── SpeechError                              speech synthesis or playback failed
     │   └── SpeechUnavailable                    no engine (e.g. libespeak-ng missing)
-    └── GenerationError                          scenario generation failed
-        ├── LLMUnavailable                       endpoint unreachable / timed out / 5xx
-        └── LLMResponseError                     endpoint answered, but not usefully
+    ├── GenerationError                          scenario generation failed
+    │   ├── LLMUnavailable                       endpoint unreachable / timed out / 5xx
+    │   └── LLMResponseError                     endpoint answered, but not usefully
+    └── ExportError                              a trace cannot be exported or streamed
 
 Bad *scenario text* is not an exception: the parser returns diagnostics. A failed
 actuator inside a running scenario is a ``fail`` outcome in the trace, not a crash.
@@ -30,6 +31,7 @@ __all__ = [
     "ActuatorTimeout",
     "BackendError",
     "BackendUnavailable",
+    "ExportError",
     "GenerationError",
     "LLMResponseError",
     "LLMUnavailable",
@@ -92,3 +94,7 @@ class LLMUnavailable(GenerationError):
 
 class LLMResponseError(GenerationError):
     """The LLM endpoint answered, but with an error (401, 404) or an unusable body."""
+
+
+class ExportError(MentorguideError):
+    """A trace cannot be exported (unknown format, extra not installed) or streamed live."""

@@ -163,7 +163,9 @@ def read_trace(path: str | Path) -> list[TraceEvent]:
                 record = json.loads(line)
             except json.JSONDecodeError as exc:
                 raise ValueError(f"{p}:{lineno}: not a JSON object: {exc.msg}") from exc
-            if not isinstance(record, dict) or "event" not in record or "t" not in record:
+            if not isinstance(record, dict) or "event" not in record:
+                raise ValueError(f"{p}:{lineno}: a trace event needs 't' and 'event' keys")
+            if "t" not in record and record["event"] != "header":  # the header has no 't'
                 raise ValueError(f"{p}:{lineno}: a trace event needs 't' and 'event' keys")
             events.append(record)
     return events

@@ -21,6 +21,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "generate",
     "experiment",
     "metrics",
+    "export",
     "sim_robot",
     "watch",
 )

@@ -1,0 +1,821 @@
+"""The one pure step of every export: a trace becomes intervals, marks and body state.
+
+Each file format (MCAP, rosbag2, ELAN, CSV) and the live Foxglove stream only serialise
+what :class:`RecordingBuilder` derives from the trace, so they can never disagree about
+when an action ran or where the robot looked. The builder is incremental: the live
+stream feeds it one event at a time and publishes what each event changed; an export
+feeds it a whole trace and takes the finished :class:`Recording`.
+
+What it derives (SPEC §7, §10):
+
+- one :class:`ActionInterval` per executed action (a ``start``), from its ``start`` to
+  its terminal event (``complete``, ``cancel``, ``fail``; ``unfinished`` at the end of
+  a truncated trace); action ids are scoped per scenario, so a tour whose exhibits each
+  count from ``a1`` keeps them apart;
+- the :class:`Decision` of every ignored and delayed request, and every delegation;
+- the spoken :class:`Word` s (end = the next word, pause or speech end) and other marks;
+- :class:`Span` s of the tour: exhibits (``exhibit_start`` → ``exhibit_done``),
+  navigation (``nav_start`` → ``nav_done``/``nav_fail``) and operator pauses;
+- the robot's state over time: base pose (x, y, heading), gaze target, the target each
+  arm points at, and each agent's current action with its progress.
+
+Targets come from the trace when it records them (``target``, ``heading``, ``person`` on
+``start``); older traces are resolved against the tour (exhibit positions, the audience),
+and a listener whose index was not recorded is drawn at the audience centre, marked
+``approximate``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from mentorguide.trace import TraceEvent
+
+__all__ = [
+    "ARM_SIDE",
+    "HEAD_HEIGHT",
+    "SHOULDER_HEIGHT",
+    "TOUR_EVENTS",
+    "ActionInterval",
+    "AgentSample",
+    "Change",
+    "Decision",
+    "GazeSample",
+    "Mark",
+    "PointSample",
+    "PoseSample",
+    "Recording",
+    "RecordingBuilder",
+    "Room",
+    "Span",
+    "Word",
+    "build_recording",
+    "event_time",
+    "room_from_tour",
+]
+
+Vec3 = tuple[float, float, float]
+
+HEAD_HEIGHT = 1.5
+"""Metres above the floor where gaze lines start (MENTOR-1 is 1.5 m tall)."""
+SHOULDER_HEIGHT = 1.25
+"""Metres above the floor where pointing lines start."""
+ARM_SIDE = 0.22
+"""Metres from the robot's axis to each shoulder (+ left, − right)."""
+
+TOUR_EVENTS: frozenset[str] = frozenset(
+    {
+        "tour_start",
+        "nav_start",
+        "nav_progress",
+        "nav_done",
+        "nav_fail",
+        "exhibit_start",
+        "exhibit_done",
+        "operator",
+        "pause",
+        "resume",
+        "tour_done",
+    }
+)
+"""The tour-level events of SPEC §10 (outside any scenario's forest)."""
+
+_TERMINAL = {"complete", "cancel", "fail"}
+
+
+@dataclass(frozen=True, slots=True)
+class Room:
+    """What the export knows of the room: where the robot starts, listeners, exhibits."""
+
+    robot_start: Vec3 = (0.0, 0.0, 0.0)
+    audience: tuple[Vec3, ...] = ((2.0, 0.0, 1.6),)
+    exhibits: Mapping[str, Vec3] = field(default_factory=dict)
+    titles: Mapping[str, str] = field(default_factory=dict)
+
+    @property
+    def audience_centre(self) -> Vec3:
+        n = len(self.audience) or 1
+        return (
+            sum(p[0] for p in self.audience) / n,
+            sum(p[1] for p in self.audience) / n,
+            sum(p[2] for p in self.audience) / n,
+        )
+
+
+def room_from_tour(tour: Any) -> Room:
+    """A :class:`Room` from a :class:`mentorguide.tour.Tour` (or anything shaped like it)."""
+    exhibits = {e.id: tuple(float(v) for v in e.position) for e in tour.exhibits}
+    titles = {e.id: e.title for e in tour.exhibits if e.title}
+    return Room(
+        robot_start=tuple(float(v) for v in tour.robot_start),  # type: ignore[arg-type]
+        audience=tuple(tuple(float(v) for v in p) for p in tour.audience),  # type: ignore[misc]
+        exhibits=exhibits,  # type: ignore[arg-type]
+        titles=titles,
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class ActionInterval:
+    """One executed action: its agent, tag, source, priority, bounds and outcome."""
+
+    scope: int
+    action_id: str
+    agent: str
+    action: str
+    source: str
+    priority: int | None
+    start: float
+    end: float
+    outcome: str
+    """``complete``, ``cancel``, ``fail``, or ``unfinished`` (the trace ended first)."""
+    parent: str | None = None
+    exhibit: str | None = None
+    by: str | None = None
+    reason: str | None = None
+    request_t: float | None = None
+    planned_t: float | None = None
+    resources: tuple[str, ...] = ()
+
+    @property
+    def key(self) -> str:
+        """Unique in the recording: the action id within its scenario."""
+        return f"{self.scope}/{self.action_id}"
+
+    @property
+    def duration(self) -> float:
+        return self.end - self.start
+
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    """A request that did not simply execute: ``ignore``, ``delay`` or ``delegate``."""
+
+    t: float
+    kind: str
+    action_id: str
+    agent: str
+    action: str
+    source: str
+    reason: str | None = None
+    waits_for: str | None = None
+    delegate: str | None = None
+    exhibit: str | None = None
+    until: float | None = None
+    """For a delay: when the delayed action started or ended (else the trace's end)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Word:
+    t: float
+    end: float
+    text: str
+    offset: int | None = None
+    exhibit: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Mark:
+    """A speech event that is not a word: start, end, a tag's mark, a pause."""
+
+    t: float
+    kind: str
+    label: str
+    exhibit: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Span:
+    """A tour-level interval: ``exhibit``, ``nav`` (navigation) or ``pause``."""
+
+    kind: str
+    label: str
+    start: float
+    end: float
+    outcome: str
+    reason: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class PoseSample:
+    """The base pose in the room frame: x, y (m), heading (deg, 0 = +x, + = left)."""
+
+    t: float
+    x: float
+    y: float
+    heading: float
+
+
+@dataclass(frozen=True, slots=True)
+class GazeSample:
+    """Where the head looks from ``t`` on; ``target`` None: straight ahead (a head pose)."""
+
+    t: float
+    origin: Vec3
+    target: Vec3 | None
+    action: str = ""
+    person: Any = None
+    approximate: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class PointSample:
+    """What ``arm`` points at from ``t`` on (None: it stopped pointing)."""
+
+    t: float
+    arm: str
+    origin: Vec3
+    target: Vec3 | None
+    action: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class AgentSample:
+    """An agent's action and its progress; ``state``: start, progress or the outcome."""
+
+    t: float
+    agent: str
+    state: str
+    action: str | None = None
+    action_id: str | None = None
+    source: str | None = None
+    priority: int | None = None
+    progress: float = 0.0
+
+    @property
+    def busy(self) -> bool:
+        """Still executing ``action`` (a terminal state means the agent let it go)."""
+        return self.state in ("start", "progress")
+
+
+Change = PoseSample | GazeSample | PointSample | AgentSample | ActionInterval | Decision | Span
+"""What one event changed; the live stream publishes these as they come."""
+
+
+@dataclass(slots=True)
+class Recording:
+    """Everything an export writes, derived from one trace."""
+
+    header: TraceEvent | None
+    events: list[TraceEvent]
+    room: Room
+    intervals: list[ActionInterval]
+    decisions: list[Decision]
+    words: list[Word]
+    marks: list[Mark]
+    spans: list[Span]
+    poses: list[PoseSample]
+    gazes: list[GazeSample]
+    pointings: list[PointSample]
+    agent_samples: list[AgentSample]
+    start: float
+    end: float
+
+    @property
+    def agents(self) -> list[str]:
+        """Agents that executed something, in order of first start."""
+        seen: dict[str, None] = {}
+        for i in sorted(self.intervals, key=lambda i: i.start):
+            seen.setdefault(i.agent, None)
+        return list(seen)
+
+    @property
+    def clock(self) -> str:
+        return str((self.header or {}).get("clock", "virtual"))
+
+
+def event_time(event: Mapping[str, Any], default: float = 0.0) -> float:
+    """An event's ``t`` in seconds (a header has none: ``default``)."""
+    t = event.get("t")
+    if isinstance(t, int | float) and not isinstance(t, bool) and math.isfinite(t):
+        return float(t)
+    return default
+
+
+def _vec3(value: Any) -> Vec3 | None:
+    if isinstance(value, list | tuple) and len(value) == 3:
+        try:
+            x, y, z = (float(v) for v in value)
+        except (TypeError, ValueError):
+            return None
+        return (x, y, z)
+    return None
+
+
+def _pose(value: Any) -> tuple[float, float, float | None] | None:
+    """``[x, y, heading]`` or ``[x, y]`` or ``{"x":…, "y":…, "heading":…}``."""
+    if isinstance(value, Mapping):
+        try:
+            heading = value.get("heading", value.get("heading_deg"))
+            return (
+                float(value["x"]),
+                float(value["y"]),
+                None if heading is None else float(heading),
+            )
+        except (KeyError, TypeError, ValueError):
+            return None
+    if isinstance(value, list | tuple) and len(value) in (2, 3):
+        try:
+            nums = [float(v) for v in value]
+        except (TypeError, ValueError):
+            return None
+        return (nums[0], nums[1], nums[2] if len(nums) == 3 else None)
+    return None
+
+
+def _event_pose(event: Mapping[str, Any], *keys: str) -> tuple[float, float, float | None] | None:
+    for key in keys:
+        if key in event:
+            pose = _pose(event[key])
+            if pose is not None:
+                return pose
+    if "x" in event and "y" in event:
+        return _pose(event)
+    return None
+
+
+def _wrap(angle: float) -> float:
+    a = math.fmod(angle, 360.0)
+    if a <= -180.0:
+        a += 360.0
+    elif a > 180.0:
+        a -= 360.0
+    return a
+
+
+def _params(action: str) -> list[str]:
+    if ":" not in action:
+        return []
+    return [p.strip() for p in action.split(":", 1)[1].split(";")]
+
+
+def _kind(action: str) -> str:
+    return action.split(":", 1)[0]
+
+
+@dataclass(slots=True)
+class _Open:
+    start: TraceEvent
+    t: float
+    scope: int
+    request_t: float | None
+    planned_t: float | None
+    exhibit: str | None
+    last_progress: float = 0.0
+    heading_from: float | None = None
+    heading_to: float | None = None
+
+
+@dataclass(slots=True)
+class _Nav:
+    t: float
+    label: str
+    origin: tuple[float, float, float]
+    goal: tuple[float, float, float | None] | None
+
+
+class RecordingBuilder:
+    """Feed trace events in order (:meth:`feed`), then :meth:`finish`.
+
+    ``room`` supplies positions for traces that do not record their targets.
+    """
+
+    def __init__(self, room: Room | None = None) -> None:
+        self.room = room if room is not None else Room()
+        self.header: TraceEvent | None = None
+        self.events: list[TraceEvent] = []
+        self._scope = 0
+        self._requests: dict[tuple[int, str], TraceEvent] = {}
+        self._open: dict[tuple[int, str], _Open] = {}
+        self._delays: dict[tuple[int, str], int] = {}
+        self.intervals: list[ActionInterval] = []
+        self.decisions: list[Decision] = []
+        self.words: list[Word] = []
+        self.marks: list[Mark] = []
+        self.spans: list[Span] = []
+        self.agent_samples: list[AgentSample] = []
+        x, y, _ = self.room.robot_start
+        self.pose = PoseSample(0.0, x, y, 0.0)
+        self.poses: list[PoseSample] = [self.pose]
+        self.gaze: GazeSample | None = None
+        self.gazes: list[GazeSample] = []
+        self.pointing: dict[str, PointSample] = {}
+        self.pointings: list[PointSample] = []
+        self._word_open: tuple[float, str, int | None, str | None] | None = None
+        self._exhibit_open: tuple[float, str] | None = None
+        self._nav: _Nav | None = None
+        self._pause_open: float | None = None
+        self._first_t: float | None = None
+        self._last_t = 0.0
+
+    # ----------------------------------------------------------------- geometry
+
+    def head(self) -> Vec3:
+        return (self.pose.x, self.pose.y, HEAD_HEIGHT)
+
+    def shoulder(self, arm: str) -> Vec3:
+        side = ARM_SIDE if "left" in arm else -ARM_SIDE
+        h = math.radians(self.pose.heading)
+        return (
+            self.pose.x - side * math.sin(h),
+            self.pose.y + side * math.cos(h),
+            SHOULDER_HEIGHT,
+        )
+
+    def _bearing(self, p: Vec3) -> float:
+        return math.degrees(math.atan2(p[1] - self.pose.y, p[0] - self.pose.x))
+
+    def resolve_target(self, target: str, start: Mapping[str, Any]) -> tuple[Vec3 | None, bool]:
+        """A look/point target as a room-frame point, and whether it is a guess."""
+        recorded = _vec3(start.get("target"))
+        if recorded is not None:
+            return recorded, False
+        if target == "audience":
+            return self.room.audience_centre, False
+        if target == "listener":
+            person = start.get("person")
+            if isinstance(person, int) and 0 <= person < len(self.room.audience):
+                return self.room.audience[person], False
+            return self.room.audience_centre, True
+        parts = target.split(",")
+        if len(parts) == 3:
+            try:
+                x, y, z = (float(p) for p in parts)
+                return (x, y, z), False
+            except ValueError:
+                pass
+        if target in self.room.exhibits:
+            return self.room.exhibits[target], False
+        return None, True
+
+    def _turn_heading(self, target: str, start: Mapping[str, Any]) -> float | None:
+        heading = start.get("heading")
+        if isinstance(heading, int | float) and not isinstance(heading, bool):
+            return float(heading)
+        if target == "audience":
+            return self._bearing(self.room.audience_centre)
+        try:
+            return float(target)
+        except ValueError:
+            pass
+        if target in self.room.exhibits:
+            return self._bearing(self.room.exhibits[target])
+        return None
+
+    # ----------------------------------------------------------------- feeding
+
+    def feed(self, event: TraceEvent) -> list[Change]:
+        """Take one event; return what it changed (empty for most events)."""
+        kind = str(event.get("event", ""))
+        if kind == "header":
+            self.header = event
+            self.events.append(event)
+            return []
+        t = event_time(event, self._last_t)
+        self._last_t = max(self._last_t, t)
+        if self._first_t is None:
+            self._first_t = t
+            self.pose = replace(self.pose, t=t)
+            self.poses[0] = self.pose
+        self.events.append(event)
+        if kind in TOUR_EVENTS:
+            return self._tour(kind, t, event)
+        if kind.startswith("speech_"):
+            self._speech(kind, t, event)
+            return []
+        aid = event.get("action_id")
+        if aid is None:
+            if kind == "done":
+                self._scope += 1
+            return []
+        key = (self._scope, str(aid))
+        exhibit = event.get("exhibit") if isinstance(event.get("exhibit"), str) else None
+        if exhibit is None and self._exhibit_open is not None:
+            exhibit = self._exhibit_open[1] or None
+        if kind == "request":
+            self._requests[key] = event
+            return []
+        if kind in ("ignore", "delay", "delegate"):
+            return [self._decision(kind, t, event, exhibit)]
+        if kind == "start":
+            return self._start(key, t, event, exhibit)
+        if kind == "progress":
+            return self._progress(key, t, event)
+        if kind in _TERMINAL:
+            return self._end(key, t, kind, event)
+        return []
+
+    def _decision(self, kind: str, t: float, e: TraceEvent, exhibit: str | None) -> Decision:
+        d = Decision(
+            t=t,
+            kind=kind,
+            action_id=str(e.get("action_id")),
+            agent=str(e.get("agent", "")),
+            action=str(e.get("action", "")),
+            source=str(e.get("source", "scenario")),
+            reason=e.get("reason") if isinstance(e.get("reason"), str) else None,
+            waits_for=e.get("waits_for") if isinstance(e.get("waits_for"), str) else None,
+            delegate=e.get("delegate") if isinstance(e.get("delegate"), str) else None,
+            exhibit=exhibit,
+        )
+        if kind == "delay":
+            self._delays[(self._scope, d.action_id)] = len(self.decisions)
+        self.decisions.append(d)
+        return d
+
+    def _close_delay(self, key: tuple[int, str], t: float) -> None:
+        index = self._delays.pop(key, None)
+        if index is not None:
+            self.decisions[index] = replace(self.decisions[index], until=t)
+
+    def _start(
+        self, key: tuple[int, str], t: float, e: TraceEvent, exhibit: str | None
+    ) -> list[Change]:
+        request = self._requests.get(key, {})
+        self._close_delay(key, t)
+        planned = request.get("planned_t", e.get("planned_t"))
+        op = _Open(
+            start=e,
+            t=t,
+            scope=key[0],
+            request_t=event_time(request) if request else None,
+            planned_t=float(planned) if isinstance(planned, int | float) else None,
+            exhibit=exhibit,
+        )
+        self._open[key] = op
+        changes: list[Change] = [self._agent_sample(t, e, "start", 0.0)]
+        action = str(e.get("action", ""))
+        kind, params = _kind(action), _params(action)
+        resources = [str(r) for r in e.get("resources", []) if isinstance(r, str)]
+        if kind == "turn" and params:
+            op.heading_from = self.pose.heading
+            op.heading_to = self._turn_heading(params[0], e)
+        elif kind == "look" and params:
+            target, approx = self.resolve_target(params[0], e)
+            changes.append(self._set_gaze(t, target, action, e.get("person"), approx))
+        elif kind == "point" and len(params) >= 2:
+            arm = str(e.get("agent") or params[0])
+            target, _ = self.resolve_target(params[1], e)
+            changes.append(self._set_point(t, arm, target, action))
+        elif kind in ("pose", "anim"):
+            if "head" in resources and self.gaze is not None and self.gaze.target is not None:
+                changes.append(self._set_gaze(t, None, action, None, False))
+            for arm in sorted(self.pointing):
+                if arm in resources and self.pointing[arm].target is not None:
+                    changes.append(self._set_point(t, arm, None, action))
+        return changes
+
+    def _progress(self, key: tuple[int, str], t: float, e: TraceEvent) -> list[Change]:
+        op = self._open.get(key)
+        value = e.get("progress")
+        progress = float(value) if isinstance(value, int | float) else 0.0
+        changes: list[Change] = [self._agent_sample(t, e, "progress", progress)]
+        if op is not None:
+            op.last_progress = progress
+            turned = self._turn_to(op, t, progress)
+            if turned:
+                changes.extend(turned)
+        return changes
+
+    def _turn_to(self, op: _Open, t: float, fraction: float) -> list[Change]:
+        if op.heading_from is None or op.heading_to is None:
+            return []
+        f = min(1.0, max(0.0, fraction))
+        heading = _wrap(op.heading_from + _wrap(op.heading_to - op.heading_from) * f)
+        return self._set_pose(t, self.pose.x, self.pose.y, heading)
+
+    def _end(self, key: tuple[int, str], t: float, kind: str, e: TraceEvent) -> list[Change]:
+        self._close_delay(key, t)
+        self._requests.pop(key, None)
+        op = self._open.pop(key, None)
+        if op is None:  # cancelled while pending or delayed: no interval
+            return []
+        changes: list[Change] = []
+        if kind == "complete":
+            changes.extend(self._turn_to(op, t, 1.0))
+        changes.append(
+            self._agent_sample(t, e, kind, op.last_progress if kind != "complete" else 1.0)
+        )
+        interval = self._interval(op, t, kind, e)
+        self.intervals.append(interval)
+        changes.append(interval)
+        return changes
+
+    def _interval(
+        self, op: _Open, t: float, outcome: str, end: Mapping[str, Any]
+    ) -> ActionInterval:
+        s = op.start
+        priority = s.get("priority")
+        return ActionInterval(
+            scope=op.scope,
+            action_id=str(s.get("action_id")),
+            agent=str(s.get("agent", "")),
+            action=str(s.get("action", "")),
+            source=str(s.get("source", "scenario")),
+            priority=int(priority) if isinstance(priority, int | float) else None,
+            start=op.t,
+            end=max(op.t, t),
+            outcome=outcome,
+            parent=s.get("parent") if isinstance(s.get("parent"), str) else None,
+            exhibit=op.exhibit,
+            by=end.get("by") if isinstance(end.get("by"), str) else None,
+            reason=end.get("reason") if isinstance(end.get("reason"), str) else None,
+            request_t=op.request_t,
+            planned_t=op.planned_t,
+            resources=tuple(str(r) for r in s.get("resources", []) if isinstance(r, str)),
+        )
+
+    def _agent_sample(
+        self, t: float, e: Mapping[str, Any], state: str, progress: float
+    ) -> AgentSample:
+        priority = e.get("priority")
+        sample = AgentSample(
+            t=t,
+            agent=str(e.get("agent", "")),
+            state=state,
+            action=str(e.get("action", "")),
+            action_id=str(e.get("action_id")),
+            source=e.get("source") if isinstance(e.get("source"), str) else None,
+            priority=int(priority) if isinstance(priority, int | float) else None,
+            progress=progress,
+        )
+        self.agent_samples.append(sample)
+        return sample
+
+    def _set_pose(self, t: float, x: float, y: float, heading: float) -> list[Change]:
+        if (x, y, heading) == (self.pose.x, self.pose.y, self.pose.heading):
+            return []
+        self.pose = PoseSample(t, x, y, heading)
+        self.poses.append(self.pose)
+        changes: list[Change] = [self.pose]
+        for arm, p in sorted(self.pointing.items()):  # the shoulders move with the torso
+            if p.target is not None:
+                changes.append(self._set_point(t, arm, p.target, p.action))
+        return changes
+
+    def _set_gaze(
+        self, t: float, target: Vec3 | None, action: str, person: Any, approx: bool
+    ) -> GazeSample:
+        self.gaze = GazeSample(t, self.head(), target, action, person, approx)
+        self.gazes.append(self.gaze)
+        return self.gaze
+
+    def _set_point(self, t: float, arm: str, target: Vec3 | None, action: str) -> PointSample:
+        sample = PointSample(t, arm, self.shoulder(arm), target, action)
+        self.pointing[arm] = sample
+        self.pointings.append(sample)
+        return sample
+
+    # ----------------------------------------------------------------- speech and tour
+
+    def _close_word(self, t: float) -> None:
+        if self._word_open is not None:
+            start, text, offset, exhibit = self._word_open
+            self.words.append(Word(start, max(start, t), text, offset, exhibit))
+            self._word_open = None
+
+    def _speech(self, kind: str, t: float, e: TraceEvent) -> None:
+        exhibit = e.get("exhibit") if isinstance(e.get("exhibit"), str) else None
+        if kind == "speech_mark" and e.get("mark") == "word":
+            self._close_word(t)
+            offset = e.get("offset")
+            self._word_open = (
+                t,
+                str(e.get("text", "")),
+                offset if isinstance(offset, int) else None,
+                exhibit,
+            )
+            return
+        if kind == "speech_mark":
+            mark = str(e.get("mark", ""))
+            if mark == "pause":
+                self._close_word(t)
+                label = f"pause {e.get('pause', '')}".strip()
+            else:
+                label = mark
+            self.marks.append(Mark(t, "mark" if mark != "pause" else "pause", label, exhibit))
+            return
+        self._close_word(t)
+        self.marks.append(Mark(t, kind, kind, exhibit))
+
+    def _tour(self, kind: str, t: float, e: TraceEvent) -> list[Change]:
+        changes: list[Change] = []
+        if kind == "tour_start":
+            pose = _event_pose(e, "pose", "robot_start", "start")
+            if pose is not None:
+                changes.extend(self._set_pose(t, pose[0], pose[1], pose[2] or self.pose.heading))
+        elif kind == "exhibit_start":
+            self._close_exhibit(t, "presented", None, changes)
+            self._exhibit_open = (t, str(e.get("exhibit", "")))
+        elif kind == "exhibit_done":
+            if self._exhibit_open is None:  # done without a start (skipped): an instant
+                self._exhibit_open = (t, str(e.get("exhibit", "")))
+            outcome = str(e.get("outcome", "presented"))
+            self._close_exhibit(t, outcome, e.get("reason"), changes)
+        elif kind == "nav_start":
+            goal = _event_pose(e, "goal", "to", "stand", "target", "pose")
+            label = str(e.get("exhibit") or e.get("to_exhibit") or "")
+            self._nav = _Nav(t, label, (self.pose.x, self.pose.y, self.pose.heading), goal)
+        elif kind == "nav_progress":
+            changes.extend(self._nav_pose(t, e, final=False))
+        elif kind in ("nav_done", "nav_fail"):
+            changes.extend(self._nav_pose(t, e, final=kind == "nav_done"))
+            if self._nav is not None:
+                span = Span(
+                    "nav",
+                    self._nav.label,
+                    self._nav.t,
+                    t,
+                    "done" if kind == "nav_done" else "fail",
+                    e.get("reason") if isinstance(e.get("reason"), str) else None,
+                )
+                self.spans.append(span)
+                changes.append(span)
+                self._nav = None
+        elif kind == "pause":
+            self._pause_open = t
+        elif kind == "resume" and self._pause_open is not None:
+            span = Span("pause", "paused", self._pause_open, t, "resumed")
+            self.spans.append(span)
+            changes.append(span)
+            self._pause_open = None
+        elif kind == "operator":
+            command = str(e.get("command", e.get("text", "")))
+            span = Span("operator", command, t, t, str(e.get("source", "")))
+            self.spans.append(span)
+            changes.append(span)
+        return changes
+
+    def _nav_pose(self, t: float, e: TraceEvent, *, final: bool) -> list[Change]:
+        pose = _event_pose(e, "pose", "at", "position")
+        nav = self._nav
+        if pose is None and nav is not None and nav.goal is not None:
+            value = e.get("progress")
+            fraction = 1.0 if final else float(value) if isinstance(value, int | float) else None
+            if fraction is not None:
+                ox, oy, _oh = nav.origin
+                gx, gy, gh = nav.goal
+                f = min(1.0, max(0.0, fraction))
+                heading = gh if gh is not None and f >= 1.0 else self.pose.heading
+                if f < 1.0 and (gx, gy) != (ox, oy):
+                    heading = math.degrees(math.atan2(gy - oy, gx - ox))
+                pose = (ox + (gx - ox) * f, oy + (gy - oy) * f, heading)
+        if pose is None:
+            return []
+        return self._set_pose(
+            t, pose[0], pose[1], pose[2] if pose[2] is not None else self.pose.heading
+        )
+
+    def _close_exhibit(self, t: float, outcome: str, reason: Any, changes: list[Change]) -> None:
+        if self._exhibit_open is None:
+            return
+        start, ex = self._exhibit_open
+        span = Span("exhibit", ex, start, t, outcome, reason if isinstance(reason, str) else None)
+        self.spans.append(span)
+        changes.append(span)
+        self._exhibit_open = None
+
+    # ----------------------------------------------------------------- the end
+
+    def finish(self) -> Recording:
+        """Close what is still open at the trace's last time and return the recording."""
+        end = self._last_t
+        self._close_word(end)
+        for op in list(self._open.values()):
+            self.intervals.append(self._interval(op, end, "unfinished", {}))
+        self._open.clear()
+        for key in list(self._delays):
+            self._close_delay(key, end)
+        changes: list[Change] = []
+        self._close_exhibit(end, "unfinished", None, changes)
+        if self._nav is not None:
+            self.spans.append(Span("nav", self._nav.label, self._nav.t, end, "unfinished"))
+        if self._pause_open is not None:
+            self.spans.append(Span("pause", "paused", self._pause_open, end, "unfinished"))
+        self.intervals.sort(key=lambda i: (i.start, i.end, i.key))
+        return Recording(
+            header=self.header,
+            events=self.events,
+            room=self.room,
+            intervals=self.intervals,
+            decisions=self.decisions,
+            words=self.words,
+            marks=self.marks,
+            spans=sorted(self.spans, key=lambda s: (s.start, s.end)),
+            poses=self.poses,
+            gazes=self.gazes,
+            pointings=self.pointings,
+            agent_samples=self.agent_samples,
+            start=self._first_t if self._first_t is not None else 0.0,
+            end=end,
+        )
+
+
+def build_recording(events: Iterable[TraceEvent], room: Room | None = None) -> Recording:
+    """The whole pure step: a trace (with or without a header) as a :class:`Recording`."""
+    builder = RecordingBuilder(room)
+    for e in events:
+        builder.feed(e)
+    return builder.finish()

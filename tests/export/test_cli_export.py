@@ -1,0 +1,98 @@
+"""``mentorguide export``: formats by extension or flag, errors that say the fix."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from mentorguide.cli import main
+from mentorguide.errors import ExportError
+from mentorguide.export import detect_format, export_trace
+
+
+def _write(path: Path, events: list[dict[str, Any]]) -> Path:
+    path.write_text("".join(json.dumps(e) + "\n" for e in events), encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("out", "fmt"), [("a.mcap", "mcap"), ("a.eaf", "eaf"), ("a.csv", "csv"), ("bag", "rosbag2")]
+)
+def test_each_format_from_the_extension(
+    out: str,
+    fmt: str,
+    scenario_traces: dict[str, list[dict[str, Any]]],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    trace = _write(tmp_path / "t.jsonl", scenario_traces["conflicts"])  # with a header line
+    assert main(["export", str(trace), "--to", str(tmp_path / out)]) == 0
+    assert f"{fmt} written to" in capsys.readouterr().out
+    target = tmp_path / out
+    assert target.is_dir() if fmt == "rosbag2" else target.is_file()
+    assert not list(tmp_path.glob(".*.tmp"))  # no temporary file left behind
+
+
+def test_format_flag_wins_over_the_extension(
+    tmp_path: Path, scenario_traces: dict[str, list[dict[str, Any]]]
+) -> None:
+    trace = _write(tmp_path / "t.jsonl", scenario_traces["soft_gripper"])
+    assert main(["export", str(trace), "--to", str(tmp_path / "x.data"), "--format", "csv"]) == 0
+    assert (tmp_path / "x.data").read_text().startswith("agent,action,source")
+
+
+def test_a_second_export_replaces_the_first(
+    tmp_path: Path, scenario_traces: dict[str, list[dict[str, Any]]]
+) -> None:
+    events = scenario_traces["soft_gripper"]
+    export_trace(events, tmp_path / "bag")
+    export_trace(events[:50], tmp_path / "bag")
+    from rosbags.rosbag2 import Reader
+
+    with Reader(tmp_path / "bag") as reader:
+        assert sum(1 for c, _, _ in reader.messages() if c.topic == "/mentorguide/events") == 50
+
+
+def test_unknown_extension_names_the_choices(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    trace = _write(tmp_path / "t.jsonl", [{"t": 0.0, "event": "done"}])
+    assert main(["export", str(trace), "--to", str(tmp_path / "x.txt")]) == 2
+    err = capsys.readouterr().err
+    assert "x.txt" in err and "--format" in err and ".mcap" in err
+    with pytest.raises(ExportError, match="unknown format"):
+        detect_format("x.mcap", "bagpipe")
+
+
+def test_missing_trace_and_bad_trace(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["export", str(tmp_path / "none.jsonl"), "--to", str(tmp_path / "x.csv")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text("not json\n")
+    assert main(["export", str(bad), "--to", str(tmp_path / "x.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "bad.jsonl:1" in err and "JSONL trace" in err
+    assert not (tmp_path / "x.csv").exists()
+
+
+@pytest.mark.parametrize(("out", "module"), [("x.mcap", "mcap"), ("bag", "rosbags")])
+def test_missing_extra_says_how_to_install_it(
+    out: str,
+    module: str,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    for name in list(sys.modules):
+        if name == module or name.startswith(module + "."):
+            monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, module, None)  # import now raises ImportError
+    trace = _write(tmp_path / "t.jsonl", [{"t": 0.0, "event": "done"}])
+    assert main(["export", str(trace), "--to", str(tmp_path / out)]) == 2
+    err = capsys.readouterr().err
+    assert "pip install 'mentorguide[export]'" in err and module in err
+    assert not (tmp_path / out).exists()
