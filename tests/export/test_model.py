@@ -247,3 +247,16 @@ def test_intervals_match_the_lifecycles(events: Events) -> None:
     assert sum(d.kind == "ignore" for d in rec.decisions) == sum(
         e["event"] == "ignore" for e in events
     )
+
+
+def test_a_live_pause_begins_at_since() -> None:
+    events: Events = [
+        {"t": 0.0, "event": "speech_mark", "mark": "word", "text": "Hello"},
+        {"t": 2.0, "event": "speech_mark", "mark": "pause", "pause": 1.5, "since": 0.5},
+        {"t": 2.0, "event": "speech_mark", "mark": "word", "text": "again"},
+        {"t": 2.4, "event": "speech_end"},
+    ]
+    rec = build_recording(events)
+    assert [(w.text, w.t, w.end) for w in rec.words] == [("Hello", 0.0, 0.5), ("again", 2.0, 2.4)]
+    pause = next(m for m in rec.marks if m.kind == "pause")
+    assert (pause.t, pause.end) == (0.5, 2.0)

@@ -76,12 +76,7 @@ def eaf_tiers(recording: Recording) -> dict[str, list[EafAnnotation]]:
         tiers["words"].append(EafAnnotation(a, b, w.text))
     for m in recording.marks:
         if m.kind == "pause":
-            seconds = m.label.removeprefix("pause ").strip()
-            try:
-                end = m.t + float(seconds)
-            except ValueError:
-                end = None
-            a, b = _span(m.t, end)
+            a, b = _span(m.t, m.end)
             tiers["pauses"].append(EafAnnotation(a, b, m.label))
     for agent in recording.agents:
         tiers[agent] = []

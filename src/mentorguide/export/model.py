@@ -184,6 +184,8 @@ class Mark:
     kind: str
     label: str
     exhibit: str | None = None
+    end: float | None = None
+    """A pause's end (``since`` + ``pause`` seconds when the trace says when it began)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -690,12 +692,15 @@ class RecordingBuilder:
             return
         if kind == "speech_mark":
             mark = str(e.get("mark", ""))
-            if mark == "pause":
-                self._close_word(t)
-                label = f"pause {e.get('pause', '')}".strip()
-            else:
-                label = mark
-            self.marks.append(Mark(t, "mark" if mark != "pause" else "pause", label, exhibit))
+            if mark != "pause":
+                self.marks.append(Mark(t, "mark", mark, exhibit))
+                return
+            since = e.get("since")  # a live pause is written when known, begun at 'since'
+            begun = float(since) if isinstance(since, int | float) and since <= t else t
+            seconds = e.get("pause")
+            end = begun + float(seconds) if isinstance(seconds, int | float) else None
+            self._close_word(begun)
+            self.marks.append(Mark(begun, "pause", f"pause {seconds}", exhibit, end))
             return
         self._close_word(t)
         self.marks.append(Mark(t, kind, kind, exhibit))
