@@ -10,6 +10,7 @@ caller can catch one root::
     ├── BackendError                             a robot backend misbehaved
     │   ├── BackendUnavailable                   not installed / peer not reachable
     │   ├── ActuatorFailed                       an actuator reported failure
+    │   ├── NavigationFailed                     the base could not reach its goal
     │   └── ActuatorTimeout                      an actuator did not answer in time
     ├── SpeechError                              speech synthesis or playback failed
     │   └── SpeechUnavailable                    no engine (e.g. libespeak-ng missing)
@@ -36,6 +37,7 @@ __all__ = [
     "LLMResponseError",
     "LLMUnavailable",
     "MentorguideError",
+    "NavigationFailed",
     "OperatorCommandError",
     "ProfileError",
     "ScenarioError",
@@ -70,6 +72,14 @@ class BackendUnavailable(BackendError):
 
 class ActuatorFailed(BackendError):
     """An actuator reported that it could not perform a command."""
+
+
+class NavigationFailed(BackendError):
+    """The robot's base gave up on a goal; ``pose`` is where it stopped, when known."""
+
+    def __init__(self, message: str, pose: tuple[float, float, float] | None = None) -> None:
+        super().__init__(message)
+        self.pose = pose
 
 
 class ActuatorTimeout(BackendError):

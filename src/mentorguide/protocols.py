@@ -21,6 +21,7 @@ __all__ = [
     "Clock",
     "Command",
     "Controller",
+    "Navigator",
     "ProgressCallback",
     "Source",
     "SpeechEngine",
@@ -92,6 +93,31 @@ class Actuator(Protocol):
     async def perform(self, command: Command, on_progress: ProgressCallback) -> None: ...
 
     async def aclose(self) -> None: ...
+
+
+@runtime_checkable
+class Navigator(Protocol):
+    """The robot's base (SPEC §10): outside the agent forest, called by the tour between
+    exhibits, after every agent is in its safe state and while no scenario plays.
+
+    ``navigate`` drives to ``(x, y)`` in the room frame and turns to ``heading_deg``,
+    reporting the fraction done; it returns the pose reached (x, y, heading), raises
+    :class:`~mentorguide.errors.NavigationFailed` when the robot gives up (with the pose
+    where it stopped) and :class:`~mentorguide.errors.BackendUnavailable` when the robot
+    is gone; cancelling it halts the base. ``speed`` (m/s) and ``turn_rate`` (deg/s) are
+    the tour's speeds, which a simulated base follows and a real planner may ignore.
+    """
+
+    async def navigate(
+        self,
+        x: float,
+        y: float,
+        heading_deg: float,
+        on_progress: ProgressCallback,
+        *,
+        speed: float | None = None,
+        turn_rate: float | None = None,
+    ) -> tuple[float, float, float]: ...
 
 
 # --------------------------------------------------------------------------- control

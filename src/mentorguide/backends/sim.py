@@ -12,16 +12,23 @@ For tests it records every command and its outcome (:attr:`SimRobot.log`), notic
 commands holding one resource at once (:attr:`SimRobot.overlaps`), and injects
 :class:`Fault`\\ s: ``fail`` (raise :class:`~mentorguide.errors.ActuatorFailed`),
 ``hang`` (never answer until cancelled) and ``slow`` (take ``factor`` × longer).
+
+It is also a :class:`~mentorguide.protocols.Navigator` (SPEC §10): :meth:`SimRobot.navigate`
+turns in place towards the goal, drives straight, turns to the final heading, at the
+tour's speeds, with progress and cancel; :class:`NavFault` makes a goal fail, and
+:meth:`SimRobot.lose` makes the whole robot unreachable for a while (every command and
+move then raises :class:`~mentorguide.errors.BackendUnavailable`).
 """
 
 from __future__ import annotations
 
 import asyncio
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from mentorguide.errors import ActuatorFailed, BackendUnavailable
+from mentorguide.errors import ActuatorFailed, BackendUnavailable, NavigationFailed
 from mentorguide.profile import Profile
 from mentorguide.protocols import Command, ProgressCallback
 
@@ -30,6 +37,8 @@ __all__ = [
     "Fault",
     "FaultKind",
     "LogEntry",
+    "NavEntry",
+    "NavFault",
     "Outcome",
     "SimRobot",
     "SimState",
@@ -73,6 +82,33 @@ class Fault:
         return bool(self.match(command))
 
 
+@dataclass(frozen=True)
+class NavFault:
+    """A navigation fault: goals within ``radius`` metres of ``goal`` (every goal when
+    ``None``) fail after ``at`` of the way; ``times`` limits how many moves it hits."""
+
+    goal: tuple[float, float] | None = None
+    times: int | None = None
+    at: float = 0.5
+    radius: float = 0.05
+    message: str = "injected navigation fault"
+
+    def matches(self, x: float, y: float) -> bool:
+        return self.goal is None or math.hypot(x - self.goal[0], y - self.goal[1]) <= self.radius
+
+
+@dataclass
+class NavEntry:
+    """One move of the base and what became of it."""
+
+    goal: tuple[float, float, float]
+    start: tuple[float, float, float]
+    started: float
+    outcome: Outcome = "running"
+    ended: float | None = None
+    error: str | None = None
+
+
 @dataclass
 class LogEntry:
     """One command the robot received, and what became of it."""
@@ -108,6 +144,8 @@ class SimState:
     eyes: str = "neutral"
     gaze: tuple[float, float, float] | None = None
     torso_deg: float = 0.0
+    base: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """The base's pose in the room: x, y (m), heading (deg)."""
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready snapshot (used by the remote servers' state query)."""
@@ -121,6 +159,7 @@ class SimState:
             "eyes": self.eyes,
             "gaze": list(self.gaze) if self.gaze is not None else None,
             "torso_deg": self.torso_deg,
+            "base": list(self.base),
         }
 
 
@@ -136,6 +175,10 @@ class SimRobot:
         *,
         faults: Sequence[Fault] = (),
         progress_interval: float = 0.25,
+        nav_faults: Sequence[NavFault] = (),
+        base: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        base_speed: float = 0.4,
+        base_turn_rate: float = 45.0,
     ) -> None:
         if progress_interval <= 0:
             raise ValueError(f"SimRobot: progress_interval must be > 0 (got {progress_interval})")
@@ -143,6 +186,12 @@ class SimRobot:
         self.progress_interval = progress_interval
         self.faults: list[Fault] = list(faults)
         self._fault_hits: dict[int, int] = {}
+        self.nav_faults: list[NavFault] = list(nav_faults)
+        self._nav_hits: dict[int, int] = {}
+        self.nav_log: list[NavEntry] = []
+        self.base_speed = base_speed
+        self.base_turn_rate = base_turn_rate
+        self._lost: list[tuple[float, float]] = []  # (from, until) in loop time
         self.log: list[LogEntry] = []
         self.overlaps: list[tuple[str, str, str]] = []
         """(resource, holding action_id, newcomer action_id) whenever two overlap."""
@@ -155,7 +204,8 @@ class SimRobot:
             poses={
                 leaf: (profile.agent(leaf).safe_pose or "neutral")
                 for leaf in sorted({x for v in self.limbs.values() for x in v})
-            }
+            },
+            base=base,
         )
 
     # ------------------------------------------------------------------ helpers
@@ -275,8 +325,9 @@ class SimRobot:
         entry = LogEntry(command=command, started=loop.time())
         self.log.append(entry)
         try:
+            self._check_reachable(f"command {command.action_id!r}")
             self._validate(command)
-        except ActuatorFailed as exc:
+        except (ActuatorFailed, BackendUnavailable) as exc:
             entry.outcome, entry.ended, entry.error = "failed", loop.time(), str(exc)
             raise
         fault = self._fault_for(command)
@@ -300,7 +351,10 @@ class SimRobot:
                 raise ActuatorFailed(self._fail_message(command, fault, 0.0))
             while fraction < 1.0:
                 elapsed = loop.time() - start
-                await asyncio.sleep(min(self.progress_interval, max(0.0, total - elapsed)))
+                await asyncio.sleep(
+                    self._step(min(self.progress_interval, max(0.0, total - elapsed)))
+                )
+                self._check_reachable(f"command {command.action_id!r}")
                 elapsed = loop.time() - start
                 # _EPSILON: float time never quite reaches ``total`` on a virtual loop
                 fraction = 1.0 if elapsed >= total - _EPSILON else elapsed / total
@@ -325,7 +379,7 @@ class SimRobot:
             self._cut(command)
             entry.outcome, entry.ended = "cancelled", loop.time()
             raise
-        except ActuatorFailed as exc:
+        except (ActuatorFailed, BackendUnavailable) as exc:
             self._cut(command)
             entry.outcome, entry.ended, entry.error = "failed", loop.time(), str(exc)
             raise
@@ -340,6 +394,121 @@ class SimRobot:
             f"sim robot '{self.profile.name}': {command.kind} on agent {command.agent!r} "
             f"(action {command.action_id!r}) failed at {fraction:.0%}: {fault.message}"
         )
+
+    # ------------------------------------------------------------------ reachability
+
+    def lose(self, at: float, seconds: float) -> None:
+        """The robot is gone (unreachable) from loop time ``at`` for ``seconds``."""
+        self._lost.append((at, at + seconds))
+
+    @property
+    def available(self) -> bool:
+        """Whether the robot answers right now (not closed, not lost)."""
+        return not self._closed and not self._is_lost()
+
+    def _is_lost(self) -> bool:
+        if not self._lost:
+            return False
+        now = asyncio.get_running_loop().time()
+        return any(a <= now + _EPSILON and now < b - _EPSILON for a, b in self._lost)
+
+    def _step(self, seconds: float) -> float:
+        """A sleep step, shortened so that the start of a loss is noticed on time."""
+        if not self._lost:
+            return seconds
+        now = asyncio.get_running_loop().time()
+        ahead = [a - now for a, _ in self._lost if a > now + _EPSILON]
+        return min([seconds, *ahead])
+
+    def _check_reachable(self, what: str) -> None:
+        if self._is_lost():
+            raise BackendUnavailable(
+                f"sim robot '{self.profile.name}': {what}: the robot is not reachable "
+                "(lost, injected); the controller waits for it to come back"
+            )
+
+    # ------------------------------------------------------------------ Navigator
+
+    async def navigate(
+        self,
+        x: float,
+        y: float,
+        heading_deg: float,
+        on_progress: ProgressCallback,
+        *,
+        speed: float | None = None,
+        turn_rate: float | None = None,
+    ) -> tuple[float, float, float]:
+        """Turn towards ``(x, y)``, drive there, turn to ``heading_deg`` (SPEC §10)."""
+        if self._closed:
+            raise BackendUnavailable(
+                f"sim robot '{self.profile.name}': navigate after aclose(); open a new SimRobot"
+            )
+        loop = asyncio.get_running_loop()
+        v = speed if speed is not None and speed > 0 else self.base_speed
+        w = turn_rate if turn_rate is not None and turn_rate > 0 else self.base_turn_rate
+        x0, y0, h0 = self.state.base
+        entry = NavEntry(goal=(x, y, heading_deg), start=(x0, y0, h0), started=loop.time())
+        self.nav_log.append(entry)
+        distance = math.hypot(x - x0, y - y0)
+        course = math.degrees(math.atan2(y - y0, x - x0)) if distance > 1e-6 else h0
+        turn1 = _wrap(course - h0)
+        turn2 = _wrap(heading_deg - course)
+        t1, t2, t3 = abs(turn1) / w, distance / v, abs(turn2) / w
+        total = t1 + t2 + t3
+
+        def pose_at(elapsed: float) -> tuple[float, float, float]:
+            if elapsed <= t1:
+                f = elapsed / t1 if t1 > 0 else 1.0
+                return (x0, y0, _wrap(h0 + turn1 * f))
+            if elapsed <= t1 + t2:
+                f = (elapsed - t1) / t2 if t2 > 0 else 1.0
+                return (x0 + (x - x0) * f, y0 + (y - y0) * f, course)
+            f = min(1.0, (elapsed - t1 - t2) / t3) if t3 > 0 else 1.0
+            return (x, y, _wrap(course + turn2 * f))
+
+        fault = self._nav_fault_for(x, y)
+        start = loop.time()
+        try:
+            self._check_reachable(f"navigate to ({x:.2f}, {y:.2f})")
+            fraction = 0.0
+            while fraction < 1.0:
+                elapsed = loop.time() - start
+                await asyncio.sleep(
+                    self._step(min(self.progress_interval, max(0.0, total - elapsed)))
+                )
+                elapsed = loop.time() - start
+                fraction = 1.0 if elapsed >= total - _EPSILON else elapsed / total
+                self.state.base = pose_at(min(elapsed, total))
+                self._check_reachable(f"navigate to ({x:.2f}, {y:.2f})")
+                if fault is not None and fraction >= fault.at - _EPSILON:
+                    raise NavigationFailed(
+                        f"sim robot '{self.profile.name}': navigation to ({x:.2f}, {y:.2f}, "
+                        f"{heading_deg:.0f}°) failed at {fraction:.0%}: {fault.message}",
+                        pose=self.state.base,
+                    )
+                on_progress(fraction)
+        except asyncio.CancelledError:
+            self.state.base = pose_at(min(loop.time() - start, total))
+            entry.outcome, entry.ended = "cancelled", loop.time()
+            raise
+        except (NavigationFailed, BackendUnavailable) as exc:
+            entry.outcome, entry.ended, entry.error = "failed", loop.time(), str(exc)
+            raise
+        self.state.base = (x, y, _wrap(heading_deg))
+        entry.outcome, entry.ended = "complete", loop.time()
+        return self.state.base
+
+    def _nav_fault_for(self, x: float, y: float) -> NavFault | None:
+        for i, fault in enumerate(self.nav_faults):
+            if not fault.matches(x, y):
+                continue
+            hits = self._nav_hits.get(i, 0)
+            if fault.times is not None and hits >= fault.times:
+                continue
+            self._nav_hits[i] = hits + 1
+            return fault
+        return None
 
     async def aclose(self) -> None:
         """Close the robot; later ``perform`` calls raise ``BackendUnavailable``."""
@@ -361,6 +530,15 @@ class SimRobot:
         """The outcome of the latest command with this action id, ``None`` if never received."""
         found = self.entries(action_id)
         return found[-1].outcome if found else None
+
+
+def _wrap(angle: float) -> float:
+    a = math.fmod(angle, 360.0)
+    if a <= -180.0:
+        a += 360.0
+    elif a > 180.0:
+        a -= 360.0
+    return a
 
 
 def _lerp3(
