@@ -16,6 +16,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "Actuator",
+    "Ask",
+    "BatchController",
     "ChatClient",
     "ChatMessage",
     "Clock",
@@ -147,6 +149,29 @@ class Controller(Protocol):
     async def stop(self) -> None: ...
 
     async def preempt(self) -> None: ...
+
+
+@dataclass(frozen=True, slots=True)
+class Ask:
+    """One request of a same-instant batch (SPEC §4 rule 6): what ``request`` takes."""
+
+    action: Action
+    source: Source = "scenario"
+    priority: int | None = None
+    offset: int | None = None
+    planned_t: float | None = None
+
+
+@runtime_checkable
+class BatchController(Controller, Protocol):
+    """A controller that decides the requests of one instant together.
+
+    The player sends the tags of one instant (with only white space or punctuation
+    between them) in one ``request_many`` call, in scenario order, when the controller
+    has it; otherwise one ``request`` each.
+    """
+
+    def request_many(self, asks: Sequence[Ask]) -> list[str]: ...
 
 
 # --------------------------------------------------------------------------- speech

@@ -164,3 +164,18 @@ def test_play_output_to_a_folder_is_refused_before_the_run(
     assert main(["play", str(src), "--fast", flag, str(tmp_path)]) == 2
     out, err = capsys.readouterr()
     assert f"{flag} {tmp_path}: is a folder" in err and "summary" not in out
+
+
+def test_play_same_instant_flag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    src = tmp_path / "s.txt"
+    src.write_text("<pose:right_arm;raised> <anim:right_arm;wave;1> Hello there.", encoding="utf-8")
+    reasons: dict[str, list[str]] = {}
+    for mode in ("together", "sequential"):
+        out = tmp_path / f"{mode}.jsonl"
+        assert main(["play", str(src), "--fast", "--same-instant", mode, "--trace", str(out)]) == 0
+        events = [json.loads(line) for line in out.read_text(encoding="utf-8").splitlines()]
+        pose = [e for e in events if e.get("action") == "pose:right_arm;raised"]
+        reasons[mode] = [e.get("reason") or e["event"] for e in pose[1:]]
+    capsys.readouterr()
+    assert reasons["together"] == ["same_instant"]
+    assert reasons["sequential"] == ["start", "cancel"]

@@ -11,7 +11,13 @@ from mentorguide.errors import MentorguideError
 from mentorguide.profile import Profile, load_profile
 from mentorguide.tour import Tour, load_tour
 
-__all__ = ["add_profile_args", "fail", "load_profile_and_tour"]
+__all__ = [
+    "add_profile_args",
+    "add_same_instant_arg",
+    "apply_same_instant",
+    "fail",
+    "load_profile_and_tour",
+]
 
 
 def add_profile_args(parser: argparse.ArgumentParser) -> None:
@@ -23,6 +29,24 @@ def add_profile_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--tour", type=Path, default=None, help="tour TOML file (exhibit and audience positions)"
     )
+
+
+def add_same_instant_arg(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--same-instant",
+        choices=("together", "sequential"),
+        default=None,
+        help="tags of one word: decided together, highest priority first (SPEC §4 rule 6), "
+        "or one by one as in the paper (default: the profile's [control] same_instant)",
+    )
+
+
+def apply_same_instant(profile: Profile, args: argparse.Namespace) -> Profile:
+    """The profile with ``--same-instant`` applied (unchanged without the flag)."""
+    mode = getattr(args, "same_instant", None)
+    if mode is None or mode == profile.control.same_instant:
+        return profile
+    return profile.with_control(same_instant=mode)
 
 
 def load_profile_and_tour(args: argparse.Namespace) -> tuple[Profile, Tour | None]:

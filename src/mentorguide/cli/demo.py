@@ -14,7 +14,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from mentorguide.cli._common import fail
+from mentorguide.cli._common import apply_same_instant, fail
 from mentorguide.cli.play import Item, add_run_args, play_items, reader_gone
 from mentorguide.errors import MentorguideError
 from mentorguide.language import parse
@@ -103,7 +103,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _demo(args: argparse.Namespace) -> int:
     try:
-        profile = load_profile("mentor1")
+        profile = apply_same_instant(load_profile("mentor1"), args)
         corpus = load_corpus(bundled_corpus_path())
         ids = [x.strip() for x in args.exhibits.split(",") if x.strip()]
         items = demo_items(corpus, profile, ids)

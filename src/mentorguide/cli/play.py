@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mentorguide.cli._common import add_profile_args, fail
+from mentorguide.cli._common import add_profile_args, add_same_instant_arg, apply_same_instant, fail
 from mentorguide.clock import LoopClock, RealClock, VirtualClock
 from mentorguide.errors import BackendUnavailable, MentorguideError
 from mentorguide.language import Scenario, parse
@@ -89,6 +89,7 @@ def add_run_args(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--wav", type=Path, default=None, help="write espeak-ng audio to FILE")
     parser.add_argument("--quiet", action="store_true", help="no live view, only the summary")
+    add_same_instant_arg(parser)
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -282,7 +283,7 @@ def _play(args: argparse.Namespace) -> int:
                 )
                 return 2
             source, name = path.read_text(encoding="utf-8"), str(path)
-        profile = load_profile(args.profile)
+        profile = apply_same_instant(load_profile(args.profile), args)
         tour = load_tour(args.tour) if args.tour else default_tour()
     except UnicodeDecodeError as exc:
         print(

@@ -11,12 +11,13 @@ everything at once, then does the same.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from mentorguide.control.defaults import Defaults
 from mentorguide.control.forest import AgentForest
 from mentorguide.profile.model import Profile
-from mentorguide.protocols import Actuator, Clock, Source
+from mentorguide.protocols import Actuator, Ask, Clock, Source
 from mentorguide.tour import Tour
 from mentorguide.trace import Trace
 
@@ -71,6 +72,11 @@ class Dispatcher:
         return self.forest.request(
             action, source=source, priority=priority, offset=offset, planned_t=planned_t
         )
+
+    def request_many(self, asks: Sequence[Ask]) -> list[str]:
+        """Decide requests of one instant together (SPEC §4 rule 6; the profile's
+        ``same_instant = "sequential"`` decides them one by one) and return their ids."""
+        return self.forest.request_many(asks)
 
     async def settle(self) -> None:
         """Wait until every agent is idle, in default or in background (priority ≤ 1)."""

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import asyncio
 from collections import deque
-from collections.abc import Callable
-from typing import Any, Protocol
+from collections.abc import Callable, Sequence
+from typing import Any, Literal, Protocol
 
 from mentorguide.control.agent import Agent, Outcome, Run
 from mentorguide.control.android import AndroidAgent, ExhibitPlan
@@ -38,11 +38,15 @@ from mentorguide.language.actions import (
     Turn,
 )
 from mentorguide.profile.model import Profile
-from mentorguide.protocols import Actuator, Clock
+from mentorguide.protocols import Actuator, Ask, Clock
 from mentorguide.tour import Tour
 from mentorguide.trace import Trace
 
-__all__ = ["AgentForest", "ForestListener"]
+__all__ = ["AgentForest", "ForestListener", "SameInstant"]
+
+SameInstant = Literal["together", "sequential"]
+"""How requests of one clock instant are decided (SPEC §4 rule 6): ``together``, highest
+priority first, or ``sequential``, one by one in arrival order (the paper's)."""
 
 _PREPARED_CACHE = 4096
 """How many distinct (action, agent) checks the forest remembers."""
@@ -66,6 +70,9 @@ class AgentForest:
     ``uniform_priority``, for a system without priorities (the baseline): every request
     runs at that one priority, whatever its tag, source or override, and the trace
     leaves ``priority`` out.
+
+    ``same_instant`` (default: the profile's ``[control] same_instant``) says how
+    :meth:`request_many` decides a batch of requests of one instant.
     """
 
     def __init__(
@@ -79,6 +86,7 @@ class AgentForest:
         seed: int = 0,
         policy: Policy = resolve,
         uniform_priority: int | None = None,
+        same_instant: SameInstant | None = None,
     ) -> None:
         self.profile = profile
         self.policy = policy
@@ -90,6 +98,7 @@ class AgentForest:
         self.builder = CommandBuilder(profile, self.tour, seed=seed)
         control = profile.control
         self.threshold = control.delay_threshold
+        self.same_instant: SameInstant = same_instant or control.same_instant
         self.timeout_factor = control.timeout_factor
         self.timeout_margin = control.timeout_margin
         self.priorities = profile.priorities
@@ -142,6 +151,43 @@ class AgentForest:
         )
         self._drain()
         return run.action_id
+
+    def request_many(self, asks: Sequence[Ask]) -> list[str]:
+        """Decide requests of one clock instant (SPEC §4 rule 6) and return their ids.
+
+        Every request is recorded first, in the given (scenario) order. ``together``: they
+        are then decided highest priority first, ties in that order, and a request lost
+        to a higher-priority winner of this instant (one that would have pre-empted it
+        at once) is ignored with reason ``same_instant`` and the winner in ``by``, rather
+        than started and cancelled in zero time. ``sequential``: one by one, as
+        :meth:`request` would.
+        """
+        runs: list[Run] = []
+        for ask in asks:
+            run = self._open(
+                ask.action, ask.source, ask.priority, ask.offset, ask.planned_t,
+                False, None, None, None,
+            )  # fmt: skip
+            runs.append(run)
+        if self.same_instant == "sequential" or len(runs) < 2:
+            for run in runs:
+                if not run.ended:
+                    self._handle(run)
+                    self._drain()
+            return [run.action_id for run in runs]
+        order = sorted(range(len(runs)), key=lambda i: (-runs[i].priority, i))
+        winners: dict[str, int] = {}
+        for i in order:
+            run = runs[i]
+            if run.ended:
+                continue
+            if run.plan is not None and isinstance(run.action, Exh):
+                self._plan_exhibit(run, run.action)  # the arms as the winners left them
+            self._handle(run, winners=winners)
+            if not run.ended:
+                winners[run.action_id] = run.priority
+            self._drain()
+        return [run.action_id for run in runs]
 
     def set_stopped(self, stopped: bool) -> None:
         for a in self.agents.values():
@@ -223,6 +269,26 @@ class AgentForest:
         duration: float | None,
         now: float | None = None,
     ) -> Run:
+        run = self._open(
+            action, source, priority, offset, planned_t, from_parent, parent, agent, duration
+        )
+        if not run.ended:
+            self._handle(run)
+        return run
+
+    def _open(
+        self,
+        action: Action,
+        source: str,
+        priority: int | None,
+        offset: int | None,
+        planned_t: float | None,
+        from_parent: bool,
+        parent: str | None,
+        agent: str | None,
+        duration: float | None,
+    ) -> Run:
+        """Build and record a request (``ignore`` at once when it cannot run at all)."""
         self._count += 1
         aid = f"a{self._count}"
         key = (action, agent)
@@ -259,8 +325,8 @@ class AgentForest:
         self._emit("request", run, now, offset=offset, planned_t=planned_t)
         if problem is not None:
             self._emit("ignore", run, now, reason=f"invalid: {problem}")
+            run.ended = True
             return run
-        self._handle(run, now)
         return run
 
     def _plan_exhibit(self, run: Run, action: Exh) -> ExhibitPlan:
@@ -278,7 +344,11 @@ class AgentForest:
         run.plan = plan
         return plan
 
-    def _handle(self, run: Run, now: float | None = None) -> None:
+    def _handle(
+        self, run: Run, now: float | None = None, *, winners: dict[str, int] | None = None
+    ) -> None:
+        """Decide ``run`` and carry the decision out; ``winners`` are the requests of
+        this instant decided before it (id → priority), for rule 6."""
         if now is None:
             now = self.clock.now()
         agent = self.agents[run.agent]
@@ -312,7 +382,13 @@ class AgentForest:
             self._emit("ignore", old, now, reason="superseded", by=run.action_id)
             self._ended(old, "ignore")
         if d.kind == "ignore":
-            self._emit("ignore", run, now, reason=d.reason, rule=d.rule)
+            winner = self._instant_winner(d.reason, run.priority, winners) if winners else None
+            if winner is not None:
+                self._emit(
+                    "ignore", run, now, reason="same_instant", rule="same_instant", by=winner
+                )
+            else:
+                self._emit("ignore", run, now, reason=d.reason, rule=d.rule)
             self._ended(run, "ignore")
         elif d.kind == "delay":
             assert d.waits_for is not None
@@ -330,6 +406,19 @@ class AgentForest:
                 assert isinstance(victim, Run)
                 self._cancel(victim, run.action_id, now)
             self._start(run, now)
+
+    def _instant_winner(
+        self, reason: str | None, priority: int, winners: dict[str, int]
+    ) -> str | None:
+        """The winner of this instant (a composite for its part) that made a request of
+        ``priority`` lose, when it outranks it (it would have pre-empted it at once)."""
+        aid = reason
+        while aid is not None:
+            if aid in winners:
+                return aid if winners[aid] > priority else None
+            holder = self.alive.get(aid)
+            aid = holder.parent if holder is not None else None
+        return None
 
     # ------------------------------------------------------------------ execution
 

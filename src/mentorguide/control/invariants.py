@@ -9,7 +9,9 @@ every run of the system can be held against the same rules. It reads only the ev
 - I2 a cancel's cause has strictly higher priority, or is ``stop``/``preempt``, or is a
   scenario action pre-empting a default/background one;
 - I3 every ignore names a conflicting action of priority ≥ its own that is running or
-  pending then (or says ``stopped``, ``superseded`` or ``invalid: …``);
+  pending then (or says ``stopped``, ``superseded`` or ``invalid: …``); a
+  ``same_instant`` ignore names in ``by`` a conflicting winner of strictly higher
+  priority requested at the same instant (SPEC §4 rule 6);
 - I4 exactly one terminal event (ignore, complete, cancel, fail) per request;
 - I5 no action ≥ 75 % done is cancelled by a request; such a request is delayed and
   handled again when the action it waits for ends;
@@ -199,7 +201,10 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
                 problems.append(
                     f"I7: {aid} requested while stopped was ignored for {reason!r}, not 'stopped'"
                 )
-            _check_ignore(a, reason, acts, t, problems)
+            if reason == "same_instant":
+                _check_same_instant(a, str(ev.get("by", "")), acts, t, problems)
+            else:
+                _check_ignore(a, reason, acts, t, problems)
     _close_stop(stop_starts, acts, profile, stop_requests, problems)
     for a in acts.values():
         if not a.terminals and a.source != "stop" and stop_t is None:
@@ -268,6 +273,23 @@ def _check_ignore(
             f"I3: {a.action_id} ({a.action}, priority {a.priority}) ignored at t={t} for "
             f"{other.action_id} ({other.action}, priority {other.priority}), which does not "
             "conflict with it then"
+        )
+
+
+def _check_same_instant(
+    a: _Act, by: str, acts: dict[str, _Act], t: float, problems: list[str]
+) -> None:
+    winner = acts.get(by)
+    if (
+        winner is None
+        or abs(winner.requested - a.requested) > _EPS
+        or abs(a.requested - t) > _EPS
+        or winner.priority <= a.priority
+        or not (winner.resources & a.resources)
+    ):
+        problems.append(
+            f"I3: {a.action_id} ({a.action}) ignored at t={t} as same_instant by {by!r}, "
+            "which is no higher-priority conflicting request of that instant"
         )
 
 

@@ -45,9 +45,11 @@ Rule = Literal[
     "cancel_lower",
     "equal_priority_holds",
     "interrupt_all",
+    "same_instant",
 ]
 """The rule of SPEC §4 (or, for ``interrupt_all``, §6) a decision applied (named in
-tests and docs)."""
+tests and docs). ``same_instant`` (rule 6) is the forest's: the policy decides one
+request, the forest names a request lost to a winner of the same instant."""
 
 
 @dataclass(slots=True, eq=False)

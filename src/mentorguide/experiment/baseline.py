@@ -24,12 +24,13 @@ held by a *lower* priority) never happens, as SPEC §6 has none.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from mentorguide.control.forest import AgentForest
 from mentorguide.control.policy import interrupt
 from mentorguide.profile import Profile
-from mentorguide.protocols import Actuator, Clock, Source
+from mentorguide.protocols import Actuator, Ask, Clock, Source
 from mentorguide.tour import Tour
 from mentorguide.trace import Trace
 
@@ -69,6 +70,7 @@ class BaselineController:
             seed=seed,
             policy=interrupt,
             uniform_priority=profile.priorities.none,
+            same_instant="sequential",  # SPEC §4 rule 6: the baseline decides one by one
         )
 
     @property
@@ -96,6 +98,10 @@ class BaselineController:
         """
         del priority
         return self.forest.request(action, source=source, offset=offset, planned_t=planned_t)
+
+    def request_many(self, asks: Sequence[Ask]) -> list[str]:
+        """Requests of one instant, one by one in order (the baseline keeps that rule)."""
+        return self.forest.request_many(asks)
 
     async def settle(self) -> None:
         """Wait until nothing executes any more (the baseline has no defaults)."""

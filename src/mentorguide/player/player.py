@@ -35,6 +35,8 @@ from mentorguide.player.speech.plan import Pause, SpeechPlan, Word, split_words
 from mentorguide.player.summary import PlaySummary, summarize
 from mentorguide.player.timeline import Cue, Timeline, is_long_action
 from mentorguide.protocols import (
+    Ask,
+    BatchController,
     Clock,
     Controller,
     SpeechEngine,
@@ -206,6 +208,7 @@ class _Run:
         self.utterance = utterance
         self.timeline = Timeline(())
         self.cues: dict[str, Cue] = {}
+        self.instants: dict[str, tuple[Cue, ...]] = {}
         self.sent: set[str] = set()
         self.t0: float | None = None
         self.t_end: float | None = None
@@ -297,6 +300,7 @@ class _Run:
         self.plan = plan
         self.timeline = Timeline.build(self.scenario, plan, lead=p.lead, is_long=p.is_long)
         self.cues = self.timeline.by_mark()
+        self.instants = self.timeline.instants(self.utterance.text)
 
     async def _next_segment(self) -> bool:
         """After a resume: the rest of the text from the next sentence, planned again.
@@ -611,20 +615,38 @@ class _Run:
             self._send(cue, t0 + cue.planned)
 
     def _send(self, cue: Cue, planned_t: float) -> None:
-        self.sent.add(cue.mark)
-        self.p.controller.request(
-            cue.tag.action,
-            source="scenario",
-            offset=cue.tag.offset,
-            planned_t=round(planned_t, 6),
+        """Send ``cue`` with every unsent cue of its instant, in one decision (rule 6)."""
+        group = [c for c in self.instants.get(cue.mark, (cue,)) if c.mark not in self.sent]
+        if cue not in group:
+            group = [cue]
+        t0 = self.seg_t0 if self.seg_t0 is not None else planned_t
+        self._request(
+            [(c, planned_t if c is cue or c.planned is None else t0 + c.planned) for c in group]
         )
 
+    def _request(self, cues: list[tuple[Cue, float]]) -> None:
+        for cue, _ in cues:
+            self.sent.add(cue.mark)
+        controller = self.p.controller
+        if len(cues) > 1 and isinstance(controller, BatchController):
+            controller.request_many(
+                [
+                    Ask(c.tag.action, offset=c.tag.offset, planned_t=round(planned, 6))
+                    for c, planned in cues
+                ]
+            )
+            return
+        for c, planned in cues:
+            controller.request(
+                c.tag.action, source="scenario", offset=c.tag.offset, planned_t=round(planned, 6)
+            )
+
     def _send_unsent(self) -> None:
-        t0 = self.seg_t0 if self.seg_t0 is not None else self.p.clock.now()
-        for cue in self.timeline:
-            if cue.mark not in self.sent:
-                planned = t0 + cue.planned if cue.planned is not None else self.p.clock.now()
-                self._send(cue, planned)
+        """Tags whose marks an engine failed to report, sent now: one instant."""
+        now = self.p.clock.now()
+        t0 = self.seg_t0 if self.seg_t0 is not None else now
+        unsent = [c for c in self.timeline if c.mark not in self.sent]
+        self._request([(c, t0 + c.planned if c.planned is not None else now) for c in unsent])
 
 
 def _word_text(text: str, event: SpeechEvent) -> str:

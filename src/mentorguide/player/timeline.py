@@ -100,6 +100,39 @@ class Timeline:
     def by_mark(self) -> dict[str, Cue]:
         return {c.mark: c for c in self.cues}
 
+    def instants(self, text: str) -> dict[str, tuple[Cue, ...]]:
+        """Each cue's mark → the cues sent at the same instant (SPEC §4 rule 6), in order.
+
+        Cues with a planned time: those with the same send time. Cues without one (no
+        plan, or not in this segment's plan): consecutive ones whose tags have only white
+        space or punctuation between them in ``text`` (the spoken text the offsets
+        index), so they fire on one word.
+        """
+        groups: list[list[Cue]] = []
+        by_time: dict[float, list[Cue]] = {}
+        last: Cue | None = None
+        for c in self.cues:
+            if c.planned is not None:
+                at = c.send_at or 0.0
+                if at not in by_time:
+                    by_time[at] = []
+                    groups.append(by_time[at])
+                by_time[at].append(c)
+            elif (
+                last is not None
+                and not any(ch.isalnum() for ch in text[last.tag.offset : c.tag.offset])
+            ):
+                groups[-1].append(c)
+            else:
+                groups.append([c])
+            last = c if c.planned is None else None
+        out: dict[str, tuple[Cue, ...]] = {}
+        for group in groups:
+            members = tuple(group)
+            for c in members:
+                out[c.mark] = members
+        return out
+
     @property
     def early_cues(self) -> tuple[Cue, ...]:
         """Cues sent ahead of their marks, in sending order."""

@@ -8,6 +8,7 @@ computed once at load time so that conflict resolution does no tree walks.
 from __future__ import annotations
 
 from functools import cached_property
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat
 
@@ -39,6 +40,9 @@ class ControlSettings(_Frozen):
     delay_threshold: float = Field(default=0.75, gt=0.0, le=1.0)
     timeout_factor: float = Field(default=2.0, ge=1.0)
     timeout_margin: float = Field(default=1.0, ge=0.0)
+    same_instant: Literal["together", "sequential"] = "together"
+    """Requests at one clock instant: decided together, highest priority first (SPEC §4
+    rule 6), or one by one in arrival order (``sequential``, the paper's, for ablation)."""
 
 
 class TagSpec(_Frozen):
@@ -82,6 +86,12 @@ class Profile(_Frozen):
     tags: dict[str, TagSpec]
     agents: tuple[AgentSpec, ...]
     synonyms: dict[str, str] = Field(default_factory=dict)
+
+    def with_control(self, **changes: object) -> Profile:
+        """This robot with ``[control]`` settings changed (run flags such as
+        ``--same-instant sequential``); the values are validated as in a profile file."""
+        control = ControlSettings.model_validate({**self.control.model_dump(), **changes})
+        return self.model_copy(update={"control": control})
 
     # ------------------------------------------------------------------ lookups
 
