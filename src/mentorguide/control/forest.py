@@ -162,17 +162,18 @@ class AgentForest:
         than started and cancelled in zero time. ``sequential``: one by one, as
         :meth:`request` would.
         """
+        now = self.clock.now()  # one instant: every request and decision shares it
         runs: list[Run] = []
         for ask in asks:
             run = self._open(
                 ask.action, ask.source, ask.priority, ask.offset, ask.planned_t,
-                False, None, None, None,
+                False, None, None, None, now,
             )  # fmt: skip
             runs.append(run)
         if self.same_instant == "sequential" or len(runs) < 2:
             for run in runs:
                 if not run.ended:
-                    self._handle(run)
+                    self._handle(run, now)
                     self._drain()
             return [run.action_id for run in runs]
         order = sorted(range(len(runs)), key=lambda i: (-runs[i].priority, i))
@@ -183,7 +184,7 @@ class AgentForest:
                 continue
             if run.plan is not None and isinstance(run.action, Exh):
                 self._plan_exhibit(run, run.action)  # the arms as the winners left them
-            self._handle(run, winners=winners)
+            self._handle(run, now, winners=winners)
             if not run.ended:
                 winners[run.action_id] = run.priority
             self._drain()
@@ -269,11 +270,13 @@ class AgentForest:
         duration: float | None,
         now: float | None = None,
     ) -> Run:
+        if now is None:
+            now = self.clock.now()
         run = self._open(
-            action, source, priority, offset, planned_t, from_parent, parent, agent, duration
+            action, source, priority, offset, planned_t, from_parent, parent, agent, duration, now
         )
         if not run.ended:
-            self._handle(run)
+            self._handle(run, now)
         return run
 
     def _open(
@@ -287,6 +290,7 @@ class AgentForest:
         parent: str | None,
         agent: str | None,
         duration: float | None,
+        now: float,
     ) -> Run:
         """Build and record a request (``ignore`` at once when it cannot run at all)."""
         self._count += 1
@@ -320,8 +324,6 @@ class AgentForest:
         )
         if problem is None and isinstance(action, Exh):
             self._plan_exhibit(run, action)  # the request names the resources it will hold
-        if now is None:
-            now = self.clock.now()
         self._emit("request", run, now, offset=offset, planned_t=planned_t)
         if problem is not None:
             self._emit("ignore", run, now, reason=f"invalid: {problem}")
