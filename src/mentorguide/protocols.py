@@ -24,6 +24,8 @@ __all__ = [
     "Command",
     "Controller",
     "Navigator",
+    "PeopleSource",
+    "Person",
     "ProgressCallback",
     "Source",
     "SpeechEngine",
@@ -75,6 +77,9 @@ class Command:
     angle_deg: float | None = None
     duration: float = 0.0
     resources: tuple[str, ...] = ()
+    person: str | int | None = None
+    """Who the target is, when it is a person: a tracked id, or the index of a tour
+    listener (the trace records it; backends may ignore it)."""
 
 
 ProgressCallback = Callable[[float], None]
@@ -120,6 +125,35 @@ class Navigator(Protocol):
         speed: float | None = None,
         turn_rate: float | None = None,
     ) -> tuple[float, float, float]: ...
+
+
+# --------------------------------------------------------------------------- audience
+
+
+@dataclass(frozen=True, slots=True)
+class Person:
+    """One tracked listener: the tracker's ``id``, the ``head`` position in the room frame
+    (metres) and whether the person is ``engaged`` (looking at, listening to the robot)."""
+
+    id: str
+    head: tuple[float, float, float]
+    engaged: bool = True
+
+
+@runtime_checkable
+class PeopleSource(Protocol):
+    """The live audience. Called by the command builder each time it resolves a target
+    that depends on the listeners (eye contact, ``look:listener``, ``look:audience``,
+    ``turn:audience``, the exhibit composite's halfway heading), with the run clock's
+    time ``t``.
+
+    ``people(t)`` returns who is tracked at ``t``; an empty sequence means nobody, and
+    the tour's fixed listener positions are used instead. It must not block: sources fed
+    by middleware return what they last received. Implementations:
+    :class:`mentorguide.audience.ScriptedPeople` (a file), ``ZenohPeople``, ``RosPeople``.
+    """
+
+    def people(self, t: float) -> Sequence[Person]: ...
 
 
 # --------------------------------------------------------------------------- control

@@ -71,6 +71,7 @@ __all__ = [
     "ZenohSpeech",
     "import_zenoh",
     "open_actuator",
+    "open_client",
     "watch_trace",
     "zenoh_config",
     "zenoh_error_text",
@@ -123,6 +124,12 @@ def zenoh_config(
 def zenoh_error_text(exc: BaseException) -> str:
     """A zenoh error without its Rust source location."""
     return re.sub(r"\s+at /\S+\.rs:\d+\.?", "", str(exc)).strip()
+
+
+async def open_client(endpoint: str) -> _zenoh.Session:
+    """A client session connected to ``endpoint`` (listening nowhere, no scouting), or
+    :class:`BackendUnavailable` naming the endpoint; the caller closes it."""
+    return await _open_client(endpoint)
 
 
 async def _open_client(endpoint: str) -> _zenoh.Session:

@@ -10,13 +10,15 @@ and ``--trace OUT.jsonl`` keeps every decision.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import AsyncIterator, Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mentorguide.audience import load_people
 from mentorguide.cli._common import add_profile_args, add_same_instant_arg, apply_same_instant, fail
 from mentorguide.clock import LoopClock, RealClock, VirtualClock
 from mentorguide.errors import BackendUnavailable, MentorguideError
@@ -27,13 +29,16 @@ from mentorguide.player.session import SYSTEMS, available_systems, default_tour,
 from mentorguide.player.speech import SPEECH_ENGINES, open_speech
 from mentorguide.player.summary import summarize
 from mentorguide.profile import Profile, load_profile
+from mentorguide.protocols import PeopleSource
 from mentorguide.tour import Tour, load_tour
 from mentorguide.trace import Trace
 
 __all__ = [
     "Item",
+    "add_people_arg",
     "add_run_args",
     "describe_changes",
+    "open_people",
     "play_items",
     "reader_gone",
     "register",
@@ -92,6 +97,38 @@ def add_run_args(parser: argparse.ArgumentParser) -> None:
     add_same_instant_arg(parser)
 
 
+def add_people_arg(parser: argparse.ArgumentParser) -> None:
+    """``--people FILE.toml|zenoh``: the live audience (SPEC §11, docs/interaction.md)."""
+    parser.add_argument(
+        "--people",
+        default=None,
+        metavar="FILE.toml|zenoh",
+        help="live audience for eye contact: a scripted people file, or 'zenoh' for the "
+        "robot's people key (mentorguide/<robot_id>/people at --zenoh-endpoint)",
+    )
+
+
+@contextlib.asynccontextmanager
+async def open_people(
+    args: argparse.Namespace, profile: Profile
+) -> AsyncIterator[PeopleSource | None]:
+    """The people source ``--people`` names (none without the flag), closed afterwards."""
+    spec = getattr(args, "people", None)
+    if spec is None:
+        yield None
+        return
+    if spec == "zenoh":
+        from mentorguide.audience.zenoh import ZenohPeople
+        from mentorguide.backends.conversions.zenoh import robot_id
+        from mentorguide.backends.zenoh import DEFAULT_ENDPOINT
+
+        endpoint = getattr(args, "zenoh_endpoint", None) or DEFAULT_ENDPOINT
+        async with await ZenohPeople.open(endpoint, robot=robot_id(profile.name)) as source:
+            yield source
+        return
+    yield load_people(spec)
+
+
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "play",
@@ -119,6 +156,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="play a file with errors: drop the bad tags (and say what changed)",
     )
     parser.add_argument("--language", default=None, help="speech language (default: detected)")
+    add_people_arg(parser)
     parser.set_defaults(func=_run)
 
 
@@ -195,7 +233,10 @@ async def _play_items(
     check = getattr(local_speech, "check_output", None)
     if callable(check):
         check()  # say "no audio device" now, before the live view owns the terminal
-    async with open_backend(args.backend, profile, **_backend_options(args)) as actuator:
+    async with (
+        open_backend(args.backend, profile, **_backend_options(args)) as actuator,
+        open_people(args, profile) as people,
+    ):
         speech = local_speech or backend_speech(actuator, clock)
         if speech is None:
             raise BackendUnavailable(
@@ -214,11 +255,11 @@ async def _play_items(
                 if view is not None:
                     async with view:
                         result = await _play_one(
-                            actuator, item, profile, tour, args, trace, clock, speech, view
+                            actuator, item, profile, tour, args, trace, clock, speech, view, people
                         )
                 else:
                     result = await _play_one(
-                        actuator, item, profile, tour, args, trace, clock, speech, None
+                        actuator, item, profile, tour, args, trace, clock, speech, None, people
                     )
             finally:
                 path = trace_path(i, item)
@@ -238,6 +279,7 @@ async def _play_one(
     clock: LoopClock,
     speech: Any,
     view: LiveView | None,
+    people: PeopleSource | None = None,
 ) -> PlayResult:
     return await play_on(
         actuator,
@@ -252,6 +294,7 @@ async def _play_one(
         trace=trace,
         clock=clock,
         on_speech=view.on_speech if view is not None else None,
+        people=people,
     )
 
 

@@ -10,7 +10,7 @@ naming the composite as its parent; the composite holds only the resources its p
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
 from mentorguide.control.agent import Agent
@@ -18,7 +18,7 @@ from mentorguide.control.commands import exhibit_plan
 from mentorguide.control.policy import Entry
 from mentorguide.language.actions import Action, Exh, Look, Point, Turn, format_number
 from mentorguide.profile.model import AgentSpec, Profile
-from mentorguide.tour import Tour
+from mentorguide.tour import Tour, Vec3
 
 __all__ = ["AndroidAgent", "ExhibitPlan"]
 
@@ -46,6 +46,8 @@ class AndroidAgent(Agent):
         self.tour = tour
         self.turn_agent = profile.tag_agent("turn")
         self.look_agent = profile.tag_agent("look")
+        self.audience_centre: Callable[[], Vec3] | None = None
+        """Where the audience is now (the forest sets it: the tracked group, else the tour's)."""
 
     def plan(
         self,
@@ -55,7 +57,8 @@ class AndroidAgent(Agent):
         arm_resources: Mapping[str, frozenset[str]],
     ) -> ExhibitPlan:
         """Choose the parts of ``action`` given who holds what right now."""
-        heading, preferred, mirror = exhibit_plan(self.profile, self.tour, action.exhibit)
+        centre = self.audience_centre() if self.audience_centre is not None else None
+        heading, preferred, mirror = exhibit_plan(self.profile, self.tour, action.exhibit, centre)
         arm, delegated, busy_with = preferred, False, None
         blocker = _busiest(holders, arm_resources[preferred])
         if (

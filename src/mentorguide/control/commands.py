@@ -1,7 +1,10 @@
 """From a typed action to a :class:`~mentorguide.protocols.Command` a backend can execute.
 
 Targets are resolved here, so a backend needs no tour knowledge: ``look:listener`` picks
-a random listener of the tour's audience (another one than the last time), an exhibit id
+a random listener (another one than the last time): a tracked person when a people
+source is given and someone is tracked (engaged people first, SPEC §11), else one of the
+tour's audience positions; the audience centre is the tracked group's centre, else the
+tour's. The command names who was chosen (``person``). An exhibit id
 becomes the exhibit's position (``look``, ``point``) or the bearing to it (``turn``),
 ``turn:audience`` becomes the bearing of the audience centre. Durations come from the
 profile's catalog; a turn lasts as long as the angle change takes at ``speed_deg_s``.
@@ -12,7 +15,9 @@ from __future__ import annotations
 
 import math
 import random
+from collections.abc import Callable
 
+from mentorguide.audience.gaze import choose_person, group_centre
 from mentorguide.errors import ScenarioError
 from mentorguide.language.actions import (
     Action,
@@ -28,7 +33,7 @@ from mentorguide.language.actions import (
     Turn,
 )
 from mentorguide.profile.model import Profile
-from mentorguide.protocols import Command
+from mentorguide.protocols import Command, PeopleSource, Person
 from mentorguide.tour import Tour, Vec3
 
 __all__ = [
@@ -73,25 +78,64 @@ class CommandBuilder:
     """Resolves targets and durations for one tour; remembers the last listener looked at
     and the torso heading, so turn durations follow the angle actually changed.
 
-    ``seed`` makes the random listener choice reproducible.
+    ``seed`` makes the random listener choice reproducible. ``people`` (with ``now``,
+    the run clock) is the live audience, asked at each resolution.
     """
 
-    def __init__(self, profile: Profile, tour: Tour | None = None, *, seed: int = 0) -> None:
+    def __init__(
+        self,
+        profile: Profile,
+        tour: Tour | None = None,
+        *,
+        seed: int = 0,
+        people: PeopleSource | None = None,
+        now: Callable[[], float] | None = None,
+    ) -> None:
         self.profile = profile
         self.tour = tour if tour is not None else Tour()
         self.rng = random.Random(seed)
         self.heading_deg = 0.0
+        self.people = people
+        self.now = now
         self._last_listener: int | None = None
+        self._last_person: str | None = None
 
     # ------------------------------------------------------------------ targets
 
-    def listener(self) -> Vec3:
-        """A random listener's head position, another one than the previous pick."""
+    def tracked(self) -> list[Person]:
+        """Who the people source tracks now (empty without a source)."""
+        if self.people is None:
+            return []
+        t = self.now() if self.now is not None else 0.0
+        return list(self.people.people(t))
+
+    def pick_listener(self) -> tuple[Vec3, str | int]:
+        """A listener to look at and who it is: a tracked person's head and id, or (nobody
+        tracked) a tour listener's position and index; another one than the last pick."""
+        person = choose_person(self.tracked(), self._last_person, self.rng)
+        if person is not None:
+            self._last_person = person.id
+            return person.head, person.id
         audience = self.tour.audience
         choices = [i for i in range(len(audience)) if i != self._last_listener] or [0]
         pick = self.rng.choice(choices)
         self._last_listener = pick
-        return audience[pick]
+        return audience[pick], pick
+
+    def listener(self) -> Vec3:
+        """A random listener's head position, another one than the previous pick."""
+        return self.pick_listener()[0]
+
+    def audience_centre(self) -> Vec3:
+        """The tracked group's centre, else the tour audience's centre."""
+        centre = group_centre(self.tracked())
+        return centre if centre is not None else self.tour.audience_centre
+
+    def resolve_look(self, target: str) -> tuple[Vec3, str | int | None]:
+        """Where a look (or point) at ``target`` goes, and the person it is, if any."""
+        if target == "listener":
+            return self.pick_listener()
+        return self.look_target(target), None
 
     def exhibit_position(self, exhibit_id: str) -> Vec3:
         exhibit = self.tour.exhibit(exhibit_id)
@@ -104,7 +148,7 @@ class CommandBuilder:
 
     def look_target(self, target: str) -> Vec3:
         if target == "audience":
-            return self.tour.audience_centre
+            return self.audience_centre()
         if target == "listener":
             return self.listener()
         xyz = Look(target=target).point
@@ -114,11 +158,19 @@ class CommandBuilder:
 
     def turn_angle(self, target: str) -> float:
         if target == "audience":
-            return self.tour.bearing_deg(self.tour.audience_centre)
+            return self.tour.bearing_deg(self.audience_centre())
         try:
             return float(target)
         except ValueError:
             return self.tour.bearing_deg(self.exhibit_position(target))
+
+    def in_place(self, action: Action, tolerance_deg: float = 5.0) -> bool:
+        """Whether a re-sent default would change nothing: a turn already faces its target
+        (within ``tolerance_deg``; the tracked group may have moved); anything else: yes."""
+        if isinstance(action, Turn):
+            change = wrap_deg(self.turn_angle(action.target) - self.heading_deg)
+            return abs(change) <= tolerance_deg
+        return True
 
     def turn_duration(self, angle: float) -> float:
         spec = self.profile.tags["turn"]
@@ -173,9 +225,16 @@ class CommandBuilder:
         if isinstance(action, Eyes):
             return Command(action_id, name, "eyes", action.tint, duration=dur, resources=res)
         if isinstance(action, Look):
-            target = self.look_target(action.target)
+            target, person = self.resolve_look(action.target)
             return Command(
-                action_id, name, "look", action.target, target=target, duration=dur, resources=res
+                action_id,
+                name,
+                "look",
+                action.target,
+                target=target,
+                duration=dur,
+                resources=res,
+                person=person,
             )
         if isinstance(action, Turn):
             angle = self.turn_angle(action.target)
@@ -184,9 +243,16 @@ class CommandBuilder:
                 action_id, name, "turn", action.target, angle_deg=angle, duration=dur, resources=res
             )
         if isinstance(action, Point):
-            target = self.look_target(action.target)
+            target, person = self.resolve_look(action.target)
             return Command(
-                action_id, name, "point", action.target, target=target, duration=dur, resources=res
+                action_id,
+                name,
+                "point",
+                action.target,
+                target=target,
+                duration=dur,
+                resources=res,
+                person=person,
             )
         raise ScenarioError(
             f"control: {action.render()} is not a command for one agent "
@@ -210,16 +276,20 @@ def build_command(
     return b.build(action_id, action, duration=duration)
 
 
-def exhibit_plan(profile: Profile, tour: Tour, exhibit_id: str) -> tuple[float, str, str]:
+def exhibit_plan(
+    profile: Profile, tour: Tour, exhibit_id: str, audience_centre: Vec3 | None = None
+) -> tuple[float, str, str]:
     """Geometry of ``<exh:ID>`` (SPEC §4 rule 4): the carriage heading halfway between the
-    audience centre and the exhibit, the preferred pointing arm (the one on the exhibit's
-    side of that heading, a tie goes right) and the mirror arm."""
+    audience centre (``audience_centre``, default the tour's) and the exhibit, the
+    preferred pointing arm (the one on the exhibit's side of that heading, a tie goes
+    right) and the mirror arm."""
     exhibit = tour.exhibit(exhibit_id)
     if exhibit is None:
         raise ScenarioError(
             f"tour '{tour.name}': no exhibit '{exhibit_id}'; it has {list(tour.exhibit_ids)}"
         )
-    audience = tour.bearing_deg(tour.audience_centre)
+    centre = audience_centre if audience_centre is not None else tour.audience_centre
+    audience = tour.bearing_deg(centre)
     target = tour.bearing_deg(exhibit.position)
     heading = wrap_deg(audience + wrap_deg(target - audience) / 2.0)
     arms = profile.tags["exh"].pointing_arms

@@ -4,7 +4,8 @@ An agent with a ``default`` starts it at priority 0 once nothing has run on its
 resources (its subtree, and ancestors holding them) for ``default_delay`` seconds. A
 default is one action per activation: a default already in place (the arm already
 neutral) is not re-sent, but eye contact (``look:listener``) is: each activation is a
-short gaze shift to another random listener, then the head holds it. After
+short gaze shift to another random listener, then the head holds it; a turn to the
+audience is re-sent when the (tracked) audience has moved away from it. After
 ``background_delay`` seconds in default, an agent with a ``background`` list plays one
 of them at random (seeded) at priority 1. Any scenario action pre-empts both at once
 (the policy's rule 3); when it ends, the quiet period starts again.
@@ -136,7 +137,8 @@ class Defaults:
         state.default_timer = None
         if not self._may_run(state) or state.default is None:
             return
-        if state.placed == state.default_tag and not state.resent:
+        in_place = state.placed == state.default_tag and not state.resent
+        if in_place and self.forest.builder.in_place(state.default):
             state.in_default = True
             self._schedule_background(state)
             return

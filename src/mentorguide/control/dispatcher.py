@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 from mentorguide.control.defaults import Defaults
 from mentorguide.control.forest import AgentForest
 from mentorguide.profile.model import Profile
-from mentorguide.protocols import Actuator, Ask, Clock, Source
+from mentorguide.protocols import Actuator, Ask, Clock, PeopleSource, Source
 from mentorguide.tour import Tour
 from mentorguide.trace import Trace
 
@@ -31,7 +31,8 @@ class Dispatcher:
     """Multi-agent control of one robot: ``Dispatcher(profile, actuator, clock=..., trace=...)``.
 
     ``seed`` fixes every random choice (listeners, background actions), so the same
-    requests at the same times give the same trace.
+    requests at the same times give the same trace. ``people`` is the live audience
+    (SPEC §11): eye contact and the audience targets follow the tracked people.
     """
 
     def __init__(
@@ -43,11 +44,14 @@ class Dispatcher:
         trace: Trace,
         tour: Tour | None = None,
         seed: int = 0,
+        people: PeopleSource | None = None,
     ) -> None:
         self.profile = profile
         self.clock = clock
         self.trace = trace
-        self.forest = AgentForest(profile, actuator, clock=clock, trace=trace, tour=tour, seed=seed)
+        self.forest = AgentForest(
+            profile, actuator, clock=clock, trace=trace, tour=tour, seed=seed, people=people
+        )
         self.defaults = Defaults(self.forest, seed=seed)
 
     @property

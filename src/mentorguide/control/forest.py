@@ -38,7 +38,7 @@ from mentorguide.language.actions import (
     Turn,
 )
 from mentorguide.profile.model import Profile
-from mentorguide.protocols import Actuator, Ask, Clock
+from mentorguide.protocols import Actuator, Ask, Clock, Command, PeopleSource
 from mentorguide.tour import Tour
 from mentorguide.trace import Trace
 
@@ -69,7 +69,8 @@ class AgentForest:
     ``policy`` decides every request (default :func:`~mentorguide.control.policy.resolve`).
     ``uniform_priority``, for a system without priorities (the baseline): every request
     runs at that one priority, whatever its tag, source or override, and the trace
-    leaves ``priority`` out.
+    leaves ``priority`` out. ``people`` is the live audience (SPEC §11) that eye contact
+    and the audience targets follow.
 
     ``same_instant`` (default: the profile's ``[control] same_instant``) says how
     :meth:`request_many` decides a batch of requests of one instant.
@@ -87,6 +88,7 @@ class AgentForest:
         policy: Policy = resolve,
         uniform_priority: int | None = None,
         same_instant: SameInstant | None = None,
+        people: PeopleSource | None = None,
     ) -> None:
         self.profile = profile
         self.policy = policy
@@ -95,7 +97,7 @@ class AgentForest:
         self.clock = clock
         self.trace = trace
         self.tour = tour if tour is not None else Tour()
-        self.builder = CommandBuilder(profile, self.tour, seed=seed)
+        self.builder = CommandBuilder(profile, self.tour, seed=seed, people=people, now=clock.now)
         control = profile.control
         self.threshold = control.delay_threshold
         self.same_instant: SameInstant = same_instant or control.same_instant
@@ -108,6 +110,7 @@ class AgentForest:
             agent: Agent
             if spec.name == exh_agent:
                 agent = AndroidAgent(spec, profile, self.tour)
+                agent.audience_centre = self.builder.audience_centre
             else:
                 agent = Agent(spec, profile)
             agent.setup()
@@ -476,7 +479,13 @@ class AgentForest:
         )
         run.command = command
         self._hold(run)
-        self._emit("start", run, now, duration=round(run.duration, 6))
+        self._emit(
+            "start",
+            run,
+            now,
+            duration=round(run.duration, 6),
+            **_chosen(command),
+        )
         agent.begin(run)
         self._notify_start(run)
         loop = asyncio.get_running_loop()
@@ -738,3 +747,16 @@ class AgentForest:
                 f"{where}: the tour '{self.tour.name}' has no exhibit '{target}' "
                 f"(it has {list(self.tour.exhibit_ids)})"
             )
+
+
+def _chosen(command: Command) -> dict[str, Any]:
+    """What a start records of the targets chosen at run time (SPEC §7): ``target`` for a
+    look or point, ``heading`` for a turn, ``person`` when a person is looked at."""
+    out: dict[str, Any] = {}
+    if command.kind in ("look", "point") and command.target is not None:
+        out["target"] = [round(v, 6) for v in command.target]
+    if command.kind == "turn" and command.angle_deg is not None:
+        out["heading"] = round(command.angle_deg, 6)
+    if command.person is not None:
+        out["person"] = command.person
+    return out

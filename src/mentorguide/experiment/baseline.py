@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 from mentorguide.control.forest import AgentForest
 from mentorguide.control.policy import interrupt
 from mentorguide.profile import Profile
-from mentorguide.protocols import Actuator, Ask, Clock, Source
+from mentorguide.protocols import Actuator, Ask, Clock, PeopleSource, Source
 from mentorguide.tour import Tour
 from mentorguide.trace import Trace
 
@@ -57,6 +57,7 @@ class BaselineController:
         trace: Trace,
         tour: Tour | None = None,
         seed: int = 0,
+        people: PeopleSource | None = None,
     ) -> None:
         self.profile = profile
         self.clock = clock
@@ -71,6 +72,7 @@ class BaselineController:
             policy=interrupt,
             uniform_priority=profile.priorities.none,
             same_instant="sequential",  # SPEC §4 rule 6: the baseline decides one by one
+            people=people,
         )
 
     @property

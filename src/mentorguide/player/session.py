@@ -20,7 +20,14 @@ from mentorguide.player.player import Player, PlayResult
 from mentorguide.player.speech import open_speech
 from mentorguide.player.timeline import is_long_action
 from mentorguide.profile import Profile, load_profile
-from mentorguide.protocols import Actuator, Clock, Controller, SpeechEngine, SpeechListener
+from mentorguide.protocols import (
+    Actuator,
+    Clock,
+    Controller,
+    PeopleSource,
+    SpeechEngine,
+    SpeechListener,
+)
 from mentorguide.tour import Tour, bundled_corpus_path, load_tour
 from mentorguide.trace import Trace
 
@@ -124,8 +131,12 @@ async def play_on(
     clock: LoopClock | None = None,
     on_speech: SpeechListener | None = None,
     player_ready: Callable[[Player], None] | None = None,
+    people: PeopleSource | None = None,
 ) -> PlayResult:
-    """Play one parsed scenario on an open actuator (the robot stays open afterwards)."""
+    """Play one parsed scenario on an open actuator (the robot stays open afterwards).
+
+    ``people`` is the live audience (SPEC §11), passed to the controller factory only
+    when given (a factory without the keyword still works without one)."""
     clock = clock or LoopClock()
     trace = trace if trace is not None else Trace(clock.now)
     trace.bind_clock(clock.now)
@@ -133,8 +144,9 @@ async def play_on(
         engine = open_speech(speech, clock, words=on_speech is not None)
     else:
         engine = speech
+    extra: dict[str, Any] = {"people": people} if people is not None else {}
     controller = controller_factory(system)(
-        profile, actuator, clock=clock, trace=trace, tour=tour, seed=seed
+        profile, actuator, clock=clock, trace=trace, tour=tour, seed=seed, **extra
     )
     player = Player(
         controller,
@@ -165,6 +177,7 @@ async def play_text(
     trace: Trace | None = None,
     on_speech: SpeechListener | None = None,
     strict: bool = False,
+    people: PeopleSource | None = None,
 ) -> PlayResult:
     """Parse (if needed) and play a scenario on a backend opened for this run.
 
@@ -201,6 +214,7 @@ async def play_text(
             lead=lead,
             trace=trace,
             on_speech=on_speech,
+            people=people,
         )
 
 

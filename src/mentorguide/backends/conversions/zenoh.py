@@ -22,19 +22,24 @@ key               primitive   payload
 ``speech/plan``   queryable   an utterance; one reply: the timed plan
 ``speech/cancel`` put/sub     ``{"id": …}``: stop speaking now
 ``trace``         put/sub     one trace event (the controller publishes it live)
+``people``        put/sub     the tracked people: a JSON list of
+                              ``{"id", "head": [x, y, z], "engaged"}`` (any
+                              perception stack can feed it; SPEC §11)
 ================  ==========  =================================================
 """
 
 from __future__ import annotations
 
 import json
+import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, cast
 
 from mentorguide.errors import BackendError
 from mentorguide.player.speech.plan import SpeechPlan
-from mentorguide.protocols import Command, SpeechEvent, SpeechMark, Utterance
+from mentorguide.protocols import Command, Person, SpeechEvent, SpeechMark, Utterance
 
 __all__ = [
     "WIRE_VERSION",
@@ -44,6 +49,7 @@ __all__ = [
     "from_act_status",
     "from_cancel",
     "from_command",
+    "from_people",
     "from_speech_event",
     "from_speech_plan",
     "from_speech_request",
@@ -53,6 +59,7 @@ __all__ = [
     "to_act_status",
     "to_cancel",
     "to_command",
+    "to_people",
     "to_speech_event",
     "to_speech_plan",
     "to_speech_request",
@@ -126,6 +133,10 @@ class ZenohKeys:
     @property
     def trace(self) -> str:
         return f"{self.root}/trace"
+
+    @property
+    def people(self) -> str:
+        return f"{self.root}/people"
 
 
 @dataclass(frozen=True, slots=True)
@@ -376,3 +387,50 @@ def from_trace_event(data: bytes | str) -> dict[str, Any]:
     if not isinstance(obj, dict) or "event" not in obj:
         raise BackendError(f"zenoh trace message: expected a trace event object, got {obj!r:.80}")
     return cast(dict[str, Any], obj)
+
+
+# --------------------------------------------------------------------------- people
+
+
+def to_people(people: Sequence[Person]) -> bytes:
+    """The tracked people as the ``people`` key's JSON list."""
+    return json.dumps(
+        [{"id": p.id, "head": list(p.head), "engaged": p.engaged} for p in people],
+        separators=(",", ":"),
+    ).encode()
+
+
+def from_people(data: bytes | str) -> list[Person]:
+    """Parse a ``people`` message: a JSON list of ``{"id", "head": [x, y, z], "engaged"}``
+    (``engaged`` optional, default true); a bad message raises :class:`BackendError`
+    naming what is wrong, so a broken publisher cannot move the robot's gaze."""
+    try:
+        obj = json.loads(data)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise BackendError(f"zenoh people message: expected JSON, got {data!r:.80}") from exc
+    if not isinstance(obj, list):
+        raise BackendError(
+            f"zenoh people message: expected a JSON list of persons, got {obj!r:.80}"
+        )
+    out: list[Person] = []
+    for i, item in enumerate(obj, start=1):
+        where = f"zenoh people message, person {i}"
+        if not isinstance(item, dict):
+            raise BackendError(f"{where}: expected an object, got {item!r:.80}")
+        pid, head, engaged = item.get("id"), item.get("head"), item.get("engaged", True)
+        if not isinstance(pid, str | int) or isinstance(pid, bool) or str(pid) == "":
+            raise BackendError(f"{where}: 'id' must be a non-empty string (got {pid!r:.40})")
+        if (
+            not isinstance(head, list)
+            or len(head) != 3
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in head)
+            or not all(math.isfinite(v) and abs(v) <= 100.0 for v in head)
+        ):
+            raise BackendError(
+                f"{where}: 'head' must be [x, y, z], finite metres within 100 m (got {head!r:.80})"
+            )
+        if not isinstance(engaged, bool):
+            raise BackendError(f"{where}: 'engaged' must be true or false (got {engaged!r:.40})")
+        x, y, z = (float(v) for v in head)
+        out.append(Person(str(pid), (x, y, z), engaged))
+    return out
