@@ -30,11 +30,24 @@ def test_geometry_helpers(corpus: Corpus) -> None:
     assert tour.bearing_deg((1.0, -1.0, 0.0)) == pytest.approx(-45.0)
 
 
-def test_bundled_copy_matches_shared(corpus: Corpus) -> None:
-    bundled = load_corpus(bundled_corpus_path())
-    assert [e.id for e in bundled.exhibits] == [e.id for e in corpus.exhibits]
-    for a, b in zip(bundled.exhibits, corpus.exhibits, strict=True):
-        assert a.scenario == b.scenario and a.baseline == b.baseline
+def test_bundled_copy_matches_shared() -> None:
+    # The demo plays the bundled copy; the shared corpus is the reference it was copied
+    # from. Compared file by file (the bundled tour.toml may add stands, intro, outro).
+    from .conftest import SHARED_CORPUS
+
+    if not (SHARED_CORPUS / "tour.toml").is_file():
+        pytest.skip(f"no shared corpus at {SHARED_CORPUS} to compare the bundled copy with")
+    bundled_root = bundled_corpus_path()
+    assert bundled_root.resolve() != SHARED_CORPUS.resolve()
+    bundled, shared = load_corpus(bundled_root), load_corpus(SHARED_CORPUS)
+    assert [e.id for e in bundled.exhibits] == [e.id for e in shared.exhibits]
+    compared = 0
+    for source in sorted(SHARED_CORPUS.glob("*/*")):
+        copy = bundled_root / source.relative_to(SHARED_CORPUS)
+        assert copy.is_file(), f"{copy} is missing from the bundled corpus"
+        assert copy.read_bytes() == source.read_bytes(), f"{copy} differs from {source}"
+        compared += 1
+    assert compared >= 5 * len(shared.exhibits)
 
 
 def test_bad_tour_names_key(tmp_path: Path) -> None:

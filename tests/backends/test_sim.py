@@ -12,7 +12,7 @@ from mentorguide.backends.sim import Fault, SimRobot
 from mentorguide.clock import VirtualClock
 from mentorguide.errors import ActuatorFailed, BackendUnavailable
 from mentorguide.profile import Profile
-from mentorguide.protocols import Actuator, Command
+from mentorguide.protocols import Command
 
 T = TypeVar("T")
 
@@ -31,10 +31,6 @@ def cmd(action_id: str = "a1", **kw: object) -> Command:
     }
     base.update(kw)
     return Command(action_id=action_id, **base)  # type: ignore[arg-type]
-
-
-def test_is_an_actuator(profile: Profile) -> None:
-    assert isinstance(SimRobot(profile), Actuator)
 
 
 def test_pose_takes_its_duration_with_progress(profile: Profile) -> None:

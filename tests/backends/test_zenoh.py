@@ -215,7 +215,6 @@ async def test_corpus_scenario_over_zenoh_to_done(
 async def test_killing_the_robot_mid_scenario_ends_without_a_hang(
     profile: Profile, corpus: Corpus, sim_robot_process: StartRobot
 ) -> None:
-    from mentorguide.backends.sim import SimRobot
 
     from .e2e import play_scenario
 
@@ -240,7 +239,6 @@ async def test_killing_the_robot_mid_scenario_ends_without_a_hang(
     assert fails, "actions after the kill must fail"
     assert any("went away" in str(e.get("reason")) or "gone" in str(e.get("reason")) for e in fails)
     assert time.perf_counter() - t0 < 45
-    assert SimRobot  # the same simulation served remotely (imported for the reader)
 
 
 async def test_cancel_right_after_sending_is_always_confirmed(

@@ -11,8 +11,16 @@ from mentorguide.cli import COMMAND_MODULES, build_parser, main
 
 @pytest.mark.parametrize("name", COMMAND_MODULES)
 def test_every_command_module_exists_and_registers(name: str) -> None:
+    import argparse
+
     module = importlib.import_module(f"mentorguide.cli.{name}")
-    assert callable(module.register)
+    parser = argparse.ArgumentParser()
+    subparsers = parser.add_subparsers()
+    module.register(subparsers)
+    command = name.replace("_", "-")
+    assert list(subparsers.choices) == [command]  # one module, one command, its own name
+    func = subparsers.choices[command].get_default("func")
+    assert callable(func) and func.__module__ == module.__name__
 
 
 @pytest.mark.parametrize("name", COMMAND_MODULES)

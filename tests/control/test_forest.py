@@ -489,3 +489,25 @@ def test_under_load_a_decision_is_stamped_once_cancels_before_the_start(
         assert kinds.index("start") > max(i for i, k in enumerate(kinds) if k == "cancel")
         stamps = {e["t"] for e in decision if e["event"] in ("request", "cancel", "start")}
         assert len(stamps) == 1, f"{cause}: one clock read per decision, got {decision}"
+
+
+@pytest.mark.timeout(20)
+def test_join_returns_once_every_task_has_finished(make: Any, run: Any) -> None:
+    # Regression (CPython 3.12+): gather() over tasks that are already done returns
+    # without yielding, so a join that looped `while tasks: gather(tasks)` spun forever
+    # at 100 % CPU before the done-callbacks emptied the set. pytest-timeout's signal
+    # fails this test instead of hanging the run.
+    async def body() -> None:
+        h = make()
+        wave = h.req("anim:right_arm;wave;1")
+        nod = h.req("anim:head;nodding;1")
+        await h.at(2.5)
+        assert h.outcome(wave)["event"] == "complete"
+        assert h.outcome(nod)["event"] == "complete"
+        forest = h.dispatcher.forest
+        assert await forest.join(timeout=5.0) is True
+        await h.dispatcher.stop()
+        assert await forest.join(timeout=5.0) is True
+        assert all(task.done() for task in forest._tasks)
+
+    run(body)

@@ -23,11 +23,13 @@ _ACTIONS = [
     ("anim:left_arm;scratch_myself;1", "background"),
     ("pose:right_arm;neutral", "stop"),
 ]
-_STEP = 0.01  # every time below is a multiple of 0.1, so sampling at 0.01 is exact
+_STEP = 0.01  # every time below is a multiple of 0.1, so sampling mid-step never hits a bound
 
 
-def _tenths(lo: int, hi: int) -> st.SearchStrategy[float]:
-    return st.integers(lo, hi).map(lambda k: k / 10)
+def _tenths(lo: int, hi: int) -> st.SearchStrategy[int]:
+    """A time in tenths of a second, as an integer: sums stay exact (6.1 + 1.8 in floats is
+    7.8999999999999995, and a boundary that moves by 1e-15 flips a sample)."""
+    return st.integers(lo, hi)
 
 
 @st.composite
@@ -37,24 +39,26 @@ def traces(
     b = TraceBuilder()
     speech_end = draw(_tenths(10, 100))
     b.ev(0.0, "speech_start")
-    b.ev(speech_end, "speech_end")
+    b.ev(speech_end / 10, "speech_end")
     done = speech_end + draw(_tenths(0, 30))
     pauses: list[tuple[float, float]] = []
     for _ in range(draw(st.integers(0, 4))):
-        t = draw(_tenths(0, int(speech_end * 10)))
+        t = draw(_tenths(0, speech_end))
         length = draw(_tenths(1, 15))
-        b.ev(t, "speech_mark", mark="pause", pause=length)
-        pauses.append((t, t + length))
+        b.ev(t / 10, "speech_mark", mark="pause", pause=length / 10)
+        pauses.append((t / 10, (t + length) / 10))
     actions: list[tuple[float, float, tuple[str, ...]]] = []
     for _ in range(draw(st.integers(0, 12))):
         action, source = draw(st.sampled_from(_ACTIONS))
-        t0 = draw(_tenths(0, int(done * 10)))
+        t0 = draw(_tenths(0, done))
         t1 = min(done, t0 + draw(_tenths(0, 40)))
         end = draw(st.sampled_from(["complete", "cancel", "fail"]))
-        aid = b.run(t0, t1, action, source=source, end=end, by="x" if end == "cancel" else None)
+        aid = b.run(
+            t0 / 10, t1 / 10, action, source=source, end=end, by="x" if end == "cancel" else None
+        )
         res = tuple(next(e for e in b.events if e.get("action_id") == aid)["resources"])
-        actions.append((t0, t1, res))
-    b.ev(done, "done")
+        actions.append((t0 / 10, t1 / 10, res))
+    b.ev(done / 10, "done")
     return b.sorted(), actions, pauses
 
 

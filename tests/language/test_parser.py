@@ -97,22 +97,30 @@ def test_parse_action_rejects_anything_but_one_valid_tag(profile: Profile, text:
         parse_action(text, profile)
 
 
-def test_parse_never_raises_on_odd_input() -> None:
-    for text in [
-        "<",
-        ">",
-        "<>",
-        "<:>",
-        "<a",
-        "<a:",
-        "<a:;;;>",
-        "<\\>",
-        "<a:b\\>",
-        "<<<a:b>>>",
-        "\x00<x:\ud800>",
-    ]:
-        s = parse(text)
-        assert isinstance(s.text, str)
+@pytest.mark.parametrize(
+    ("text", "spoken", "error"),
+    [
+        ("<", "<", None),  # a lone bracket is text
+        (">", ">", None),
+        ("<>", "<>", None),
+        ("<\\>", "<\\>", None),
+        ("<:>", "", "syntax"),  # looks like a tag: kept out of speech, an error says why
+        ("<a", "", "unclosed-tag"),
+        ("<a:", "", "unclosed-tag"),
+        ("<a:;;;>", "", "unknown-type"),
+        ("<a:b\\>", "", "unknown-type"),
+        ("<<<a:b>>>", "<<>>", "unknown-type"),
+        ("\x00<x:\ud800>", "\x00", "unknown-type"),
+    ],
+)
+def test_parse_never_raises_on_odd_input(text: str, spoken: str, error: str | None) -> None:
+    s = parse(text)
+    assert s.text == spoken
+    assert s.tags == ()
+    codes = [d.code for d in s.diagnostics if d.severity == "error"]
+    assert codes == ([error] if error else [])
+    for d in s.diagnostics:  # every diagnostic points inside the input
+        assert d.line == 1 and 1 <= d.col <= len(text)
 
 
 def test_every_code_is_documented_with_its_severity(profile: Profile) -> None:

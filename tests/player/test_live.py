@@ -68,10 +68,26 @@ class _Closed:
         return False
 
 
+class _ClosedCounting(_Closed):
+    def __init__(self) -> None:
+        self.writes = 0
+
+    def write(self, text: str) -> int:
+        self.writes += 1
+        return super().write(text)
+
+
 def test_a_closed_stream_never_breaks_the_run(profile: Profile) -> None:
-    view = LiveView(profile, stream=_Closed(), tty=False)  # type: ignore[arg-type]
-    _feed(view)  # no exception
-    view.on_trace({"t": 1.0, "event": "cancel", "action_id": "a1", "agent": "right_arm"})
+    for tty in (False, True):
+        stream = _ClosedCounting()
+        view = LiveView(profile, stream=stream, tty=tty)  # type: ignore[arg-type]
+        _feed(view)  # a BrokenPipeError here would fail the test
+        view.on_trace({"t": 1.0, "event": "cancel", "action_id": "a1", "agent": "right_arm"})
+        view.draw()
+        # the view went quiet after the first failed write instead of retrying each event
+        assert stream.writes == 1
+        # and it still follows the run: the cancelled arm is idle in its frame
+        assert "idle" in next(line for line in view.frame() if "right_arm" in line)
 
 
 def test_an_idle_resource_shows_the_pose_it_holds(profile: Profile) -> None:

@@ -47,10 +47,14 @@ async def watch(endpoint: str, robot: str, *, until_done: bool = False) -> int:
             loop.add_signal_handler(sig, stop.set)
 
     async def follow() -> None:
-        async for event in watch_trace(endpoint, robot=robot):
-            print(json.dumps(event, ensure_ascii=False), flush=True)
-            if until_done and event.get("event") == "done":
-                return
+        # aclosing: leaving the loop must close the generator (and its Zenoh session)
+        # now; left to the garbage collector, 3.12+ keeps the session's non-daemon
+        # thread, and so the process, alive after `done`.
+        async with contextlib.aclosing(watch_trace(endpoint, robot=robot)) as events:
+            async for event in events:
+                print(json.dumps(event, ensure_ascii=False), flush=True)
+                if until_done and event.get("event") == "done":
+                    return
 
     follower = asyncio.create_task(follow())
     stopper = asyncio.create_task(stop.wait())
