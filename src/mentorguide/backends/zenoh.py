@@ -30,7 +30,7 @@ import contextlib
 import json
 import re
 import uuid
-from collections.abc import AsyncIterator, Sequence
+from collections.abc import AsyncGenerator, Sequence
 from typing import TYPE_CHECKING, Any
 
 from mentorguide.backends._bridge import LoopBridge
@@ -498,7 +498,7 @@ async def open_actuator(
 
 async def watch_trace(
     endpoint: str = DEFAULT_ENDPOINT, *, robot: str = "mentor_1"
-) -> AsyncIterator[TraceEvent]:
+) -> AsyncGenerator[TraceEvent, None]:
     """Trace events another process publishes for ``robot``, as they happen.
 
     ``async for event in watch_trace(...)``; the session closes when the loop ends.
