@@ -20,6 +20,7 @@ from typing import Any
 
 from mentorguide.audience import load_people
 from mentorguide.cli._common import add_profile_args, add_same_instant_arg, apply_same_instant, fail
+from mentorguide.cli._live import add_foxglove_arg, open_foxglove
 from mentorguide.clock import LoopClock, RealClock, VirtualClock
 from mentorguide.errors import BackendUnavailable, MentorguideError
 from mentorguide.language import Scenario, parse
@@ -95,6 +96,7 @@ def add_run_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--wav", type=Path, default=None, help="write espeak-ng audio to FILE")
     parser.add_argument("--quiet", action="store_true", help="no live view, only the summary")
     add_same_instant_arg(parser)
+    add_foxglove_arg(parser)
 
 
 def add_people_arg(parser: argparse.ArgumentParser) -> None:
@@ -234,6 +236,7 @@ async def _play_items(
     if callable(check):
         check()  # say "no audio device" now, before the live view owns the terminal
     async with (
+        open_foxglove(args.foxglove, profile, tour) as foxglove,  # a busy port: before the robot
         open_backend(args.backend, profile, **_backend_options(args)) as actuator,
         open_people(args, profile) as people,
     ):
@@ -246,6 +249,8 @@ async def _play_items(
         for i, item in enumerate(items):
             trace = Trace(clock.now)
             publish_trace(actuator, trace)  # live over the middleware when it can
+            if foxglove is not None:
+                foxglove.attach(trace)  # --foxglove: the same channels as an MCAP export
             view = LiveView(profile, title=item.title) if live else None
             if view is not None:
                 trace.add_sink(view.on_trace)

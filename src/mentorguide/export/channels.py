@@ -372,6 +372,11 @@ class ChannelMapper:
         self.base_ns = base_ns
         self._opened = False
 
+    @property
+    def opened(self) -> bool:
+        """Whether the static scene went out already."""
+        return self._opened
+
     def ns(self, t: float) -> int:
         return to_ns(t, self.base_ns)
 
