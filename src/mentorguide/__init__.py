@@ -55,6 +55,7 @@ from mentorguide.language import (
     parse_action,
 )
 from mentorguide.player import EspeakEngine, Player, PlayResult, TimingModel, play_text
+from mentorguide.predict import Prediction, simulate
 from mentorguide.profile import Profile, load_profile
 from mentorguide.tour import Corpus, Tour, load_corpus, load_tour
 from mentorguide.trace import Trace, read_trace
@@ -91,6 +92,7 @@ __all__ = [
     "Player",
     "Point",
     "Pose",
+    "Prediction",
     "Profile",
     "ProfileError",
     "RealClock",
@@ -121,5 +123,6 @@ __all__ = [
     "read_trace",
     "resolve",
     "run_experiment",
+    "simulate",
     "write_timeline",
 ]

@@ -31,7 +31,7 @@ def add_profile_args(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def add_same_instant_arg(parser: argparse.ArgumentParser) -> None:
+def add_same_instant_arg(parser: argparse._ActionsContainer) -> None:
     parser.add_argument(
         "--same-instant",
         choices=("together", "sequential"),

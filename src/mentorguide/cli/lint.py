@@ -10,6 +10,12 @@ Compiler-style output, one diagnostic per block::
 Exit code 0 when there is no error-level diagnostic, 1 otherwise, 2 when the file, the
 profile or the tour cannot be read. ``--json`` prints one object with the spoken text,
 the tags and the diagnostics instead.
+
+``--simulate`` also plays the scenario in virtual time with the code ``play --fast``
+runs (:func:`mentorguide.predict.simulate`) and reports, at each tag, what the run would
+do to it: ``warning[ignored]``, ``warning[delayed]``, ``warning[interrupted]``, with the
+cause, the rule, the word and the times, then a one-line total (``--json``: a
+``predictions`` list). Predictions change the exit code only with ``--strict-conflicts``.
 """
 
 from __future__ import annotations
@@ -20,9 +26,16 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from mentorguide.cli._common import add_profile_args, fail, load_profile_and_tour
+from mentorguide.cli._common import (
+    add_profile_args,
+    add_same_instant_arg,
+    apply_same_instant,
+    fail,
+    load_profile_and_tour,
+)
 from mentorguide.errors import MentorguideError
 from mentorguide.language import Anim, Diagnostic, Pause, Pose, Scenario, parse
+from mentorguide.player.session import SYSTEMS, default_tour
 from mentorguide.profile import Profile
 
 __all__ = ["format_diagnostic", "register", "scenario_json"]
@@ -47,6 +60,29 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--json", action="store_true", help="print one JSON object (text, tags, diagnostics)"
     )
     add_profile_args(parser)
+    sim = parser.add_argument_group("simulate before playing (docs/predict.md)")
+    sim.add_argument(
+        "--simulate",
+        action="store_true",
+        help="play in virtual time as `play --fast` would and report every tag that "
+        "would be ignored, delayed or interrupted",
+    )
+    sim.add_argument(
+        "--system",
+        choices=tuple(SYSTEMS),
+        default="multiagent",
+        help="controlling system to simulate (default: multiagent)",
+    )
+    sim.add_argument("--seed", type=int, default=0, help="seed for every random choice")
+    sim.add_argument(
+        "--lead", type=float, default=0.0, help="as `play --lead`: long actions sent early"
+    )
+    add_same_instant_arg(sim)
+    sim.add_argument(
+        "--strict-conflicts",
+        action="store_true",
+        help="with --simulate: exit 1 when any tag would be ignored, delayed or interrupted",
+    )
     parser.set_defaults(func=_run)
 
 
@@ -67,25 +103,59 @@ def _run(args: argparse.Namespace) -> int:
             source = path.read_text(encoding="utf-8")
             name = str(path)
         profile, tour = load_profile_and_tour(args)
+        if args.simulate:
+            profile = apply_same_instant(profile, args)
+            tour = tour if tour is not None else default_tour()  # the tour play uses
     except UnicodeDecodeError as exc:
         print(f"mentorguide: error: {args.file}: not UTF-8 text ({exc.reason})", file=sys.stderr)
         return 2
     except (MentorguideError, OSError) as exc:
         return fail(exc)
     scenario = parse(source, profile, tour)
+    simulation = None
+    if args.simulate:
+        from mentorguide.predict import simulate
+
+        assert tour is not None
+        simulation = simulate(
+            scenario, profile=profile, tour=tour, system=args.system, seed=args.seed,
+            lead=args.lead,
+        )  # fmt: skip
     if args.json:
-        print(json.dumps(scenario_json(scenario, profile), ensure_ascii=False, indent=2))
+        obj = scenario_json(scenario, profile)
+        if simulation is not None:
+            obj["predictions"] = [p.to_dict() for p in simulation.predictions]
+            obj["simulation"] = {
+                "system": args.system,
+                "seed": args.seed,
+                "duration": round(simulation.duration, 6),
+                "tags": simulation.tags,
+                **simulation.counts(),
+            }
+        print(json.dumps(obj, ensure_ascii=False, indent=2))
     else:
         lines = source.split("\n")
         for d in scenario.diagnostics:
             print(format_diagnostic(d, name, lines))
+        if simulation is not None:
+            for p in simulation.predictions:
+                print(format_diagnostic(p.diagnostic(), name, lines))
         errors = len(scenario.errors)
         warnings = len(scenario.warnings)
         print(
             f"{name}: {len(scenario.tags)} valid tag{'s' * (len(scenario.tags) != 1)}, "
             f"{errors} error{'s' * (errors != 1)}, {warnings} warning{'s' * (warnings != 1)}"
         )
-    return 1 if scenario.has_errors else 0
+        if simulation is not None:
+            print(
+                f"{name}: simulated {simulation.duration:.1f} s ({args.system}, seed "
+                f"{args.seed}): {simulation.summary()}"
+            )
+    if scenario.has_errors:
+        return 1
+    if simulation is not None and args.strict_conflicts and simulation.predictions:
+        return 1
+    return 0
 
 
 def format_diagnostic(d: Diagnostic, name: str, lines: list[str]) -> str:

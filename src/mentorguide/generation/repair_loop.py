@@ -118,7 +118,9 @@ def _validation_tour(tour: Tour | None, exhibit_id: str) -> Tour:
     """The tour to lint against; without one, a stand-in that knows only this exhibit."""
     if tour is not None:
         return tour
-    return Tour(name="(no tour given)", exhibits=(Exhibit(id=exhibit_id, position=(1.5, 0.0, 1.0)),))
+    return Tour(
+        name="(no tour given)", exhibits=(Exhibit(id=exhibit_id, position=(1.5, 0.0, 1.0)),)
+    )
 
 
 async def generate_scenario(

@@ -118,9 +118,8 @@ class Timeline:
                     by_time[at] = []
                     groups.append(by_time[at])
                 by_time[at].append(c)
-            elif (
-                last is not None
-                and not any(ch.isalnum() for ch in text[last.tag.offset : c.tag.offset])
+            elif last is not None and not any(
+                ch.isalnum() for ch in text[last.tag.offset : c.tag.offset]
             ):
                 groups[-1].append(c)
             else:
