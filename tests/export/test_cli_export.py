@@ -29,6 +29,8 @@ def test_each_format_from_the_extension(
     tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
+    if fmt in ("mcap", "rosbag2"):
+        pytest.importorskip("mcap" if fmt == "mcap" else "rosbags", reason="needs the export extra")
     trace = _write(tmp_path / "t.jsonl", scenario_traces["conflicts"])  # with a header line
     assert main(["export", str(trace), "--to", str(tmp_path / out)]) == 0
     assert f"{fmt} written to" in capsys.readouterr().out
@@ -48,6 +50,7 @@ def test_format_flag_wins_over_the_extension(
 def test_a_second_export_replaces_the_first(
     tmp_path: Path, scenario_traces: dict[str, list[dict[str, Any]]]
 ) -> None:
+    pytest.importorskip("rosbags", reason="needs the export extra")
     events = scenario_traces["soft_gripper"]
     export_trace(events, tmp_path / "bag")
     export_trace(events[:50], tmp_path / "bag")

@@ -18,6 +18,12 @@ from mentorguide.tour import Tour
 
 Events = list[dict[str, Any]]
 NS = 1_000_000_000
+EXTRA = "needs the export extra: pip install -e '.[export]'"
+
+
+def _needs(module: str) -> None:
+    pytest.importorskip(module, reason=EXTRA)
+
 
 TRACES = ["mentor1_robot", "conflicts", "baseline"]
 
@@ -71,6 +77,7 @@ def _read_mcap(
 def test_mcap_reads_back_with_the_mcap_reader(
     name: str, scenario_traces: dict[str, Events], tour: Tour, tmp_path: Path
 ) -> None:
+    _needs("mcap")
     events = scenario_traces[name]
     out = export_trace(events, tmp_path / "run.mcap", tour=tour)
     topics, schemas, (summary, meta, attachments) = _read_mcap(out)
@@ -105,6 +112,7 @@ def test_mcap_reads_back_with_the_mcap_reader(
 def test_mcap_3d_scene_shows_turning_looking_and_pointing(
     scenario_traces: dict[str, Events], tour: Tour, tmp_path: Path
 ) -> None:
+    _needs("mcap")
     events = scenario_traces["conflicts"]
     topics, _, _ = _read_mcap(export_trace(events, tmp_path / "run.mcap", tour=tour))
     exhibit = tour.exhibit("mentor1_robot")
@@ -128,6 +136,7 @@ def test_mcap_3d_scene_shows_turning_looking_and_pointing(
 def test_mcap_log_times_follow_a_wall_clock_start(
     scenario_traces: dict[str, Events], tour: Tour, tmp_path: Path
 ) -> None:
+    _needs("mcap")
     events = scenario_traces["mentor1_robot"]
     out = export_trace(events, tmp_path / "run.mcap", tour=tour, start="2026-05-04T10:00:00Z")
     topics, _, _ = _read_mcap(out)
@@ -143,6 +152,7 @@ def test_mcap_log_times_follow_a_wall_clock_start(
 def test_rosbag2_reads_back_with_rosbags(
     name: str, scenario_traces: dict[str, Events], tour: Tour, tmp_path: Path
 ) -> None:
+    _needs("rosbags")
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
 
@@ -310,6 +320,17 @@ def test_a_tour_trace_exports_its_exhibits_and_navigation(
     ]
     assert navigation[0][:2] == (0, 2000)
 
+    with (export_trace(tour_events, tmp_path / "tour.csv")).open(encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == sum(e["event"] == "start" for e in tour_events)
+    assert {r["exhibit"] for r in rows} == {"mentor1_robot", "soft_gripper"}
+
+
+def test_a_tour_trace_exports_to_mcap_and_rosbag2(
+    tour_events: Events, tour: Tour, tmp_path: Path
+) -> None:
+    _needs("mcap")
+    _needs("rosbags")
     topics, _, _ = _read_mcap(export_trace(tour_events, tmp_path / "tour.mcap", tour=tour))
     tour_kinds = [p["event"] for _, p in topics["/mentorguide/tour"]]
     assert tour_kinds == [
@@ -331,11 +352,6 @@ def test_a_tour_trace_exports_its_exhibits_and_navigation(
     final = [p for _, p in topics["/tf"]]
     xs = {round(p["translation"]["x"], 6) for p in final}
     assert {1.0, 2.0} <= xs
-
-    with (export_trace(tour_events, tmp_path / "tour.csv")).open(encoding="utf-8") as fh:
-        rows = list(csv.DictReader(fh))
-    assert len(rows) == sum(e["event"] == "start" for e in tour_events)
-    assert {r["exhibit"] for r in rows} == {"mentor1_robot", "soft_gripper"}
 
     from rosbags.rosbag2 import Reader
 
