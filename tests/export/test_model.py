@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import pytest
@@ -83,7 +84,8 @@ def test_exh_turns_the_robot_and_points_at_the_exhibit(
     turn = next(i for i in rec.intervals if i.action.startswith("turn:") and i.parent)
     heading = float(turn.action.split(":")[1])
     after = [p for p in rec.poses if p.t <= turn.end][-1]
-    assert after.heading == pytest.approx(heading, abs=1e-6)
+    assert after.torso == pytest.approx(heading, abs=1e-6)  # the turn is in the robot's frame
+    assert after.heading == 0.0  # the base did not move
     assert rec.poses == sorted(rec.poses, key=lambda p: p.t)
 
 
@@ -131,7 +133,7 @@ def test_recorded_targets_win_over_the_tour() -> None:
     rec = build_recording(events, Room(audience=((5.0, 5.0, 1.0),)))
     assert rec.gazes[0].target == (1.0, 2.0, 1.5) and rec.gazes[0].person == 3
     assert not rec.gazes[0].approximate
-    assert [p.heading for p in rec.poses] == [0.0, 21.0, 42.0]
+    assert [p.torso for p in rec.poses] == [0.0, 21.0, 42.0]
 
 
 def test_old_traces_resolve_targets_against_the_tour() -> None:
@@ -146,7 +148,7 @@ def test_old_traces_resolve_targets_against_the_tour() -> None:
     rec = build_recording(events, room)
     assert [g.target for g in rec.gazes] == [(0.0, 3.0, 1.0), (2.0, 1.0, 1.6), (1.0, 2.0, 3.0)]
     assert [g.approximate for g in rec.gazes] == [False, True, False]
-    assert rec.poses[-1].heading == pytest.approx(90.0)
+    assert rec.poses[-1].torso == pytest.approx(90.0)
     assert [i.outcome for i in rec.intervals] == [
         "unfinished",
         "complete",
@@ -260,3 +262,38 @@ def test_a_live_pause_begins_at_since() -> None:
     assert [(w.text, w.t, w.end) for w in rec.words] == [("Hello", 0.0, 0.5), ("again", 2.0, 2.4)]
     pause = next(m for m in rec.marks if m.kind == "pause")
     assert (pause.t, pause.end) == (0.5, 2.0)
+
+
+def test_a_turn_after_navigation_is_relative_to_the_base() -> None:
+    """SPEC §10: bearings come from the current pose; a turn heading is in the robot's
+    frame, so at a stand facing +y (90°) the robot faces 90° + the turn."""
+    room = Room(audience=((0.0, 5.0, 1.6),))
+    events: Events = [
+        {"t": 0.0, "event": "tour_start", "pose": [0.0, 0.0, 0.0]},
+        {"t": 0.0, "event": "nav_start", "start": [0.0, 0.0, 0.0], "goal": [2.0, 0.0, 90.0]},
+        {"t": 1.0, "event": "nav_done", "pose": [2.0, 0.0, 90.0]},
+        {
+            "t": 1.0,
+            "event": "start",
+            "agent": "carriage",
+            "action_id": "1.a1",
+            "action": "turn:10",
+            "heading": 10.0,
+        },
+        {"t": 1.5, "event": "complete", "agent": "carriage", "action_id": "1.a1"},
+        # an old trace's turn:audience: the bearing from the stand, minus the base heading
+        {
+            "t": 2.0,
+            "event": "start",
+            "agent": "carriage",
+            "action_id": "1.a2",
+            "action": "turn:audience",
+        },
+        {"t": 2.5, "event": "complete", "agent": "carriage", "action_id": "1.a2"},
+    ]
+    rec = build_recording(events, room)
+    after_turn = [p for p in rec.poses if p.t <= 1.5][-1]
+    assert (after_turn.x, after_turn.y, after_turn.heading) == (2.0, 0.0, 90.0)
+    assert after_turn.facing == pytest.approx(100.0)
+    bearing = math.degrees(math.atan2(5.0, -2.0))  # from (2, 0) to the audience
+    assert rec.poses[-1].facing == pytest.approx(bearing)

@@ -96,7 +96,7 @@ def test_mcap_reads_back_with_the_mcap_reader(
         assert len(topics[f"/mentorguide/agents/{agent}"]) == count, agent
         assert schemas[f"/mentorguide/agents/{agent}"] == "mentorguide.AgentState"
     rec = build_recording(events, room_from_tour(tour))
-    assert len(topics["/tf"]) == len(rec.poses)
+    assert len(topics["/tf"]) == 2 * len(rec.poses)  # room → base_link, base_link → torso
     assert schemas["/tf"] == "foxglove.FrameTransform"
     assert schemas["/mentorguide/scene"] == "foxglove.SceneUpdate"
     assert schemas["/mentorguide/log"] == "foxglove.Log"
@@ -124,13 +124,15 @@ def test_mcap_3d_scene_shows_turning_looking_and_pointing(
     assert pointing
     end = pointing[0]["lines"][0]["points"][1]
     assert (end["x"], end["y"], end["z"]) == exhibit.position
-    # the robot turned: the base's yaw changed over time
-    yaws = {round(p["rotation"]["z"], 6) for _, p in topics["/tf"]}
+    # the robot turned: the torso's yaw changed over time
+    yaws = {
+        round(p["rotation"]["z"], 6) for _, p in topics["/tf"] if p["child_frame_id"] == "torso"
+    }
     assert len(yaws) > 1
     robot = next(e for p in scene for e in p["entities"] if e["id"] == "robot")
-    assert robot["frame_id"] == "base_link" and robot["frame_locked"]
-    tf = topics["/tf"][0][1]
-    assert (tf["parent_frame_id"], tf["child_frame_id"]) == ("room", "base_link")
+    assert robot["frame_id"] == "torso" and robot["frame_locked"]
+    frames = {(p["parent_frame_id"], p["child_frame_id"]) for _, p in topics["/tf"]}
+    assert frames == {("room", "base_link"), ("base_link", "torso")}
 
 
 def test_mcap_log_times_follow_a_wall_clock_start(
@@ -177,6 +179,7 @@ def test_rosbag2_reads_back_with_rosbags(
     rec = build_recording(events, room_from_tour(tour))
     poses = msgs["/mentorguide/robot_pose"]
     assert len(poses) == len(rec.poses) == len(msgs["/tf"])
+    assert all(len(m.transforms) == 2 for _, m in msgs["/tf"])
     for (stamp, msg), sample in zip(poses, rec.poses, strict=True):
         assert stamp == round(sample.t * NS)
         assert msg.header.stamp.sec * NS + msg.header.stamp.nanosec == stamp
@@ -349,7 +352,7 @@ def test_a_tour_trace_exports_to_mcap_and_rosbag2(
         }
     ]
     # the base drove to each stand
-    final = [p for _, p in topics["/tf"]]
+    final = [p for _, p in topics["/tf"] if p["child_frame_id"] == "base_link"]
     xs = {round(p["translation"]["x"], 6) for p in final}
     assert {1.0, 2.0} <= xs
 

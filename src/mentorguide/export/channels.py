@@ -11,7 +11,8 @@ topic                      schema                    what it holds
 ``/mentorguide/agents/A``  ``mentorguide.AgentState`` agent A's action, state and progress
 ``/mentorguide/tour``      ``mentorguide.TourEvent``  tour, navigation and exhibit events
 ``/mentorguide/log``       ``foxglove.Log``           decisions as log lines (ignore, delay…)
-``/tf``                    ``foxglove.FrameTransform`` ``room`` → ``base_link`` (robot pose)
+``/tf``                    ``foxglove.FrameTransform`` ``room`` → ``base_link`` (base pose),
+                                                     ``base_link`` → ``torso`` (its turn)
 ``/mentorguide/scene``     ``foxglove.SceneUpdate``   robot body, exhibits, audience, gaze
                                                      and pointing lines for the 3D panel
 ========================== ========================= =====================================
@@ -73,6 +74,7 @@ AGENTS_PREFIX = "/mentorguide/agents/"
 
 ROOM_FRAME = "room"
 BASE_FRAME = "base_link"
+TORSO_FRAME = "torso"
 
 
 def agent_topic(agent: str) -> str:
@@ -383,7 +385,7 @@ class ChannelMapper:
     def opening(self, t: float, pose: PoseSample) -> list[ChannelMessage]:
         """The static scene (room, exhibits, audience, robot body) and the first pose."""
         ns = self.ns(t)
-        entities = [self._robot(ns)]
+        entities = self._robot(ns)
         for ex, p in self.room.exhibits.items():
             label = self.room.titles.get(ex, ex)
             entities.append(
@@ -409,18 +411,33 @@ class ChannelMapper:
         self._opened = True
         return [
             ChannelMessage(SCENE, ns, {"deletions": [], "entities": entities}),
-            self._tf(ns, pose),
+            *self._tf(ns, pose),
         ]
 
-    def _robot(self, ns: int) -> dict[str, Any]:
-        return _entity(
+    def _robot(self, ns: int) -> list[dict[str, Any]]:
+        """The wheeled base in ``base_link``; the torso, head and a front arrow in ``torso``."""
+        base = _entity(
             ns,
-            "robot",
+            "robot/base",
             frame=BASE_FRAME,
             cylinders=[
                 {
-                    "pose": _at(0, 0, 0.6),
-                    "size": _v(0.5, 0.5, 1.2),
+                    "pose": _at(0, 0, 0.15),
+                    "size": _v(0.6, 0.6, 0.3),
+                    "bottom_scale": 1.0,
+                    "top_scale": 1.0,
+                    "color": _rgba(0.35, 0.35, 0.4, 0.9),
+                }
+            ],
+        )
+        torso = _entity(
+            ns,
+            "robot",
+            frame=TORSO_FRAME,
+            cylinders=[
+                {
+                    "pose": _at(0, 0, 0.75),
+                    "size": _v(0.45, 0.45, 0.9),
                     "bottom_scale": 1.0,
                     "top_scale": 0.8,
                     "color": _BODY,
@@ -439,19 +456,27 @@ class ChannelMapper:
             ],
             texts=[_text((0.0, 0.0, 1.9), "MENTOR-1")],
         )
+        return [base, torso]
 
-    def _tf(self, ns: int, pose: PoseSample) -> ChannelMessage:
-        return ChannelMessage(
-            TF,
-            ns,
-            {
-                "timestamp": _stamp(ns),
-                "parent_frame_id": ROOM_FRAME,
-                "child_frame_id": BASE_FRAME,
-                "translation": _v(pose.x, pose.y, 0.0),
-                "rotation": _yaw(pose.heading),
-            },
-        )
+    def _tf(self, ns: int, pose: PoseSample) -> list[ChannelMessage]:
+        """``room`` → ``base_link`` (the base pose) and ``base_link`` → ``torso`` (the turn)."""
+        return [
+            ChannelMessage(
+                TF,
+                ns,
+                {
+                    "timestamp": _stamp(ns),
+                    "parent_frame_id": parent,
+                    "child_frame_id": child,
+                    "translation": _v(x, y, 0.0),
+                    "rotation": _yaw(yaw),
+                },
+            )
+            for parent, child, x, y, yaw in (
+                (ROOM_FRAME, BASE_FRAME, pose.x, pose.y, pose.heading),
+                (BASE_FRAME, TORSO_FRAME, 0.0, 0.0, pose.torso),
+            )
+        ]
 
     def messages(
         self, event: TraceEvent, changes: list[Change], *, pose: PoseSample
@@ -494,7 +519,7 @@ class ChannelMapper:
         if isinstance(change, AgentSample):
             return [ChannelMessage(agent_topic(change.agent), ns, agent_payload(change))]
         if isinstance(change, PoseSample):
-            return [self._tf(ns, change)]
+            return self._tf(ns, change)
         if isinstance(change, GazeSample):
             return [self._gaze(ns, change)]
         if isinstance(change, PointSample):

@@ -16,8 +16,9 @@ What it derives (SPEC §7, §10):
 - the spoken :class:`Word` s (end = the next word, pause or speech end) and other marks;
 - :class:`Span` s of the tour: exhibits (``exhibit_start`` → ``exhibit_done``),
   navigation (``nav_start`` → ``nav_done``/``nav_fail``) and operator pauses;
-- the robot's state over time: base pose (x, y, heading), gaze target, the target each
-  arm points at, and each agent's current action with its progress.
+- the robot's state over time: base pose (x, y, heading; navigation moves it), the torso's
+  turn relative to the base (``<turn:…>`` headings are in the robot's frame, SPEC §10),
+  gaze target, the target each arm points at, and each agent's action and progress.
 
 Targets come from the trace when it records them (``target``, ``heading``, ``person`` on
 ``start``); older traces are resolved against the tour (exhibit positions, the audience),
@@ -202,12 +203,19 @@ class Span:
 
 @dataclass(frozen=True, slots=True)
 class PoseSample:
-    """The base pose in the room frame: x, y (m), heading (deg, 0 = +x, + = left)."""
+    """The base pose in the room frame: x, y (m), heading (deg, 0 = +x, + = left), and the
+    torso's turn relative to the base (deg, + = left): the robot faces ``facing``."""
 
     t: float
     x: float
     y: float
     heading: float
+    torso: float = 0.0
+
+    @property
+    def facing(self) -> float:
+        """Where the robot's front points in the room frame (degrees)."""
+        return _wrap(self.heading + self.torso)
 
 
 @dataclass(frozen=True, slots=True)
@@ -399,7 +407,7 @@ class RecordingBuilder:
         self.spans: list[Span] = []
         self.agent_samples: list[AgentSample] = []
         x, y, _ = self.room.robot_start
-        self.pose = PoseSample(0.0, x, y, 0.0)
+        self.pose = PoseSample(0.0, x, y, 0.0, 0.0)
         self.poses: list[PoseSample] = [self.pose]
         self.gaze: GazeSample | None = None
         self.gazes: list[GazeSample] = []
@@ -419,7 +427,7 @@ class RecordingBuilder:
 
     def shoulder(self, arm: str) -> Vec3:
         side = ARM_SIDE if "left" in arm else -ARM_SIDE
-        h = math.radians(self.pose.heading)
+        h = math.radians(self.pose.facing)
         return (
             self.pose.x - side * math.sin(h),
             self.pose.y + side * math.cos(h),
@@ -456,14 +464,14 @@ class RecordingBuilder:
         heading = start.get("heading")
         if isinstance(heading, int | float) and not isinstance(heading, bool):
             return float(heading)
-        if target == "audience":
-            return self._bearing(self.room.audience_centre)
+        if target == "audience":  # in the robot's frame, as the controller computes it
+            return _wrap(self._bearing(self.room.audience_centre) - self.pose.heading)
         try:
             return float(target)
         except ValueError:
             pass
         if target in self.room.exhibits:
-            return self._bearing(self.room.exhibits[target])
+            return _wrap(self._bearing(self.room.exhibits[target]) - self.pose.heading)
         return None
 
     # ----------------------------------------------------------------- feeding
@@ -552,7 +560,7 @@ class RecordingBuilder:
         kind, params = _kind(action), _params(action)
         resources = [str(r) for r in e.get("resources", []) if isinstance(r, str)]
         if kind == "turn" and params:
-            op.heading_from = self.pose.heading
+            op.heading_from = self.pose.torso
             op.heading_to = self._turn_heading(params[0], e)
         elif kind == "look" and params:
             target, approx = self.resolve_target(params[0], e)
@@ -585,8 +593,8 @@ class RecordingBuilder:
         if op.heading_from is None or op.heading_to is None:
             return []
         f = min(1.0, max(0.0, fraction))
-        heading = _wrap(op.heading_from + _wrap(op.heading_to - op.heading_from) * f)
-        return self._set_pose(t, self.pose.x, self.pose.y, heading)
+        torso = _wrap(op.heading_from + _wrap(op.heading_to - op.heading_from) * f)
+        return self._set_pose(t, self.pose.x, self.pose.y, self.pose.heading, torso)
 
     def _end(self, key: tuple[int, str], t: float, kind: str, e: TraceEvent) -> list[Change]:
         self._close_delay(key, t)
@@ -646,10 +654,13 @@ class RecordingBuilder:
         self.agent_samples.append(sample)
         return sample
 
-    def _set_pose(self, t: float, x: float, y: float, heading: float) -> list[Change]:
-        if (x, y, heading) == (self.pose.x, self.pose.y, self.pose.heading):
+    def _set_pose(
+        self, t: float, x: float, y: float, heading: float, torso: float | None = None
+    ) -> list[Change]:
+        torso = self.pose.torso if torso is None else torso
+        if (x, y, heading, torso) == (self.pose.x, self.pose.y, self.pose.heading, self.pose.torso):
             return []
-        self.pose = PoseSample(t, x, y, heading)
+        self.pose = PoseSample(t, x, y, heading, torso)
         self.poses.append(self.pose)
         changes: list[Change] = [self.pose]
         for arm, p in sorted(self.pointing.items()):  # the shoulders move with the torso
@@ -707,11 +718,12 @@ class RecordingBuilder:
 
     def _tour(self, kind: str, t: float, e: TraceEvent) -> list[Change]:
         changes: list[Change] = []
-        if kind == "tour_start":
-            pose = _event_pose(e, "pose", "robot_start", "start")
+        if kind in ("tour_start", "exhibit_start"):
+            pose = _event_pose(e, "pose", "robot_start")
             if pose is not None:
-                changes.extend(self._set_pose(t, pose[0], pose[1], pose[2] or self.pose.heading))
-        elif kind == "exhibit_start":
+                heading = pose[2] if pose[2] is not None else self.pose.heading
+                changes.extend(self._set_pose(t, pose[0], pose[1], heading))
+        if kind == "exhibit_start":
             self._close_exhibit(t, "presented", None, changes)
             self._exhibit_open = (t, str(e.get("exhibit", "")))
         elif kind == "exhibit_done":
@@ -720,6 +732,10 @@ class RecordingBuilder:
             outcome = str(e.get("outcome", "presented"))
             self._close_exhibit(t, outcome, e.get("reason"), changes)
         elif kind == "nav_start":
+            start = _event_pose(e, "start")
+            if start is not None:
+                heading = start[2] if start[2] is not None else self.pose.heading
+                changes.extend(self._set_pose(t, start[0], start[1], heading))
             goal = _event_pose(e, "goal", "to", "stand", "target", "pose")
             label = str(e.get("exhibit") or e.get("to_exhibit") or "")
             self._nav = _Nav(t, label, (self.pose.x, self.pose.y, self.pose.heading), goal)
@@ -748,7 +764,7 @@ class RecordingBuilder:
             self._pause_open = None
         elif kind == "operator":
             command = str(e.get("command", e.get("text", "")))
-            span = Span("operator", command, t, t, str(e.get("source", "")))
+            span = Span("operator", command, t, t, str(e.get("result", e.get("source", ""))))
             self.spans.append(span)
             changes.append(span)
         return changes

@@ -11,7 +11,7 @@ topic                          type                               one message pe
 ``/mentorguide/agents/A``      ``std_msgs/msg/String``            state change of agent A
 ``/mentorguide/tour``          ``std_msgs/msg/String``            tour event (JSON)
 ``/mentorguide/robot_pose``    ``geometry_msgs/msg/PoseStamped``  base pose change (room)
-``/tf``                        ``tf2_msgs/msg/TFMessage``         base pose change
+``/tf``                        ``tf2_msgs/msg/TFMessage``         pose change (base, torso)
 ``/mentorguide/gaze``          ``visualization_msgs/msg/Marker``  gaze change (ARROW/DELETE)
 ``/mentorguide/pointing``      ``visualization_msgs/msg/Marker``  pointing change, id per arm
 ``/mentorguide/room``          ``visualization_msgs/msg/MarkerArray`` once: exhibits, audience
@@ -108,15 +108,23 @@ class _Msgs:
         return self.T[_POSE](header=self.header(ns), pose=self.pose((s.x, s.y, 0.0), s.heading))
 
     def tf(self, ns: int, s: PoseSample) -> Any:
+        """``room`` → ``base_link`` (the base pose), ``base_link`` → ``torso`` (its turn)."""
         T = self.T
-        transform = T["geometry_msgs/msg/Transform"](
-            translation=T["geometry_msgs/msg/Vector3"](x=s.x, y=s.y, z=0.0),
-            rotation=self.quat(s.heading),
-        )
-        stamped = T["geometry_msgs/msg/TransformStamped"](
-            header=self.header(ns), child_frame_id="base_link", transform=transform
-        )
-        return T[_TF](transforms=[stamped])
+        stamped = []
+        for parent, child, x, y, yaw in (
+            ("room", "base_link", s.x, s.y, s.heading),
+            ("base_link", "torso", 0.0, 0.0, s.torso),
+        ):
+            transform = T["geometry_msgs/msg/Transform"](
+                translation=T["geometry_msgs/msg/Vector3"](x=x, y=y, z=0.0),
+                rotation=self.quat(yaw),
+            )
+            stamped.append(
+                T["geometry_msgs/msg/TransformStamped"](
+                    header=self.header(ns, parent), child_frame_id=child, transform=transform
+                )
+            )
+        return T[_TF](transforms=stamped)
 
     def marker(
         self,
