@@ -47,3 +47,20 @@ def test_one_error_root() -> None:
     assert errors
     for cls in errors:
         assert issubclass(cls, mentorguide.MentorguideError), cls
+
+
+def test_top_level_names_load_lazily_from_the_module_that_defines_them() -> None:
+    import subprocess
+    import sys
+
+    assert sorted(mentorguide._EXPORTS) == list(mentorguide.__all__)
+    for name, module in mentorguide._EXPORTS.items():
+        assert getattr(importlib.import_module(module), name) is getattr(mentorguide, name)
+    # A fresh interpreter: importing the package costs nothing heavy until a name is used.
+    probe = (
+        "import sys, mentorguide; "
+        "heavy = [m for m in ('httpx', 'ssl', 'asyncio', 'zenoh', 'lark', 'pydantic') "
+        "if m in sys.modules]; print(','.join(heavy))"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""

@@ -28,14 +28,20 @@ COMMAND_MODULES: tuple[str, ...] = (
 """Subcommand modules, in the order ``--help`` lists them."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The whole command line, or with ``only`` just that subcommand.
+
+    ``main`` passes ``only`` when the first argument names a command, so that
+    ``mentorguide lint`` imports the lint module and what it uses, not every command's
+    dependencies (httpx, asyncio, the backends): a lint is a fraction of a second.
+    """
     parser = argparse.ArgumentParser(
         prog="mentorguide",
         description="Speech-synchronised nonverbal behaviour for social robot tour guides.",
     )
     parser.add_argument("--version", action="store_true", help="print the version and exit")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMAND_MODULES:
+    for name in COMMAND_MODULES if only is None else (only,):
         try:
             module = importlib.import_module(f"mentorguide.cli.{name}")
         except ModuleNotFoundError as exc:  # a command still being built; tests require all
@@ -46,9 +52,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _command_module(argv: Sequence[str]) -> str | None:
+    """The module of the subcommand ``argv`` starts with, if it names one."""
+    if not argv:
+        return None
+    name = argv[0].replace("-", "_")
+    return name if name in COMMAND_MODULES else None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(_command_module(arguments))
+    args = parser.parse_args(arguments)
     if args.version:
         from importlib.metadata import version
 

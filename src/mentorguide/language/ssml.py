@@ -8,9 +8,23 @@ Pauses become ``<break time="…ms"/>`` at the same kind of position.
 
 from __future__ import annotations
 
-from xml.sax.saxutils import escape, quoteattr
+from html import escape as _html_escape
 
 from mentorguide.protocols import Utterance
+
+
+def escape(text: str) -> str:
+    """``&``, ``<`` and ``>`` escaped, as ``xml.sax.saxutils.escape`` does — without
+    importing it, which pulls in ``urllib.request`` and ``ssl`` (25 ms of every lint)."""
+    return _html_escape(text, quote=False)
+
+
+def quoteattr(value: str) -> str:
+    """An XML attribute value in double quotes, escaped."""
+    escaped = escape(value).replace('"', "&quot;")
+    return '"' + escaped.replace("\n", "&#10;").replace("\r", "&#13;").replace("\t", "&#9;") + '"'
+
+
 
 __all__ = [
     "break_element",

@@ -31,9 +31,9 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
-from xml.sax.saxutils import escape
 
 from mentorguide.errors import SpeechError, SpeechUnavailable
+from mentorguide.language.ssml import escape
 from mentorguide.player.speech.plan import (
     SpeechPlan,
     anchor_word,
@@ -255,7 +255,7 @@ def build_ssml(utterance: Utterance) -> tuple[str, list[int]]:
     newlines: set[int] = set()
     for mark in utterance.marks:
         at = mark_insert_position(text, words, mark.offset)
-        name = escape(mark.name, {'"': "&quot;"})
+        name = escape(mark.name).replace('"', "&quot;")
         inserts.setdefault(at, []).append(f'<mark name="{name}"/>')
         if _after_full_stop(text, at):
             newlines.add(at - 1)
