@@ -7,7 +7,12 @@ Measures, in this process with everything warm (imports, profile, tour, parser c
 * ``mentorguide.predict.simulate`` alone on the same scenario, both systems;
 * reference rows measured in the same run: plain ``lint`` (parse + validate + print)
   and one ``play --fast`` of the same file (what the simulation replaces: same code,
-  plus the trace file), so the ratios say what simulation adds.
+  plus the trace file), so the ratios say what simulation adds;
+* the generation repair loop (a scripted in-process LLM, so only mentorguide's own work
+  is timed): two repair rounds whose answers keep one predicted conflict, with the
+  simulation (``max_conflicts=0``, three answers simulated, then the local repair) and
+  without it (``max_conflicts=None``, the reference); the difference per simulated
+  answer is what conflict checking adds to a round.
 
 Run: ``python bench/bench_predict.py [--repeat 30]``
 """
@@ -24,9 +29,12 @@ from collections.abc import Callable
 from pathlib import Path
 
 from mentorguide.cli import main as cli
+from mentorguide.generation import ScriptedChatClient, generate_scenario
+from mentorguide.generation.conflicts import repair_conflicts
+from mentorguide.language import parse
 from mentorguide.predict import simulate
 from mentorguide.profile import load_profile
-from mentorguide.tour import bundled_corpus_path, load_corpus
+from mentorguide.tour import GenerationParams, bundled_corpus_path, load_corpus
 
 _REPO = Path(__file__).resolve().parent.parent
 _PAPER = _REPO.parent / "shared" / "paper" / "000_8b1df26e8d4c5b21.txt"
@@ -54,6 +62,40 @@ def _quiet(argv: list[str]) -> Callable[[], object]:
     def run() -> object:
         with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
             return cli(argv)
+
+    return run
+
+
+_NARRATIVE = (
+    "Good afternoon and welcome! In front of you is Pixel, our small four-legged robot. "
+    "It walks, trots and even jumps, and it keeps its balance on rough ground. Engineers use "
+    "it to study how legs absorb impacts. Would you like to see it walk? Then please step a "
+    "little closer and watch its feet."
+)
+_CONFLICTING = (
+    "<anim:right_arm;wave;1> Good afternoon <anim:right_arm;beckon;1> and welcome! "
+    "<exh:quadruped_robot> In front of you is Pixel, our small four-legged robot. "
+    "<anim:left_arm;count_on_fingers;1> It walks, trots and even jumps, and it keeps its "
+    "balance on rough ground. Engineers use it to study how legs absorb impacts. "
+    "<facial:question> Would you like to see it walk? Then please step a little closer and "
+    "<look:quadruped_robot> watch its feet."
+)
+
+
+def _generation(max_conflicts: int | None) -> Callable[[], object]:
+    import asyncio
+
+    corpus = load_corpus(bundled_corpus_path())
+    params = GenerationParams(length=300, language="en")
+
+    def run() -> object:
+        client = ScriptedChatClient([_NARRATIVE] + [_CONFLICTING] * 3)
+        return asyncio.run(
+            generate_scenario(
+                corpus.get("quadruped_robot"), params, client=client, tour=corpus.tour,
+                max_repair_rounds=2, max_conflicts=max_conflicts,
+            )
+        )  # fmt: skip
 
     return run
 
@@ -116,6 +158,22 @@ def main() -> None:
     print(
         f"target lint --simulate <= 30 ms: {'met' if target <= 30 else 'NOT met'} ({target:.1f} ms)"
     )
+
+    repeat = max(5, args.repeat // 3)
+    without = _median(_generation(None), repeat)
+    with_sim = _median(_generation(0), repeat)
+    scenario = parse(_CONFLICTING, profile, tour)
+    local = _median(lambda: repair_conflicts(scenario, profile, tour), repeat)
+    print()
+    print("generation repair loop (scripted LLM, 2 repair rounds, 1 conflict kept by the LLM)")
+    print(f"{'what':<44} {'median ms':>10} {'× ref':>8}")
+    for name, seconds in (
+        ("without simulation (reference)", without),
+        ("with simulation (3 answers + local repair)", with_sim),
+        ("local repair alone", local),
+        ("added per round (simulating one answer)", (with_sim - without - local) / 3),
+    ):
+        print(f"{name:<44} {seconds * 1e3:>10.2f} {seconds / without:>8.2f}")
 
 
 if __name__ == "__main__":

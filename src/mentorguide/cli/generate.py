@@ -85,6 +85,14 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument("--retries", type=int, default=3, help="retries on 429/5xx/timeouts")
     parser.add_argument("--stream", action="store_true", help="stream the LLM's answers")
     parser.add_argument("--repair-rounds", type=int, default=2, help="LLM repair rounds (2)")
+    parser.add_argument(
+        "--max-conflicts",
+        type=int,
+        default=0,
+        metavar="N",
+        help="predicted conflicts (tags a run would ignore, delay or interrupt) the scenario "
+        "may keep; more go back to the LLM, then are repaired locally (default 0)",
+    )
     parser.add_argument("--store", type=Path, default=None, help="scenario store folder")
     parser.add_argument("--exhibit", default=None, help="exhibit id (for a description text)")
     parser.add_argument("--title", default=None, help="exhibit title (for a description text)")
@@ -196,6 +204,8 @@ def _run(args: argparse.Namespace) -> int:
         tour = load_tour(args.tour) if args.tour else corpus_tour
         if args.length is not None and args.length <= 0:
             raise ProfileError(f"--length: must be > 0 characters (got {args.length})")
+        if args.max_conflicts < 0:
+            raise ProfileError(f"--max-conflicts: must be >= 0 (got {args.max_conflicts})")
         params = _params(args, source)
         prompts = PromptSet.load(params.language, args.prompts)
     except (MentorguideError, OSError, ValueError) as exc:
@@ -260,4 +270,5 @@ async def _generate(
             prompts=prompts,
             max_repair_rounds=args.repair_rounds,
             progress=_progress,
+            max_conflicts=args.max_conflicts,
         )

@@ -141,8 +141,12 @@ async def generate_or_fallback(
     max_repair_rounds: int = 2,
     max_length_rounds: int = 2,
     progress: Progress | None = None,
+    max_conflicts: int | None = 0,
 ) -> GenerationOutcome:
-    """Generate (and store) a scenario; on any generation error fall back (module docs)."""
+    """Generate (and store) a scenario; on any generation error fall back (module docs).
+
+    ``max_conflicts``: predicted conflicts the scenario may keep (``generate_scenario``).
+    """
     prof = profile if profile is not None else load_profile("mentor1")
     ex_id, par, _ = _parts(source, params, exhibit_id, tour)
     try:
@@ -160,6 +164,7 @@ async def generate_or_fallback(
             max_repair_rounds=max_repair_rounds,
             max_length_rounds=max_length_rounds,
             progress=progress,
+            max_conflicts=max_conflicts,
         )
     except GenerationError as exc:
         return await fallback_scenario(

@@ -12,10 +12,17 @@ that SPEC §8 asks for:
    and the tour. Error diagnostics, and a narrative that the tagging stage changed (tags
    stripped and white space normalised, then compared), go back to the stage for at most
    ``max_repair_rounds`` rounds.
-3. Whatever is left is repaired or dropped locally: the result is the parse's canonical
+3. The tagged text is also simulated (:mod:`mentorguide.generation.conflicts`, the code
+   ``play --fast`` runs): every tag the run would ignore, delay or interrupt goes back to
+   the LLM next to the lint errors, worded with the tag, its word, the cause and the
+   times, in the same rounds, until at most ``max_conflicts`` are left (the offline
+   stages get none: their tags are fixed by rule, so they go straight to step 4).
+4. Whatever is left is repaired or dropped locally: the result is the parse's canonical
    render, so only catalog actions within bounds survive, whatever the description or
-   the model said. If the tagging stage still rewrote the narrative, or failed, the
-   narrative is tagged by the offline rules instead.
+   the model said; then each remaining conflicting tag moves to the next word where it
+   runs, or is dropped. If the tagging stage still rewrote the narrative, or failed, the
+   narrative is tagged by the offline rules instead. The metadata records the conflicts
+   predicted before and after.
 
 Errors of the narrative stage (:class:`~mentorguide.errors.LLMUnavailable`,
 :class:`~mentorguide.errors.LLMResponseError`) propagate: the caller falls back to a
@@ -30,6 +37,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mentorguide.errors import GenerationError
+from mentorguide.generation.conflicts import (
+    conflict_problems,
+    predict_conflicts,
+    repair_conflicts,
+)
 from mentorguide.generation.offline import OfflineStages, tag_narrative
 from mentorguide.generation.prompts import PromptSet
 from mentorguide.generation.stages import LLMStages, StageContext, Stages
@@ -74,6 +86,8 @@ class GenerationResult:
     requests: int = 0
     seconds: float = 0.0
     created: float = field(default_factory=time.time)
+    conflicts: dict[str, Any] = field(default_factory=dict)
+    """Predicted conflicts: per tagging answer, after the rounds, the local moves, final."""
 
     @property
     def narrative_chars(self) -> int:
@@ -99,6 +113,7 @@ class GenerationResult:
             "final_diagnostics": [d.to_dict() for d in self.scenario.diagnostics],
             "tags": len(self.scenario.tags),
             "notes": list(self.notes),
+            "conflicts": self.conflicts,
         }
 
 
@@ -138,12 +153,17 @@ async def generate_scenario(
     max_repair_rounds: int = 2,
     max_length_rounds: int = 2,
     progress: Progress | None = None,
+    max_conflicts: int | None = 0,
+    system: str = "multiagent",
+    seed: int = 0,
 ) -> GenerationResult:
     """Generate one exhibit's scenario with an LLM (``client``) or offline (the default).
 
     ``source`` is a corpus exhibit (its description, id, title and ``[generation]``
     parameters) or a description text. ``stages`` overrides ``client`` with any
-    :class:`~mentorguide.generation.stages.Stages`.
+    :class:`~mentorguide.generation.stages.Stages`. ``max_conflicts``: how many predicted
+    conflicts (tags ignored, delayed or interrupted when played on ``system`` with
+    ``seed``) the scenario may keep; ``None`` does not simulate.
     """
     started = time.perf_counter()
     say = progress if progress is not None else (lambda _line: None)
@@ -162,6 +182,8 @@ async def generate_scenario(
         raise GenerationError(f"exhibit '{ex_id}': the description is empty; nothing to narrate")
     if max_repair_rounds < 0 or max_length_rounds < 0:
         raise ValueError("generate_scenario: round limits must be >= 0")
+    if max_conflicts is not None and max_conflicts < 0:
+        raise ValueError("generate_scenario: max_conflicts must be >= 0 (or None)")
     prompt_set = prompts if prompts is not None else PromptSet.load(par.language)
     st: Stages = (
         stages
@@ -224,6 +246,8 @@ async def generate_scenario(
     scenario: Scenario | None = None
     changed: str | None = None
     lint_rounds: list[tuple[Diagnostic, ...]] = []
+    conflict_rounds: list[int] = []
+    simulate_rounds = max_conflicts is not None and not isinstance(st, OfflineStages)
     while tagged is not None:
         scenario = parse(tagged, prof, lint_tour)
         lint_rounds.append(scenario.diagnostics)
@@ -234,6 +258,13 @@ async def generate_scenario(
             f"{len(scenario.warnings)} warning(s)" + (", narrative changed" if changed else "")
         )
         problems = [f"line {d.line}, col {d.col}: {d.message}" for d in errors]
+        if simulate_rounds and not changed:
+            assert max_conflicts is not None
+            predicted = predict_conflicts(scenario, prof, lint_tour, system=system, seed=seed)
+            conflict_rounds.append(len(predicted.predictions))
+            say(f"simulate: {predicted.summary()}")
+            if len(predicted.predictions) > max_conflicts:
+                problems += conflict_problems(predicted.predictions)
         if changed:
             problems.insert(
                 0, f"the narrative text was changed ({changed}); insert tags only, change no words"
@@ -273,6 +304,31 @@ async def generate_scenario(
         )
     final_text = scenario.render()
     final = parse(final_text, prof, lint_tour)
+    conflicts: dict[str, Any] = {}
+    if max_conflicts is not None:
+        fixed = repair_conflicts(
+            final, prof, lint_tour, system=system, seed=seed, limit=max_conflicts
+        )
+        conflicts = {
+            "system": system,
+            "seed": seed,
+            "max_conflicts": max_conflicts,
+            "rounds": conflict_rounds,
+            "before": conflict_rounds[0] if conflict_rounds else fixed.before,
+            "before_local": fixed.before,
+            "after": fixed.after,
+            "local": list(fixed.moves),
+        }
+        if fixed.moves:
+            moved = sum(1 for m in fixed.moves if m["to_word"] is not None)
+            notes.append(
+                f"{fixed.before} predicted conflict(s) left after {repair_rounds} repair "
+                f"round(s); repaired locally: {moved} tag(s) moved to a later word, "
+                f"{len(fixed.moves) - moved} dropped; {fixed.after} left"
+            )
+            say(f"conflicts: {fixed.before} → {fixed.after} (local repair)")
+            final = fixed.scenario
+            final_text = final.render()
     say(f"done: {len(final.tags)} tags, {measure(final.text)} spoken chars")
     model = getattr(st, "model", st.name)
     return GenerationResult(
@@ -294,4 +350,5 @@ async def generate_scenario(
         lint_rounds=tuple(lint_rounds),
         requests=int(getattr(st, "requests", 0)),
         seconds=time.perf_counter() - started,
+        conflicts=conflicts,
     )
