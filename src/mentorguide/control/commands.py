@@ -99,6 +99,7 @@ class CommandBuilder:
         self.now = now
         self._last_listener: int | None = None
         self._last_person: str | None = None
+        self._attend: str | int | None = None
 
     # ------------------------------------------------------------------ targets
 
@@ -109,10 +110,36 @@ class CommandBuilder:
         t = self.now() if self.now is not None else 0.0
         return list(self.people.people(t))
 
+    def attend(self, person: str | int | None) -> None:
+        """Look at ``person`` (a tracked id or a tour listener's index) whenever a listener
+        is chosen, until ``attend(None)``: a listener who asked a question keeps the gaze.
+        A person who is not there (not tracked, no such index) is ignored."""
+        self._attend = person
+
+    def _attended(self, tracked: list[Person]) -> tuple[Vec3, str | int] | None:
+        who = self._attend
+        if who is None:
+            return None
+        if isinstance(who, int) and not tracked and 0 <= who < len(self.tour.audience):
+            return self.tour.audience[who], who
+        for p in tracked:
+            if p.id == str(who):
+                return p.head, p.id
+        return None
+
     def pick_listener(self) -> tuple[Vec3, str | int]:
         """A listener to look at and who it is: a tracked person's head and id, or (nobody
-        tracked) a tour listener's position and index; another one than the last pick."""
-        person = choose_person(self.tracked(), self._last_person, self.rng)
+        tracked) a tour listener's position and index; another one than the last pick
+        (or the attended person, see :meth:`attend`)."""
+        tracked = self.tracked()
+        attended = self._attended(tracked)
+        if attended is not None:
+            if isinstance(attended[1], int):
+                self._last_listener = attended[1]
+            else:
+                self._last_person = attended[1]
+            return attended
+        person = choose_person(tracked, self._last_person, self.rng)
         if person is not None:
             self._last_person = person.id
             return person.head, person.id

@@ -57,9 +57,11 @@ PROMPT_KEYS: frozenset[str] = frozenset(
         "measured",
         "direction",
         "problems",
+        "question",
     }
 )
-"""The placeholders a template may use."""
+"""The placeholders a template may use (``question``: the answer prompt's, see
+:mod:`mentorguide.questions.answer`)."""
 
 WORD_KEYS: frozenset[str] = frozenset(
     {

@@ -176,6 +176,59 @@ class Player:
             return CommandResult("not_applicable", "nothing is playing")
         return run.request_resume()
 
+    async def until_paused(self) -> bool:
+        """Wait until speech has stopped for a pause; ``False`` if the run ended first
+        (or nothing is playing, or no pause was asked for)."""
+        run = self._run
+        if run is None or not run.pausing:
+            return False
+        if run.paused:
+            return True
+        waiter = asyncio.ensure_future(run.paused_event.wait())
+        finished = asyncio.ensure_future(self._finished.wait())
+        try:
+            await asyncio.wait({waiter, finished}, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            waiter.cancel()
+            finished.cancel()
+        return self._run is run and run.paused
+
+    def spoken_text(self) -> str:
+        """What the current scenario has said so far (up to the pause point when paused)."""
+        run = self._run
+        if run is None:
+            return ""
+        end = (
+            run.words[run.resume_word].start
+            if (run.paused and run.resume_word is not None and run.resume_word < len(run.words))
+            else (run.base if not run.paused else len(run.utterance.text))
+        )
+        return run.utterance.text[:end].strip()
+
+    async def interject(
+        self,
+        scenario: Scenario,
+        *,
+        language: str = "en",
+        on_first_word: Callable[[float], None] | None = None,
+    ) -> float:
+        """Speak ``scenario`` while the run is paused (an answer to a question); its tags
+        go to the same controller on their words (source ``scenario``). Returns the
+        clock time of its first word. A preemption of the run stops it too.
+
+        Refused (``RuntimeError``) when no run is paused: pause first (:meth:`pause`,
+        :meth:`until_paused`).
+        """
+        run = self._run
+        if run is None or not run.paused:
+            raise RuntimeError("Player.interject: speech is not paused; pause it first")
+        task = asyncio.ensure_future(run.interject(scenario, language, on_first_word))
+        run.interjections.add(task)
+        try:
+            return await task
+        finally:
+            run.interjections.discard(task)
+
     async def preempt(self) -> None:
         """Stop the scenario now: speech, every cue and every action; limbs go safe.
 
@@ -234,6 +287,8 @@ class _Run:
         self.stopper: asyncio.Task[None] | None = None
         self.resumed = asyncio.Event()
         self.live_offset: int | None = None  # last live word offset (engines without a plan)
+        self.paused_event = asyncio.Event()  # set while speech is stopped for a pause
+        self.interjections: set[asyncio.Future[float]] = set()  # answers spoken while paused
 
     # ------------------------------------------------------------------ the run
 
@@ -284,6 +339,8 @@ class _Run:
             raise
         finally:
             self.group = None
+            for interjection in list(self.interjections):
+                interjection.cancel()  # an answer being spoken stops with the run
             if not finished:
                 await self._abort()
                 reason = reason or "preempt"
@@ -307,6 +364,7 @@ class _Run:
         ``False`` when nothing is left to say."""
         k = self.resume_word
         self.pausing = self.paused = False
+        self.paused_event.clear()
         self.stop_at = self.mark_cut = self.resume_word = None
         self.stopper = None
         self.resumed = asyncio.Event()
@@ -382,6 +440,58 @@ class _Run:
             return CommandResult.accepted("pause withdrawn before the sentence ended")
         self.resumed.set()
         return CommandResult.accepted("speech resumes at the next sentence")
+
+    async def interject(
+        self,
+        scenario: Scenario,
+        language: str,
+        on_first_word: Callable[[float], None] | None,
+    ) -> float:
+        """Speak an extra scenario while paused (see :meth:`Player.interject`)."""
+        p = self.p
+        utterance = scenario.utterance(language)
+        plan: SpeechPlan | None = None
+        if isinstance(p.speech, PreparingSpeechEngine):
+            plan = await p.speech.prepare(utterance)
+        timeline = Timeline.build(scenario, plan, lead=0.0, is_long=p.is_long)
+        cues = timeline.by_mark()
+        instants = timeline.instants(utterance.text)
+        sent: set[str] = set()
+        first_word = plan.words[0].t if plan is not None and plan.words else 0.0
+        started: list[float] = []
+
+        def send(names: list[str], t: float) -> None:
+            group = [cues[n] for n in names if n in cues and n not in sent]
+            for cue in group:
+                sent.add(cue.mark)
+            controller = p.controller
+            if len(group) > 1 and isinstance(controller, BatchController):
+                controller.request_many(
+                    [Ask(c.tag.action, offset=c.tag.offset, planned_t=round(t, 6)) for c in group]
+                )
+                return
+            for c in group:
+                controller.request(
+                    c.tag.action, source="scenario", offset=c.tag.offset, planned_t=round(t, 6)
+                )
+
+        def on_event(event: SpeechEvent) -> None:
+            if event.kind == "start":
+                started.append(event.t + first_word)
+                if on_first_word is not None:
+                    on_first_word(event.t + first_word)
+            elif event.kind == "mark":
+                name = event.name or ""
+                cue = cues.get(name)
+                if cue is not None and name not in sent:
+                    send([c.mark for c in instants.get(name, (cue,))], event.t)
+            if p.on_speech is not None and event.kind in ("mark", "word"):
+                p.on_speech(event)
+
+        await p.speech.speak(utterance, on_event)
+        now = p.clock.now()
+        send([c.mark for c in timeline if c.mark not in sent], now)
+        return started[0] if started else now
 
     def _word_index_at_or_after(self, offset: int) -> int:
         return bisect_left([w.start for w in self.words], offset)
@@ -464,6 +574,7 @@ class _Run:
         if self.paused:
             return
         self.paused = True
+        self.paused_event.set()
         if nothing_left:
             self.resume_word = len(self.words)
         k = self.resume_word
