@@ -107,6 +107,11 @@ class Answer:
         return self.scenario.text
 
     @property
+    def spoken(self) -> str:
+        """The spoken text with white space normalised (what the trace records)."""
+        return normalise(self.scenario.text)
+
+    @property
     def tagged(self) -> str:
         """The canonical scenario text, tags included."""
         return self.scenario.render()
@@ -335,9 +340,9 @@ def _cut_offset(text: str) -> int:
     limit = MAX_ANSWER_CHARS
     best = 0
     for match in re.finditer(r"[.!?…](\s|$)", text):
-        if match.end() > limit:
+        if match.start() + 1 > limit:
             break
-        best = match.end()
+        best = match.start() + 1
     if best:
         return best
     space = text.rfind(" ", 0, limit)

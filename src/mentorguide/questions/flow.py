@@ -124,7 +124,7 @@ class QuestionFlow:
                 self.trace.emit(
                     "answer",
                     t=at,
-                    text=answer.text.strip(),
+                    text=answer.spoken,
                     source=answer.source,
                     latency=round(at - q.t, 6),
                     note=answer.note or None,

@@ -1,0 +1,236 @@
+"""A question mid-sentence, in virtual time: pause at the sentence end, gaze and thinking in
+the same tick, the answer's tags on its words, the narrative resumed at the next sentence
+with every later tag on its word; and in real time against the local LLM test server."""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Sequence
+from typing import Any
+
+import pytest
+
+from mentorguide.audience import ScriptedPeople, Track
+from mentorguide.backends.sim import SimRobot
+from mentorguide.clock import TICK, LoopClock, VirtualClock
+from mentorguide.control import Dispatcher, check_trace
+from mentorguide.generation.fake_server import FakeChatServer, FakeReply
+from mentorguide.generation.llm import OpenAIChatClient
+from mentorguide.language import parse
+from mentorguide.operator import OperatorCommand, parse_script_entry
+from mentorguide.player.player import Player
+from mentorguide.player.speech import open_speech
+from mentorguide.profile import Profile
+from mentorguide.protocols import ChatClient, PeopleSource
+from mentorguide.questions import AnswerContext
+from mentorguide.questions.flow import THINKING, QuestionFlow, apply_commands
+from mentorguide.tour import Tour
+from mentorguide.trace import Trace
+
+TEXT = (
+    "<facial:joy> Welcome to our laboratory, where robots are built every day. "
+    "<anim:right_arm;wave;1> This gripper is soft, and it is made of silicone rubber. "
+    "It can hold an egg <facial:surprise> without breaking it. "
+    "<pose:both_arms;open_arms> That is all about the gripper."
+)
+DESCRIPTION = (
+    "The soft gripper is made of silicone rubber. It weighs two hundred grams. "
+    "It can hold an egg without breaking it."
+)
+
+
+async def _run(
+    profile: Profile,
+    tour: Tour,
+    script: Sequence[str],
+    *,
+    people: PeopleSource | None = None,
+    client: ChatClient | None = None,
+    timeout: float = 4.0,
+    text: str = TEXT,
+) -> list[dict[str, Any]]:
+    clock = LoopClock()
+    trace = Trace(clock.now)
+    controller = Dispatcher(
+        profile, SimRobot(profile), clock=clock, trace=trace, tour=tour, people=people
+    )
+    player = Player(controller, open_speech("model", clock), clock=clock, trace=trace)
+
+    def context(said: str) -> AnswerContext:
+        return AnswerContext(DESCRIPTION, profile, tour, exhibit_id="soft_gripper", narrative=said)
+
+    flow = QuestionFlow(player, context, clock=clock, trace=trace, client=client, timeout=timeout)
+    commands: list[OperatorCommand] = [parse_script_entry(s) for s in script]
+    driver = asyncio.ensure_future(
+        apply_commands(player, commands, flow=flow, clock=clock, trace=trace)
+    )
+    await player.play(parse(text, profile, tour))
+    await driver
+    return trace.events
+
+
+def _virtual(
+    profile: Profile, tour: Tour, script: Sequence[str], **kw: Any
+) -> list[dict[str, Any]]:
+    return VirtualClock().run(_run(profile, tour, script, **kw))
+
+
+def _one(events: list[dict[str, Any]], kind: str) -> dict[str, Any]:
+    (found,) = [e for e in events if e["event"] == kind]
+    return found
+
+
+def _starts(events: list[dict[str, Any]], action: str) -> list[dict[str, Any]]:
+    return [e for e in events if e["event"] == "start" and e["action"] == action]
+
+
+def test_a_question_mid_sentence_pauses_at_its_end_thinks_answers_and_resumes(
+    profile: Profile, tour: Tour
+) -> None:
+    events = _virtual(profile, tour, ["1.0 question 2 How much does it weigh?"])
+    text = _one(events, "speech_start")["text"]
+    second = text.index("This gripper")
+    question, pause = _one(events, "question"), _one(events, "pause")
+    answer, resume = _one(events, "answer"), _one(events, "resume")
+    assert question["t"] == 1.0 and question["person"] == 2
+    # the pause comes at the end of the first sentence: no word of the second before it
+    assert pause["offset"] == second and pause["t"] > 1.0
+    words = [e for e in events if e["event"] == "speech_mark" and e.get("mark") == "word"]
+    first_sentence = [w for w in words if w["offset"] < second]
+    assert max(w["t"] for w in first_sentence) < pause["t"]
+    assert all(w["t"] >= resume["t"] for w in words if w["offset"] >= second)
+    # gaze to the person and the thinking gesture start in the pause's own tick
+    (look,) = [e for e in _starts(events, "look:listener") if e["source"] == "scenario"]
+    assert look["person"] == 2 and tuple(look["target"]) == tour.audience[2]
+    for tag in THINKING:
+        (start,) = _starts(events, tag)
+        assert abs(start["t"] - pause["t"]) <= TICK
+    # the answer: offline, the best sentence, at once; then speech resumes where it paused
+    assert answer["source"] == "offline" and answer["text"] == "It weighs two hundred grams."
+    assert answer["latency"] == pytest.approx(answer["t"] - question["t"])
+    assert answer["t"] == pytest.approx(pause["t"])
+    assert resume["offset"] == second and resume["t"] > answer["t"]
+    assert check_trace(events, profile) == []
+
+
+def test_every_later_tag_still_fires_on_its_word_after_the_answer(
+    profile: Profile, tour: Tour
+) -> None:
+    events = _virtual(profile, tour, ["1.0 question How heavy is the gripper?"])
+    resume = _one(events, "resume")
+    marks = {
+        e["mark"]: e["t"]
+        for e in events
+        if e["event"] == "speech_mark" and str(e.get("mark", "")).startswith("t")
+    }
+    later = [
+        e for e in events if e["event"] == "request" and "planned_t" in e and e["t"] >= resume["t"]
+    ]
+    assert {e["action"] for e in later} >= {
+        "anim:right_arm;wave;1",
+        "facial:surprise",
+        "pose:both_arms;open_arms",
+    }
+    scenario = parse(TEXT, profile, tour)
+    by_offset = {t.offset: f"t{t.index}" for t in scenario.tags}
+    for e in later:
+        mark = by_offset.get(e["offset"])
+        if mark is not None and mark in marks:  # (the answer's own tags have no main mark)
+            assert e["t"] == pytest.approx(marks[mark]) == pytest.approx(e["planned_t"])
+    # without the question the same tags fire on the same words, shifted in time only
+    plain = VirtualClock().run(_run(profile, tour, []))
+
+    def offsets(evs: list[dict[str, Any]]) -> list[tuple[int, str]]:
+        return sorted(
+            (e["offset"], e["action"])
+            for e in evs
+            if e["event"] == "request"
+            and e.get("offset") is not None
+            and e.get("source") == "scenario"
+            and e["offset"] >= resume["offset"] - 1
+            and e["t"] >= 2.0
+        )
+
+    answer_tags = {(0, "facial:interest")}
+    assert [o for o in offsets(later) if o not in answer_tags] == [
+        o for o in offsets(plain) if o not in answer_tags
+    ]
+
+
+def test_a_tracked_person_who_asks_keeps_the_gaze(profile: Profile, tour: Tour) -> None:
+    anna = Track("anna", True, ((0.0, 2.0, 1.0, 1.6), (60.0, 2.0, 1.0, 1.6)))
+    boris = Track("boris", True, ((0.0, 2.0, -1.0, 1.6), (60.0, 2.0, -1.0, 1.6)))
+    events = _virtual(
+        profile,
+        tour,
+        ["1.0 question #anna What is it made of?"],
+        people=ScriptedPeople([anna, boris]),
+    )
+    pause = _one(events, "pause")
+    (look,) = [e for e in _starts(events, "look:listener") if e["t"] == pause["t"]]
+    assert look["person"] == "anna" and look["target"] == [2.0, 1.0, 1.6]
+    assert _one(events, "answer")["text"] == "The soft gripper is made of silicone rubber."
+
+
+def test_a_question_while_the_operator_paused_is_answered_and_speech_stays_paused(
+    profile: Profile, tour: Tour
+) -> None:
+    events = _virtual(
+        profile, tour, ["1.0 pause", "6.0 question Can it hold an egg?", "12.0 resume"]
+    )
+    answer, resume = _one(events, "answer"), _one(events, "resume")
+    assert answer["t"] == pytest.approx(6.0)
+    assert resume["t"] >= 12.0  # the answer did not resume speech: the operator did
+    assert check_trace(events, profile) == []
+
+
+def test_a_question_in_the_last_sentence_is_answered_before_the_end(
+    profile: Profile, tour: Tour
+) -> None:
+    events = _virtual(
+        profile, tour, ["1.0 question Can it hold an egg?"], text="Hello there, friends."
+    )
+    kinds = [
+        e["event"] for e in events if e["event"] in ("question", "answer", "speech_end", "done")
+    ]
+    assert kinds == ["question", "speech_end", "answer", "done"]
+    assert check_trace(events, profile) == []
+
+
+@pytest.mark.parametrize("delay, expected", [(0.0, "llm"), (2.0, "offline")])
+async def test_a_question_answered_by_the_llm_or_offline_past_its_timeout_in_real_time(
+    profile: Profile, tour: Tour, delay: float, expected: str
+) -> None:
+    reply = "<facial:joy> It weighs two hundred grams, <anim:head;nodding;1> light as a bird."
+    script = [
+        FakeReply(hang=delay, body=FakeReply.answer(reply).body)
+        if delay
+        else FakeReply.answer(reply)
+    ]
+    text = "Welcome to the lab. <facial:joy> This is our gripper."
+    with FakeChatServer(script) as server:
+        async with OpenAIChatClient(server.base_url, "m", max_retries=0, timeout=10) as client:
+            events = await _run(
+                profile,
+                tour,
+                ["0.2 question How heavy is it?"],
+                client=client,
+                timeout=0.5,
+                text=text,
+            )
+    answer = _one(events, "answer")
+    assert answer["source"] == expected
+    if expected == "llm":
+        assert answer["text"] == "It weighs two hundred grams, light as a bird."
+        assert [e for e in _starts(events, "anim:head;nodding;1") if e["source"] == "scenario"]
+    else:
+        assert "0.5 s" in answer["note"]
+    question = _one(events, "question")
+    assert answer["latency"] < (_one(events, "pause")["t"] - question["t"]) + 0.5 + 0.3
+    assert check_trace(events, profile) == []
+
+
+def test_the_answer_event_is_traced_once_per_question(profile: Profile, tour: Tour) -> None:
+    events = _virtual(profile, tour, ["1.0 question How heavy?", "1.1 question Egg?"])
+    assert [e["event"] for e in events].count("answer") == 2
+    assert check_trace(events, profile) == []
