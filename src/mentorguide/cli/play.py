@@ -10,6 +10,7 @@ and ``--trace OUT.jsonl`` keeps every decision.
 from __future__ import annotations
 
 import argparse
+import asyncio
 import contextlib
 import os
 import sys
@@ -24,22 +25,34 @@ from mentorguide.cli._live import add_foxglove_arg, open_foxglove
 from mentorguide.clock import LoopClock, RealClock, VirtualClock
 from mentorguide.errors import BackendUnavailable, MentorguideError
 from mentorguide.language import Scenario, parse
+from mentorguide.operator import OperatorCommand, parse_script_entry
 from mentorguide.player.live import LiveView
-from mentorguide.player.player import PlayResult
-from mentorguide.player.session import SYSTEMS, available_systems, default_tour, play_on
+from mentorguide.player.player import Player, PlayResult
+from mentorguide.player.session import (
+    SYSTEMS,
+    available_systems,
+    default_tour,
+    detect_language,
+    play_on,
+)
 from mentorguide.player.speech import SPEECH_ENGINES, open_speech
 from mentorguide.player.summary import summarize
 from mentorguide.profile import Profile, load_profile
-from mentorguide.protocols import PeopleSource
+from mentorguide.protocols import ChatClient, PeopleSource
+from mentorguide.questions import AnswerContext
+from mentorguide.questions.flow import QuestionFlow, apply_commands
 from mentorguide.tour import Tour, load_tour
 from mentorguide.trace import Trace
 
 __all__ = [
     "Item",
     "add_people_arg",
+    "add_question_args",
     "add_run_args",
     "describe_changes",
+    "open_answer_llm",
     "open_people",
+    "operator_commands",
     "play_items",
     "reader_gone",
     "register",
@@ -110,6 +123,59 @@ def add_people_arg(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_question_args(parser: argparse.ArgumentParser) -> None:
+    """``--operator "T CMD"`` (repeatable) and the LLM that answers questions."""
+    parser.add_argument(
+        "--operator",
+        action="append",
+        default=[],
+        metavar='"T COMMAND"',
+        help="operator command at scenario time T seconds (repeatable): pause, resume, "
+        "stop, or question [PERSON] TEXT, e.g. --operator '4 question 2 How heavy is it?'",
+    )
+    parser.add_argument(
+        "--llm-url",
+        default=None,
+        metavar="URL",
+        help="OpenAI-compatible endpoint for answers to questions (default: offline answers)",
+    )
+    parser.add_argument("--llm-model", default="gpt-4o", help="model name for --llm-url")
+    parser.add_argument(
+        "--api-key-env", default="OPENAI_API_KEY", help="environment variable with the key"
+    )
+    parser.add_argument(
+        "--answer-timeout",
+        type=_seconds,
+        default=4.0,
+        help="seconds an answer may take from the LLM before the offline answer (4)",
+    )
+
+
+def operator_commands(args: argparse.Namespace) -> list[OperatorCommand]:
+    """The ``--operator`` entries, parsed (an error names the bad entry)."""
+    return [parse_script_entry(entry) for entry in getattr(args, "operator", None) or ()]
+
+
+@contextlib.asynccontextmanager
+async def open_answer_llm(args: argparse.Namespace) -> AsyncIterator[ChatClient | None]:
+    """The LLM client ``--llm-url`` names (none: offline answers), closed afterwards."""
+    url = getattr(args, "llm_url", None)
+    if not url:
+        yield None
+        return
+    from mentorguide.generation.llm import OpenAIChatClient
+
+    timeout = float(getattr(args, "answer_timeout", 4.0))
+    async with OpenAIChatClient(
+        url,
+        args.llm_model,
+        api_key_env=args.api_key_env,
+        timeout=max(timeout, 0.1),
+        max_retries=0,
+    ) as client:
+        yield client
+
+
 @contextlib.asynccontextmanager
 async def open_people(
     args: argparse.Namespace, profile: Profile
@@ -159,6 +225,14 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     parser.add_argument("--language", default=None, help="speech language (default: detected)")
     add_people_arg(parser)
+    add_question_args(parser)
+    parser.add_argument(
+        "--description",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="what questions are answered from (default: the scenario's own text)",
+    )
     parser.set_defaults(func=_run)
 
 
@@ -169,6 +243,9 @@ class Item:
     title: str
     scenario: Scenario
     language: str | None = None
+    description: str | None = None
+    """What questions are answered from (default: the scenario's text)."""
+    exhibit_id: str | None = None
 
 
 def describe_changes(scenario: Scenario) -> list[str]:
@@ -239,6 +316,7 @@ async def _play_items(
         open_foxglove(args.foxglove, profile, tour) as foxglove,  # a busy port: before the robot
         open_backend(args.backend, profile, **_backend_options(args)) as actuator,
         open_people(args, profile) as people,
+        open_answer_llm(args) as llm,
     ):
         speech = local_speech or backend_speech(actuator, clock)
         if speech is None:
@@ -260,11 +338,21 @@ async def _play_items(
                 if view is not None:
                     async with view:
                         result = await _play_one(
-                            actuator, item, profile, tour, args, trace, clock, speech, view, people
+                            actuator,
+                            item,
+                            profile,
+                            tour,
+                            args,
+                            trace,
+                            clock,
+                            speech,
+                            view,
+                            people,
+                            llm,
                         )
                 else:
                     result = await _play_one(
-                        actuator, item, profile, tour, args, trace, clock, speech, None, people
+                        actuator, item, profile, tour, args, trace, clock, speech, None, people, llm
                     )
             finally:
                 path = trace_path(i, item)
@@ -285,6 +373,55 @@ async def _play_one(
     speech: Any,
     view: LiveView | None,
     people: PeopleSource | None = None,
+    llm: ChatClient | None = None,
+) -> PlayResult:
+    commands = operator_commands(args)
+    driver: asyncio.Future[None] | None = None
+
+    def ready(player: Player) -> None:
+        nonlocal driver
+        if not commands:
+            return
+        description = item.description or item.scenario.text
+        language = item.language or detect_language(item.scenario.text)
+        exhibit_id = item.exhibit_id or (tour.exhibit_ids[0] if tour.exhibit_ids else "exhibit")
+
+        def context(said: str) -> AnswerContext:
+            return AnswerContext(
+                description, profile, tour, exhibit_id, narrative=said, language=language
+            )
+
+        flow = QuestionFlow(
+            player, context, clock=clock, trace=trace, client=llm, timeout=args.answer_timeout
+        )
+        driver = asyncio.ensure_future(
+            apply_commands(player, commands, flow=flow, clock=clock, trace=trace)
+        )
+
+    try:
+        return await _play_on(
+            actuator, item, profile, tour, args, trace, clock, speech, view, people, ready
+        )
+    finally:
+        if driver is not None:
+            if not driver.done():
+                driver.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await driver
+
+
+async def _play_on(
+    actuator: Any,
+    item: Item,
+    profile: Profile,
+    tour: Tour,
+    args: argparse.Namespace,
+    trace: Trace,
+    clock: LoopClock,
+    speech: Any,
+    view: LiveView | None,
+    people: PeopleSource | None,
+    ready: Callable[[Player], None],
 ) -> PlayResult:
     return await play_on(
         actuator,
@@ -300,6 +437,7 @@ async def _play_one(
         clock=clock,
         on_speech=view.on_speech if view is not None else None,
         people=people,
+        player_ready=ready,
     )
 
 
@@ -374,7 +512,16 @@ def _play(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return 2
-    item = Item(title=f"▶ {name}", scenario=scenario, language=args.language)
+    try:
+        operator_commands(args)  # a bad --operator entry is refused before the run
+        description = (
+            args.description.read_text(encoding="utf-8") if args.description is not None else None
+        )
+    except (MentorguideError, OSError) as exc:
+        return fail(exc)
+    item = Item(
+        title=f"▶ {name}", scenario=scenario, language=args.language, description=description
+    )
     try:
         results = play_items(
             [item], profile=profile, tour=tour, args=args, trace_path=lambda i, it: args.trace
