@@ -54,13 +54,17 @@ def test_play_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
 def test_demo_fast(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["demo", "--fast", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    for word in ("summary", "ignored", "delayed", "interrupted", "total", str(tmp_path)):
+    for word in ("summary", "ignored", "delayed", "total", "presented 3", str(tmp_path)):
         assert word in out
-    traces = sorted(tmp_path.glob("*.jsonl"))
-    assert [p.name for p in traces] == [
-        "01_mentor1_robot.jsonl",
-        "02_soft_gripper.jsonl",
-        "03_3d_printer_lab.jsonl",
+    assert [p.name for p in sorted(tmp_path.glob("*.jsonl"))] == ["tour.jsonl"]
+    pages = sorted(p.name for p in (tmp_path / "timeline").glob("*.html"))
+    assert pages == [
+        "01_intro.html",
+        "02_mentor1_robot.html",
+        "03_soft_gripper.html",
+        "04_3d_printer_lab.html",
+        "05_outro.html",
+        "index.html",
     ]
 
 

@@ -51,6 +51,10 @@ def _run(args: argparse.Namespace) -> int:
                 raise ValueError(f"{path}: not UTF-8 text ({exc.reason})") from exc
             if not events:
                 raise ValueError(f"{path}: the file holds no trace events")
+            from mentorguide.guide.report import is_tour_trace
+
+            if is_tour_trace(events):
+                return _tour(path, events, profile, args.json)
             runs.append((path, events, compute_metrics(events, profile)))
     except (MentorguideError, OSError) as exc:
         return fail(exc)
@@ -82,6 +86,33 @@ def _run(args: argparse.Namespace) -> int:
     print(f"{'metric':<{width}}{header}")
     for k in keys:
         cells = "".join(f"  {_fmt(m.as_dict()[k]):>{col}}" for _, _, m in runs)
+        print(f"{metric_label(k):<{width}}{cells}")
+    return 0
+
+
+def _tour(path: Path, events: list[dict[str, object]], profile: object, as_json: bool) -> int:
+    """A tour trace (SPEC §10): metrics per exhibit visit and for the whole tour."""
+    from mentorguide.experiment.metrics import metric_label
+    from mentorguide.guide.report import tour_metrics
+
+    m = tour_metrics(events, profile)  # type: ignore[arg-type]
+    if as_json:
+        print(json.dumps({"trace": str(path), **m}, indent=2, ensure_ascii=False))
+        return 0
+    t = m["tour"]
+    print(
+        f"{path.name}: tour {t['reason']}, {t['duration']} s; presented {t['presented']}, "
+        f"skipped {t['skipped']}, failed {t['failed']}, repeated {t['repeated']}; "
+        f"navigation {t['navigation_s']:.1f} s ({t['navigation_failures']} failed moves); "
+        f"{t['operator_commands']} operator commands"
+    )
+    columns = [(x["exhibit"][:14], x) for x in m["exhibits"]] + [("tour", m["whole"])]
+    keys = [k for k, v in m["whole"].items() if isinstance(v, int | float)]
+    width = max(len(metric_label(k)) for k in keys)
+    col = max(8, *(len(n) for n, _ in columns))
+    print(f"{'metric':<{width}}" + "".join(f"  {n:>{col}}" for n, _ in columns))
+    for k in keys:
+        cells = "".join(f"  {_fmt(float(x.get(k, 0.0))):>{col}}" for _, x in columns)
         print(f"{metric_label(k):<{width}}{cells}")
     return 0
 

@@ -13,6 +13,7 @@ import asyncio
 import contextlib
 import re
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, TextIO
 
@@ -72,6 +73,12 @@ class LiveView:
         self._dirty = False
         self._task: asyncio.Task[None] | None = None
         self._gone = False
+        self.status: Callable[[], str] | None = None
+        """Where the tour is (a line above the sentence), when a tour runs."""
+        self.keys_help = ""
+        """The operator keys, shown under the status line."""
+        self.notice = ""
+        """The last operator message (a key's result, the goto prompt)."""
 
     # ------------------------------------------------------------------ inputs
 
@@ -128,6 +135,8 @@ class LiveView:
                 self._line(
                     f"[{self.t:6.1f} s]   {event.get('agent', '')!s:<22} ✕ {event.get('action', '')} {kind}"
                 )
+        elif kind in _TOUR_LINES and not self.tty:
+            self._line(f"[{self.t:6.1f} s] {_TOUR_LINES[kind](event)}")
         elif kind == "ignore" and not self.tty and event.get("source") == "scenario":
             self._line(
                 f"[{self.t:6.1f} s]   {event.get('agent', '')!s:<22} · {event.get('action', '')} ignored"
@@ -161,7 +170,11 @@ class LiveView:
 
     def frame(self) -> list[str]:
         """The block shown in place: sentence, then one line per resource."""
-        lines = [self._sentence_line()]
+        lines = []
+        if self.status is not None:
+            lines.append(f"{_BOLD}{self.status()}{_RESET}")
+            lines.append(f"{_DIM}{self.keys_help}{_RESET}  {self.notice}")
+        lines.append(self._sentence_line())
         for resource in self.resources:
             running = self.running.get(resource)
             if running is None:
@@ -232,6 +245,25 @@ class LiveView:
             self.stream.flush()
         except (OSError, ValueError):
             self._gone = True
+
+
+_TOUR_LINES: dict[str, Callable[[dict[str, Any]], str]] = {
+    "exhibit_start": lambda e: f"▶ exhibit {e.get('exhibit')}: {e.get('title', '')}",
+    "nav_start": lambda e: (
+        f"  navigating to {e.get('goal')} ({e.get('distance')} m, attempt {e.get('attempt')})"
+    ),
+    "nav_done": lambda e: f"  arrived after {e.get('duration')} s",
+    "nav_fail": lambda e: f"  navigation failed: {e.get('reason')}",
+    "exhibit_done": lambda e: (
+        f"  {e.get('exhibit')}: {e.get('outcome')}"
+        + (f" ({e.get('reason')})" if e.get("reason") else "")
+    ),
+    "operator": lambda e: f"  operator ({e.get('source')}): {e.get('command')} → {e.get('result')}",
+    "pause": lambda e: "  ‖ paused",
+    "resume": lambda e: "  ▶ resumed",
+    "tour_done": lambda e: f"■ tour done: {e.get('reason')}",
+}
+"""Tour events as plain lines (not a terminal)."""
 
 
 def _squeeze(text: str) -> str:
