@@ -295,5 +295,49 @@ def test_a_turn_after_navigation_is_relative_to_the_base() -> None:
     after_turn = [p for p in rec.poses if p.t <= 1.5][-1]
     assert (after_turn.x, after_turn.y, after_turn.heading) == (2.0, 0.0, 90.0)
     assert after_turn.facing == pytest.approx(100.0)
-    bearing = math.degrees(math.atan2(5.0, -2.0))  # from (2, 0) to the audience
+    # the listeners moved with the robot: (0, 5) seen from (0, 0, 0°) is (-3, 0) from (2, 0, 90°)
+    assert rec.audiences[-1].positions[0] == pytest.approx((-3.0, 0.0, 1.6))
+    bearing = math.degrees(math.atan2(0.0, -5.0))  # from (2, 0) to them
     assert rec.poses[-1].facing == pytest.approx(bearing)
+
+
+def test_the_audience_follows_the_robot_to_each_stand() -> None:
+    """SPEC §10: without an exhibit's own audience the tour's moves rigidly with the robot."""
+    room = Room(
+        audience=((2.0, 0.0, 1.6),),
+        exhibits={"vase": (0.0, 3.0, 1.0), "bust": (5.0, 5.0, 1.0)},
+        exhibit_audience={"bust": ((6.0, 4.0, 1.7),)},
+    )
+    events: Events = [
+        {"t": 0.0, "event": "tour_start", "pose": [0.0, 0.0, 0.0]},
+        {
+            "t": 0.0,
+            "event": "nav_start",
+            "exhibit": "vase",
+            "start": [0.0, 0.0, 0.0],
+            "goal": [1.0, 1.0, 90.0],
+        },
+        {"t": 2.0, "event": "nav_done", "exhibit": "vase", "pose": [1.0, 1.0, 90.0]},
+        {"t": 2.0, "event": "exhibit_start", "exhibit": "vase", "pose": [1.0, 1.0, 90.0]},
+        {
+            "t": 2.1,
+            "event": "start",
+            "agent": "head",
+            "action_id": "1.a1",
+            "action": "look:audience",
+        },
+        {"t": 3.0, "event": "exhibit_done", "exhibit": "vase", "outcome": "presented"},
+        {
+            "t": 3.0,
+            "event": "nav_start",
+            "exhibit": "bust",
+            "start": [1.0, 1.0, 90.0],
+            "goal": [4.0, 4.0, 0.0],
+        },
+        {"t": 5.0, "event": "nav_done", "exhibit": "bust", "pose": [4.0, 4.0, 0.0]},
+    ]
+    rec = build_recording(events, room)
+    moved = [a.positions for a in rec.audiences]
+    assert moved[0][0] == pytest.approx((1.0, 3.0, 1.6))  # 2 m in front, turned to +y
+    assert rec.gazes[0].target == pytest.approx((1.0, 3.0, 1.6))
+    assert moved[-1] == ((6.0, 4.0, 1.7),)  # the exhibit's own listeners

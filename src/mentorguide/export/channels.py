@@ -34,6 +34,7 @@ from mentorguide.export.model import (
     TOUR_EVENTS,
     ActionInterval,
     AgentSample,
+    AudienceSample,
     Change,
     Decision,
     GazeSample,
@@ -373,6 +374,7 @@ class ChannelMapper:
         self.room = room
         self.base_ns = base_ns
         self._opened = False
+        self._listeners: tuple[tuple[float, float, float], ...] = ()
 
     @property
     def opened(self) -> bool:
@@ -397,17 +399,7 @@ class ChannelMapper:
                     metadata=[{"key": "exhibit", "value": ex}],
                 )
             )
-        entities.append(
-            _entity(
-                ns,
-                "audience",
-                spheres=[_sphere(p, 0.22, _LISTENER) for p in self.room.audience],
-                texts=[
-                    _text((p[0], p[1], p[2] + 0.3), f"listener {i}")
-                    for i, p in enumerate(self.room.audience)
-                ],
-            )
-        )
+        entities.append(_audience(ns, self._listeners or self.room.audience))
         self._opened = True
         return [
             ChannelMessage(SCENE, ns, {"deletions": [], "entities": entities}),
@@ -520,6 +512,13 @@ class ChannelMapper:
             return [ChannelMessage(agent_topic(change.agent), ns, agent_payload(change))]
         if isinstance(change, PoseSample):
             return self._tf(ns, change)
+        if isinstance(change, AudienceSample):
+            self._listeners = change.positions
+            return [
+                ChannelMessage(
+                    SCENE, ns, {"deletions": [], "entities": [_audience(ns, change.positions)]}
+                )
+            ]
         if isinstance(change, GazeSample):
             return [self._gaze(ns, change)]
         if isinstance(change, PointSample):
@@ -572,6 +571,15 @@ class ChannelMapper:
                 ],
             },
         )
+
+
+def _audience(ns: int, positions: tuple[tuple[float, float, float], ...]) -> dict[str, Any]:
+    return _entity(
+        ns,
+        "audience",
+        spheres=[_sphere(p, 0.22, _LISTENER) for p in positions],
+        texts=[_text((p[0], p[1], p[2] + 0.3), f"listener {i}") for i, p in enumerate(positions)],
+    )
 
 
 def _deletion(ns: int, id_: str) -> dict[str, Any]:

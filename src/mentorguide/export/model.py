@@ -42,6 +42,7 @@ __all__ = [
     "TOUR_EVENTS",
     "ActionInterval",
     "AgentSample",
+    "AudienceSample",
     "Change",
     "Decision",
     "GazeSample",
@@ -95,6 +96,24 @@ class Room:
     audience: tuple[Vec3, ...] = ((2.0, 0.0, 1.6),)
     exhibits: Mapping[str, Vec3] = field(default_factory=dict)
     titles: Mapping[str, str] = field(default_factory=dict)
+    start_heading: float = 0.0
+    exhibit_audience: Mapping[str, tuple[Vec3, ...]] = field(default_factory=dict)
+    """Listeners given for one exhibit (SPEC §10), where the tour file has them."""
+
+    def audience_at(
+        self, x: float, y: float, heading: float, exhibit: str | None = None
+    ) -> tuple[Vec3, ...]:
+        """The listeners with the robot at (x, y, heading): the exhibit's own, or the
+        tour's moved rigidly with the robot (SPEC §10)."""
+        if exhibit is not None and exhibit in self.exhibit_audience:
+            return self.exhibit_audience[exhibit]
+        turn = math.radians(heading - self.start_heading)
+        c, s = math.cos(turn), math.sin(turn)
+        sx, sy, _ = self.robot_start
+        return tuple(
+            (x + c * (px - sx) - s * (py - sy), y + s * (px - sx) + c * (py - sy), pz)
+            for px, py, pz in self.audience
+        )
 
     @property
     def audience_centre(self) -> Vec3:
@@ -110,11 +129,18 @@ def room_from_tour(tour: Any) -> Room:
     """A :class:`Room` from a :class:`mentorguide.tour.Tour` (or anything shaped like it)."""
     exhibits = {e.id: tuple(float(v) for v in e.position) for e in tour.exhibits}
     titles = {e.id: e.title for e in tour.exhibits if e.title}
+    own = {
+        e.id: tuple(tuple(float(v) for v in p) for p in e.audience)
+        for e in tour.exhibits
+        if getattr(e, "audience", None)
+    }
     return Room(
         robot_start=tuple(float(v) for v in tour.robot_start),  # type: ignore[arg-type]
         audience=tuple(tuple(float(v) for v in p) for p in tour.audience),  # type: ignore[misc]
         exhibits=exhibits,  # type: ignore[arg-type]
         titles=titles,
+        start_heading=float(getattr(tour, "robot_heading", 0.0)),
+        exhibit_audience=own,  # type: ignore[arg-type]
     )
 
 
@@ -242,6 +268,14 @@ class PointSample:
 
 
 @dataclass(frozen=True, slots=True)
+class AudienceSample:
+    """Where the listeners stand from ``t`` on (they move with the robot in a tour)."""
+
+    t: float
+    positions: tuple[Vec3, ...]
+
+
+@dataclass(frozen=True, slots=True)
 class AgentSample:
     """An agent's action and its progress; ``state``: start, progress or the outcome."""
 
@@ -260,7 +294,16 @@ class AgentSample:
         return self.state in ("start", "progress")
 
 
-Change = PoseSample | GazeSample | PointSample | AgentSample | ActionInterval | Decision | Span
+Change = (
+    PoseSample
+    | GazeSample
+    | PointSample
+    | AudienceSample
+    | AgentSample
+    | ActionInterval
+    | Decision
+    | Span
+)
 """What one event changed; the live stream publishes these as they come."""
 
 
@@ -280,6 +323,7 @@ class Recording:
     gazes: list[GazeSample]
     pointings: list[PointSample]
     agent_samples: list[AgentSample]
+    audiences: list[AudienceSample]
     start: float
     end: float
 
@@ -413,6 +457,8 @@ class RecordingBuilder:
         self.gazes: list[GazeSample] = []
         self.pointing: dict[str, PointSample] = {}
         self.pointings: list[PointSample] = []
+        self.audience: tuple[Vec3, ...] = self.room.audience
+        self.audiences: list[AudienceSample] = []
         self._word_open: tuple[float, str, int | None, str | None] | None = None
         self._exhibit_open: tuple[float, str] | None = None
         self._nav: _Nav | None = None
@@ -434,6 +480,24 @@ class RecordingBuilder:
             SHOULDER_HEIGHT,
         )
 
+    def _audience_centre(self) -> Vec3:
+        n = len(self.audience) or 1
+        return (
+            sum(p[0] for p in self.audience) / n,
+            sum(p[1] for p in self.audience) / n,
+            sum(p[2] for p in self.audience) / n,
+        )
+
+    def _move_audience(self, t: float, exhibit: str | None) -> list[Change]:
+        """The listeners follow the robot to where it now stands."""
+        positions = self.room.audience_at(self.pose.x, self.pose.y, self.pose.heading, exhibit)
+        if positions == self.audience:
+            return []
+        self.audience = positions
+        sample = AudienceSample(t, positions)
+        self.audiences.append(sample)
+        return [sample]
+
     def _bearing(self, p: Vec3) -> float:
         return math.degrees(math.atan2(p[1] - self.pose.y, p[0] - self.pose.x))
 
@@ -443,12 +507,12 @@ class RecordingBuilder:
         if recorded is not None:
             return recorded, False
         if target == "audience":
-            return self.room.audience_centre, False
+            return self._audience_centre(), False
         if target == "listener":
             person = start.get("person")
-            if isinstance(person, int) and 0 <= person < len(self.room.audience):
-                return self.room.audience[person], False
-            return self.room.audience_centre, True
+            if isinstance(person, int) and 0 <= person < len(self.audience):
+                return self.audience[person], False
+            return self._audience_centre(), True
         parts = target.split(",")
         if len(parts) == 3:
             try:
@@ -465,7 +529,7 @@ class RecordingBuilder:
         if isinstance(heading, int | float) and not isinstance(heading, bool):
             return float(heading)
         if target == "audience":  # in the robot's frame, as the controller computes it
-            return _wrap(self._bearing(self.room.audience_centre) - self.pose.heading)
+            return _wrap(self._bearing(self._audience_centre()) - self.pose.heading)
         try:
             return float(target)
         except ValueError:
@@ -723,6 +787,8 @@ class RecordingBuilder:
             if pose is not None:
                 heading = pose[2] if pose[2] is not None else self.pose.heading
                 changes.extend(self._set_pose(t, pose[0], pose[1], heading))
+                exhibit = e.get("exhibit") if isinstance(e.get("exhibit"), str) else None
+                changes.extend(self._move_audience(t, exhibit))
         if kind == "exhibit_start":
             self._close_exhibit(t, "presented", None, changes)
             self._exhibit_open = (t, str(e.get("exhibit", "")))
@@ -743,6 +809,8 @@ class RecordingBuilder:
             changes.extend(self._nav_pose(t, e, final=False))
         elif kind in ("nav_done", "nav_fail"):
             changes.extend(self._nav_pose(t, e, final=kind == "nav_done"))
+            exhibit = e.get("exhibit") if isinstance(e.get("exhibit"), str) else None
+            changes.extend(self._move_audience(t, exhibit if kind == "nav_done" else None))
             if self._nav is not None:
                 span = Span(
                     "nav",
@@ -829,6 +897,7 @@ class RecordingBuilder:
             gazes=self.gazes,
             pointings=self.pointings,
             agent_samples=self.agent_samples,
+            audiences=self.audiences,
             start=self._first_t if self._first_t is not None else 0.0,
             end=end,
         )

@@ -14,7 +14,8 @@ topic                          type                               one message pe
 ``/tf``                        ``tf2_msgs/msg/TFMessage``         pose change (base, torso)
 ``/mentorguide/gaze``          ``visualization_msgs/msg/Marker``  gaze change (ARROW/DELETE)
 ``/mentorguide/pointing``      ``visualization_msgs/msg/Marker``  pointing change, id per arm
-``/mentorguide/room``          ``visualization_msgs/msg/MarkerArray`` once: exhibits, audience
+``/mentorguide/room``          ``visualization_msgs/msg/MarkerArray`` exhibits and listeners,
+                                                                  then listeners who moved
 ============================== ================================== ==========================
 """
 
@@ -201,19 +202,16 @@ class _Msgs:
                     text=label,
                 )
             )
-        for i, p in enumerate(recording.room.audience):
-            markers.append(
-                self.marker(
-                    ns,
-                    "audience",
-                    i,
-                    2,
-                    at=p,
-                    scale=(0.22, 0.22, 0.22),
-                    rgba=(0.85, 0.85, 0.85, 0.8),
-                )
+        return self.T[_MARKERS](markers=markers + self.listeners(ns, recording.room.audience))
+
+    def listeners(self, ns: int, positions: tuple[tuple[float, float, float], ...]) -> list[Any]:
+        """One sphere per listener (namespace ``audience``, id = listener index)."""
+        return [
+            self.marker(
+                ns, "audience", i, 2, at=p, scale=(0.22, 0.22, 0.22), rgba=(0.85, 0.85, 0.85, 0.8)
             )
-        return self.T[_MARKERS](markers=markers)
+            for i, p in enumerate(positions)
+        ]
 
 
 def write_rosbag2(recording: Recording, out: Path, *, base_ns: int = 0) -> Path:
@@ -245,6 +243,8 @@ def write_rosbag2(recording: Recording, out: Path, *, base_ns: int = 0) -> Path:
         add(p.t, TF, m.tf(ns, p))
     for g in recording.gazes:
         add(g.t, GAZE, m.gaze(to_ns(g.t, base_ns), g))
+    for a in recording.audiences:  # the listeners followed the robot (tours)
+        add(a.t, ROOM, m.T[_MARKERS](markers=m.listeners(to_ns(a.t, base_ns), a.positions)))
     arms: dict[str, int] = {}
     for pt in recording.pointings:
         arms.setdefault(pt.arm, len(arms))
