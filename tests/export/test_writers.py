@@ -362,3 +362,36 @@ def test_a_tour_trace_exports_to_mcap_and_rosbag2(
         counts = Counter(c.topic for c, _, _ in reader.messages())
     assert counts["/mentorguide/tour"] == len(tour_kinds)
     assert counts["/mentorguide/events"] == len(tour_events)
+
+
+def _undeclared(message: Any, schema: dict[str, Any], where: str = "") -> list[str]:
+    """Keys of ``message`` that its schema does not declare (Foxglove ignores them)."""
+    out = []
+    if isinstance(message, dict) and "properties" in schema:
+        for key, value in message.items():
+            if key not in schema["properties"]:
+                if not schema.get("additionalProperties"):
+                    out.append(f"{where}.{key}")
+                continue
+            out.extend(_undeclared(value, schema["properties"][key], f"{where}.{key}"))
+    elif isinstance(message, list) and "items" in schema:
+        for item in message:
+            out.extend(_undeclared(item, schema["items"], f"{where}[]"))
+    return out
+
+
+def test_every_mcap_message_matches_its_channel_schema(
+    scenario_traces: dict[str, Events], tour_events: Events, tour: Tour, tmp_path: Path
+) -> None:
+    _needs("mcap")
+    jsonschema = pytest.importorskip("jsonschema")
+    from mentorguide.export.channels import SCHEMAS
+
+    for name, events in (("conflicts", scenario_traces["conflicts"]), ("tour", tour_events)):
+        topics, schemas, _ = _read_mcap(export_trace(events, tmp_path / f"{name}.mcap", tour=tour))
+        for topic, messages in topics.items():
+            schema = SCHEMAS[schemas[topic]]
+            validator = jsonschema.Draft202012Validator(schema)
+            for _, payload in messages:
+                validator.validate(payload)
+                assert not _undeclared(payload, schema), (topic, _undeclared(payload, schema))
