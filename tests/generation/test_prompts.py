@@ -12,6 +12,7 @@ from mentorguide.generation.catalog import render_catalog
 from mentorguide.generation.llm import ScriptedChatClient
 from mentorguide.generation.prompts import (
     LANGUAGES,
+    OPTIONAL_STAGES,
     PROMPT_KEYS,
     STAGES,
     PromptSet,
@@ -28,11 +29,12 @@ REPO = Path(__file__).resolve().parents[2]
 @pytest.mark.parametrize("language", LANGUAGES)
 def test_bundled_sets_load(language: str) -> None:
     prompts = PromptSet.load(language)
-    assert set(prompts.templates) == set(STAGES)
+    assert set(prompts.templates) == set(STAGES) | set(OPTIONAL_STAGES)
     assert prompts["narrative"].system and prompts["tagging"].system
     assert "{catalog}" in prompts["tagging"].system
     assert prompts["tagging"].keys <= PROMPT_KEYS
-    assert len(prompts.hashes) == len(STAGES) + 1
+    assert {"catalog", "defaults"} <= prompts["baseline"].keys <= PROMPT_KEYS
+    assert len(prompts.hashes) == len(STAGES) + len(OPTIONAL_STAGES) + 1
     assert all(len(h) == 64 for h in prompts.hashes.values())
 
 

@@ -93,6 +93,13 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="predicted conflicts (tags a run would ignore, delay or interrupt) the scenario "
         "may keep; more go back to the LLM, then are repaired locally (default 0)",
     )
+    parser.add_argument(
+        "--format",
+        choices=("multiagent", "baseline"),
+        default="multiagent",
+        help="baseline: the paper's baseline annotation stage (exactly one emotion tag and "
+        "one other action tag per sentence, default behaviours as explicit tags)",
+    )
     parser.add_argument("--store", type=Path, default=None, help="scenario store folder")
     parser.add_argument("--exhibit", default=None, help="exhibit id (for a description text)")
     parser.add_argument("--title", default=None, help="exhibit title (for a description text)")
@@ -271,4 +278,5 @@ async def _generate(
             max_repair_rounds=args.repair_rounds,
             progress=_progress,
             max_conflicts=args.max_conflicts,
+            format=args.format,
         )

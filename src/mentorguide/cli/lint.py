@@ -21,6 +21,7 @@ cause, the rule, the word and the times, then a one-line total (``--json``: a
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -58,6 +59,13 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument("file", metavar="FILE", help="scenario text file ('-' for stdin)")
     parser.add_argument(
         "--json", action="store_true", help="print one JSON object (text, tags, diagnostics)"
+    )
+    parser.add_argument(
+        "--format",
+        choices=("multiagent", "baseline"),
+        default="multiagent",
+        help="baseline: also check the baseline annotation format (exactly one emotion tag "
+        "and one other action tag per sentence), an error per sentence that breaks it",
     )
     add_profile_args(parser)
     sim = parser.add_argument_group("simulate before playing (docs/predict.md)")
@@ -112,6 +120,13 @@ def _run(args: argparse.Namespace) -> int:
     except (MentorguideError, OSError) as exc:
         return fail(exc)
     scenario = parse(source, profile, tour)
+    if args.format == "baseline":
+        from mentorguide.language.baseline import check_baseline
+
+        extra = check_baseline(scenario, profile)
+        if extra:
+            merged = sorted((*scenario.diagnostics, *extra), key=lambda d: (d.line, d.col))
+            scenario = dataclasses.replace(scenario, diagnostics=tuple(merged))
     simulation = None
     if args.simulate:
         from mentorguide.predict import simulate

@@ -14,7 +14,13 @@ from collections.abc import Mapping, Sequence
 from mentorguide.language.actions import format_number
 from mentorguide.profile import Profile
 
-__all__ = ["INSTANT_SECONDS", "action_duration", "render_catalog"]
+__all__ = [
+    "INSTANT_SECONDS",
+    "action_duration",
+    "default_tags",
+    "render_catalog",
+    "render_defaults",
+]
 
 INSTANT_SECONDS = 1.0
 """Actions shorter than this are *instant*: they go right before their word."""
@@ -114,4 +120,25 @@ def render_catalog(
             f"- <pause:SECONDS> — {words['catalog.meaning.pause']} "
             f"({words['catalog.targets.pause']}); {words['catalog.example']}: <pause:0.5>"
         )
+    return "\n".join(lines)
+
+
+def default_tags(profile: Profile) -> tuple[str, ...]:
+    """Every agent's default behaviour as an explicit tag (``<turn:audience>``, …), in
+    profile order: the baseline format places them as ordinary tags (SPEC §6)."""
+    seen: list[str] = []
+    for agent in profile.agents:
+        if agent.default is not None:
+            tag = f"<{agent.default}>"
+            if tag not in seen:
+                seen.append(tag)
+    return tuple(seen)
+
+
+def render_defaults(profile: Profile) -> str:
+    """The baseline prompt's list of default behaviours: one ``- <tag> (agent)`` a line."""
+    lines = []
+    for agent in profile.agents:
+        if agent.default is not None:
+            lines.append(f"- <{agent.default}> ({agent.name})")
     return "\n".join(lines)

@@ -479,3 +479,20 @@ class OfflineStages:
         self, ctx: StageContext, narrative: str, previous: str, problems: Sequence[str]
     ) -> str:
         return await self.tag(ctx, narrative)
+
+    async def tag_baseline(self, ctx: StageContext, narrative: str) -> str:
+        """The baseline annotation stage, offline (one emotion, one other tag a sentence)."""
+        from mentorguide.generation.baseline import tag_baseline_narrative
+
+        return tag_baseline_narrative(
+            narrative,
+            profile=ctx.profile,
+            exhibit_id=ctx.exhibit_id,
+            exhibit_ids=ctx.exhibit_ids if ctx.tour is not None else (),
+            words=self._words(ctx),
+        )
+
+    async def repair_baseline(
+        self, ctx: StageContext, narrative: str, previous: str, problems: Sequence[str]
+    ) -> str:
+        return await self.tag_baseline(ctx, narrative)

@@ -22,6 +22,7 @@ from mentorguide.protocols import ChatMessage
 
 __all__ = [
     "LANGUAGES",
+    "OPTIONAL_STAGES",
     "PROMPT_KEYS",
     "STAGES",
     "WORD_KEYS",
@@ -36,6 +37,10 @@ LANGUAGES: tuple[str, ...] = ("en", "ru")
 
 STAGES: tuple[str, ...] = ("narrative", "length", "tagging", "repair")
 """Prompt files per language: the two stages and their two follow-ups."""
+
+OPTIONAL_STAGES: tuple[str, ...] = ("baseline",)
+"""Prompt files a folder may leave out (then the bundled one is used): ``baseline``, the
+paper's baseline annotation stage (one emotion and one other tag per sentence)."""
 
 PROMPT_KEYS: frozenset[str] = frozenset(
     {
@@ -54,6 +59,7 @@ PROMPT_KEYS: frozenset[str] = frozenset(
         "description",
         "narrative",
         "catalog",
+        "defaults",
         "measured",
         "direction",
         "problems",
@@ -204,6 +210,14 @@ class PromptSet:
             templates[stage] = PromptTemplate.parse(
                 path.read_text(encoding="utf-8"), name=stage, source=str(path)
             )
+        for stage in OPTIONAL_STAGES:
+            path = root / f"{stage}.{language}.md"
+            if not path.is_file():
+                path = bundled_prompts_path() / f"{stage}.{language}.md"
+            if path.is_file():
+                templates[stage] = PromptTemplate.parse(
+                    path.read_text(encoding="utf-8"), name=stage, source=str(path)
+                )
         words_path = root / f"words.{language}.txt"
         if not words_path.is_file():
             raise GenerationError(

@@ -34,9 +34,10 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 from mentorguide.errors import GenerationError
+from mentorguide.generation.baseline import enforce_baseline, tag_baseline_narrative
 from mentorguide.generation.conflicts import (
     conflict_problems,
     predict_conflicts,
@@ -52,11 +53,22 @@ from mentorguide.generation.text import (
     sanitise_narrative,
 )
 from mentorguide.language import Diagnostic, Scenario, parse
+from mentorguide.language.baseline import check_baseline
 from mentorguide.profile import Profile, load_profile
 from mentorguide.protocols import ChatClient
 from mentorguide.tour import CorpusExhibit, Exhibit, GenerationParams, Tour
 
-__all__ = ["GenerationResult", "Progress", "generate_scenario", "narrative_difference"]
+__all__ = [
+    "Format",
+    "GenerationResult",
+    "Progress",
+    "generate_scenario",
+    "narrative_difference",
+]
+
+Format = Literal["multiagent", "baseline"]
+"""The annotation format: the multi-agent tags, or the paper's baseline (exactly one
+emotion tag and one other action tag per sentence, SPEC §8)."""
 
 Progress = Callable[[str], None]
 """Receives one human-readable line per stage and round."""
@@ -88,6 +100,10 @@ class GenerationResult:
     created: float = field(default_factory=time.time)
     conflicts: dict[str, Any] = field(default_factory=dict)
     """Predicted conflicts: per tagging answer, after the rounds, the local moves, final."""
+    format: Format = "multiagent"
+    narrative_given: bool = False
+    """Whether the narrative was given (stage 1 skipped: e.g. the baseline made from the
+    multi-agent scenario's narrative)."""
 
     @property
     def narrative_chars(self) -> int:
@@ -114,6 +130,9 @@ class GenerationResult:
             "tags": len(self.scenario.tags),
             "notes": list(self.notes),
             "conflicts": self.conflicts,
+            "format": self.format,
+            "narrative": self.narrative,
+            "narrative_given": self.narrative_given,
         }
 
 
@@ -156,6 +175,8 @@ async def generate_scenario(
     max_conflicts: int | None = 0,
     system: str = "multiagent",
     seed: int = 0,
+    format: Format = "multiagent",
+    narrative: str | None = None,
 ) -> GenerationResult:
     """Generate one exhibit's scenario with an LLM (``client``) or offline (the default).
 
@@ -163,7 +184,11 @@ async def generate_scenario(
     parameters) or a description text. ``stages`` overrides ``client`` with any
     :class:`~mentorguide.generation.stages.Stages`. ``max_conflicts``: how many predicted
     conflicts (tags ignored, delayed or interrupted when played on ``system`` with
-    ``seed``) the scenario may keep; ``None`` does not simulate.
+    ``seed``) the scenario may keep; ``None`` does not simulate. ``format="baseline"``
+    runs the baseline annotation stage instead of the tagging stage (its answers checked
+    by :func:`~mentorguide.language.baseline.check_baseline`, then made to follow the
+    rule locally; no conflict simulation: the baseline interrupts by design).
+    ``narrative`` skips stage 1 (both scenarios of the experiment share one narrative).
     """
     started = time.perf_counter()
     say = progress if progress is not None else (lambda _line: None)
@@ -204,17 +229,33 @@ async def generate_scenario(
     notes: list[str] = []
     low, high = length_bounds(par.length)
 
+    baseline = format == "baseline"
+    tag_stage = getattr(st, "tag_baseline", None) if baseline else st.tag
+    repair_stage = getattr(st, "repair_baseline", None) if baseline else st.repair
+    if tag_stage is None or repair_stage is None:
+        raise GenerationError(
+            f"stages {st.name!r} have no baseline annotation stage (tag_baseline, "
+            "repair_baseline); use LLMStages or OfflineStages, or format='multiagent'"
+        )
+
     # ---------------------------------------------------------------- stage 1
-    say(
-        f"narrative: {st.name}, {par.length} chars ({low}..{high}), {par.style}, "
-        f"{par.audience}, {par.language}"
-    )
-    narrative = sanitise_narrative(await st.narrate(ctx))
-    if not narrative:
-        raise GenerationError(f"exhibit '{ex_id}': the narrative stage answered no text")
+    given = narrative is not None
     length_rounds = 0
+    if narrative is not None:
+        narrative = sanitise_narrative(narrative)
+        if not narrative:
+            raise GenerationError(f"exhibit '{ex_id}': the given narrative has no text")
+        say(f"narrative: given, {measure(narrative)} chars")
+    else:
+        say(
+            f"narrative: {st.name}, {par.length} chars ({low}..{high}), {par.style}, "
+            f"{par.audience}, {par.language}"
+        )
+        narrative = sanitise_narrative(await st.narrate(ctx))
+        if not narrative:
+            raise GenerationError(f"exhibit '{ex_id}': the narrative stage answered no text")
     best = narrative
-    while not low <= measure(narrative) <= high and length_rounds < max_length_rounds:
+    while not given and not low <= measure(narrative) <= high and length_rounds < max_length_rounds:
         length_rounds += 1
         say(
             f"length: {measure(narrative)} chars is outside {low}..{high}; asking again "
@@ -225,7 +266,7 @@ async def generate_scenario(
             narrative = answer
             if abs(measure(narrative) - par.length) < abs(measure(best) - par.length):
                 best = narrative
-    if not low <= measure(narrative) <= high:
+    if not given and not low <= measure(narrative) <= high:
         narrative = best
         notes.append(
             f"narrative length {measure(narrative)} chars stays outside {low}..{high} after "
@@ -234,10 +275,10 @@ async def generate_scenario(
     say(f"narrative: {measure(narrative)} chars")
 
     # ---------------------------------------------------------------- stage 2
-    say(f"tagging: {st.name}")
+    say(f"{'baseline annotation' if baseline else 'tagging'}: {st.name}")
     tagged: str | None
     try:
-        tagged = await st.tag(ctx, narrative)
+        tagged = await tag_stage(ctx, narrative)
     except GenerationError as exc:
         notes.append(f"tagging stage failed ({exc}); tagged the narrative offline")
         say("tagging: the stage failed; tagging the narrative offline")
@@ -247,7 +288,9 @@ async def generate_scenario(
     changed: str | None = None
     lint_rounds: list[tuple[Diagnostic, ...]] = []
     conflict_rounds: list[int] = []
-    simulate_rounds = max_conflicts is not None and not isinstance(st, OfflineStages)
+    simulate_rounds = (
+        max_conflicts is not None and not baseline and not isinstance(st, OfflineStages)
+    )
     while tagged is not None:
         scenario = parse(tagged, prof, lint_tour)
         lint_rounds.append(scenario.diagnostics)
@@ -258,6 +301,10 @@ async def generate_scenario(
             f"{len(scenario.warnings)} warning(s)" + (", narrative changed" if changed else "")
         )
         problems = [f"line {d.line}, col {d.col}: {d.message}" for d in errors]
+        if baseline and not changed:
+            problems += [
+                f"line {d.line}, col {d.col}: {d.message}" for d in check_baseline(scenario, prof)
+            ]
         if simulate_rounds and not changed:
             assert max_conflicts is not None
             predicted = predict_conflicts(scenario, prof, lint_tour, system=system, seed=seed)
@@ -276,7 +323,7 @@ async def generate_scenario(
             f"repair: round {repair_rounds}/{max_repair_rounds}, {len(problems)} problem(s) sent back"
         )
         try:
-            tagged = await st.repair(ctx, narrative, tagged, problems)
+            tagged = await repair_stage(ctx, narrative, tagged, problems)
         except GenerationError as exc:
             notes.append(f"repair round {repair_rounds} failed ({exc}); repairing locally")
             say("repair: the stage failed; repairing locally")
@@ -289,7 +336,8 @@ async def generate_scenario(
                 f"repair round(s); tagged the narrative offline instead"
             )
             say("tagging: narrative was rewritten; tagging it offline instead")
-        offline_text = tag_narrative(
+        offline_tag = tag_baseline_narrative if baseline else tag_narrative
+        offline_text = offline_tag(
             narrative,
             profile=prof,
             exhibit_id=ex_id,
@@ -304,8 +352,17 @@ async def generate_scenario(
         )
     final_text = scenario.render()
     final = parse(final_text, prof, lint_tour)
+    if baseline and check_baseline(final, prof):
+        enforced = enforce_baseline(final, prof)
+        notes.append(
+            f"{len(check_baseline(final, prof))} sentence(s) broke the baseline format after "
+            f"{repair_rounds} repair round(s); fixed locally: dropped {list(enforced.dropped)}, "
+            f"added {list(enforced.added)}"
+        )
+        final = parse(parse(enforced.text, prof, lint_tour).render(), prof, lint_tour)
+        final_text = final.render()
     conflicts: dict[str, Any] = {}
-    if max_conflicts is not None:
+    if max_conflicts is not None and not baseline:
         fixed = repair_conflicts(
             final, prof, lint_tour, system=system, seed=seed, limit=max_conflicts
         )
@@ -351,4 +408,6 @@ async def generate_scenario(
         requests=int(getattr(st, "requests", 0)),
         seconds=time.perf_counter() - started,
         conflicts=conflicts,
+        format=format,
+        narrative_given=given,
     )

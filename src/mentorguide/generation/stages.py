@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
-from mentorguide.generation.catalog import render_catalog
+from mentorguide.generation.catalog import render_catalog, render_defaults
 from mentorguide.generation.llm import public_url
 from mentorguide.generation.prompts import PromptSet
 from mentorguide.generation.text import length_bounds, normalise
@@ -130,28 +130,46 @@ class LLMStages:
 
     # ------------------------------------------------------------------ tagging
 
-    def _tagging_messages(self, ctx: StageContext, narrative: str) -> list[ChatMessage]:
+    def _tagging_messages(
+        self, ctx: StageContext, narrative: str, stage: str = "tagging"
+    ) -> list[ChatMessage]:
         prompts = ctx.prompt_set()
         values = _values(ctx, prompts)
         values["narrative"] = narrative
-        return prompts["tagging"].messages(values)
+        return prompts[stage].messages(values)
 
     async def tag(self, ctx: StageContext, narrative: str) -> str:
         return await self._ask(self._tagging_messages(ctx, narrative), temperature=0.3)
 
     async def repair(
-        self, ctx: StageContext, narrative: str, previous: str, problems: Sequence[str]
+        self,
+        ctx: StageContext,
+        narrative: str,
+        previous: str,
+        problems: Sequence[str],
+        *,
+        stage: str = "tagging",
     ) -> str:
+        """``stage`` is the template the answer came from (``tagging`` or ``baseline``)."""
         prompts = ctx.prompt_set()
         values = _values(ctx, prompts)
         values["narrative"] = narrative
         values["problems"] = "\n".join(f"- {p}" for p in problems)
         messages = [
-            *self._tagging_messages(ctx, narrative),
+            *self._tagging_messages(ctx, narrative, stage),
             ChatMessage("assistant", previous),
             *prompts["repair"].messages(values),
         ]
         return await self._ask(messages, temperature=0.2)
+
+    async def tag_baseline(self, ctx: StageContext, narrative: str) -> str:
+        """The baseline annotation stage (the paper's baseline prompt, ``baseline.*.md``)."""
+        return await self._ask(self._tagging_messages(ctx, narrative, "baseline"), temperature=0.3)
+
+    async def repair_baseline(
+        self, ctx: StageContext, narrative: str, previous: str, problems: Sequence[str]
+    ) -> str:
+        return await self.repair(ctx, narrative, previous, problems, stage="baseline")
 
 
 def _values(ctx: StageContext, prompts: PromptSet) -> dict[str, object]:
@@ -177,6 +195,7 @@ def _values(ctx: StageContext, prompts: PromptSet) -> dict[str, object]:
         "description": ctx.description.strip(),
         "narrative": "",
         "catalog": render_catalog(ctx.profile, words, exhibit_ids),
+        "defaults": render_defaults(ctx.profile),
         "measured": 0,
         "direction": "",
         "problems": "",

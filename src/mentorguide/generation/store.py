@@ -167,8 +167,10 @@ class ScenarioStore:
         return self.root / exhibit_id
 
     @staticmethod
-    def file_stem(params: GenerationParams) -> str:
-        return f"{params.language}-{params.style}-{params.audience}-{params.length}"
+    def file_stem(params: GenerationParams, kind: str = "multiagent") -> str:
+        """``en-formal-adults-700``; a baseline-format scenario is ``baseline-en-…``."""
+        stem = f"{params.language}-{params.style}-{params.audience}-{params.length}"
+        return stem if kind == "multiagent" else f"{kind}-{stem}"
 
     def save(
         self,
@@ -176,25 +178,32 @@ class ScenarioStore:
         text: str,
         params: GenerationParams,
         metadata: Mapping[str, Any] | None = None,
+        *,
+        kind: str | None = None,
     ) -> StoredScenario:
         """Store ``text`` for these parameters (replacing an older one), with its sidecar.
 
         The sidecar is written first and the scenario second, each atomically, so a
-        scenario file never exists without metadata for it.
+        scenario file never exists without metadata for it. ``kind`` (default: the
+        metadata's ``format``, else ``multiagent``) keeps a baseline-format scenario of
+        the same parameters apart (``baseline-…``).
         """
         folder = self.folder(exhibit_id)
         folder.mkdir(parents=True, exist_ok=True)
-        stem = self.file_stem(params)
+        kind = kind or str((metadata or {}).get("format") or "multiagent")
+        stem = self.file_stem(params, kind)
         meta = {"exhibit": exhibit_id, "params": params.model_dump(), **dict(metadata or {})}
         meta["params"] = params.model_dump()
+        meta["format"] = kind
         sidecar = folder / f"{stem}.json"
         path = folder / f"{stem}.txt"
         atomic_write_text(sidecar, json.dumps(meta, ensure_ascii=False, indent=2) + "\n")
         atomic_write_text(path, text if text.endswith("\n") else text + "\n")
         return StoredScenario(exhibit_id, params, path, meta)
 
-    def scenarios(self, exhibit_id: str) -> list[StoredScenario]:
-        """Every stored scenario of an exhibit (parameters from the sidecar or the name)."""
+    def scenarios(self, exhibit_id: str, kind: str = "multiagent") -> list[StoredScenario]:
+        """Every stored scenario of an exhibit in format ``kind`` (parameters from the
+        sidecar or the name)."""
         folder = self.folder(exhibit_id)
         if not folder.is_dir():
             return []
@@ -203,21 +212,28 @@ class ScenarioStore:
             if path.name.startswith("."):
                 continue
             meta = _read_sidecar(path.with_suffix(".json"))
+            named = path.stem.split("-", 1)[0] if not _NAME.match(path.stem) else "multiagent"
+            if str(meta.get("format") or named) != kind:
+                continue
             params = _params_of(path, meta)
             if params is not None:
                 found.append(StoredScenario(exhibit_id, params, path, meta))
         return found
 
-    def load(self, exhibit_id: str, params: GenerationParams) -> StoredScenario | None:
-        """The scenario stored for exactly these parameters, if any."""
-        for item in self.scenarios(exhibit_id):
+    def load(
+        self, exhibit_id: str, params: GenerationParams, kind: str = "multiagent"
+    ) -> StoredScenario | None:
+        """The scenario stored for exactly these parameters (and format), if any."""
+        for item in self.scenarios(exhibit_id, kind):
             if item.params == params:
                 return item
         return None
 
-    def closest(self, exhibit_id: str, params: GenerationParams) -> StoredScenario | None:
+    def closest(
+        self, exhibit_id: str, params: GenerationParams, kind: str = "multiagent"
+    ) -> StoredScenario | None:
         """The stored scenario nearest to ``params`` (:func:`parameter_distance`), if any."""
-        items = self.scenarios(exhibit_id)
+        items = self.scenarios(exhibit_id, kind)
         if not items:
             return None
         return min(
@@ -259,7 +275,7 @@ def _params_of(path: Path, meta: Mapping[str, Any]) -> GenerationParams | None:
             return GenerationParams.model_validate(raw)
         except ValidationError:
             pass
-    match = _NAME.match(path.stem)
+    match = _NAME.match(path.stem) or _NAME.match(path.stem.split("-", 1)[-1])
     if match is None:
         return None
     try:

@@ -56,6 +56,12 @@ CODES: dict[str, tuple[Severity, str]] = {
         "a number outside its range (repetitions 1..10, 0 < pause <= 30 s, coordinates within "
         "100 m, angles -360..360 degrees)",
     ),
+    # the baseline annotation format (lint --format baseline; language.baseline)
+    "baseline-emotion": ("error", "a sentence without exactly one emotion tag (baseline format)"),
+    "baseline-action": (
+        "error",
+        "a sentence without exactly one other action tag (baseline format)",
+    ),
 }
 """Every diagnostic code, its severity and what it means (the docs table mirrors this)."""
 

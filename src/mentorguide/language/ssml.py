@@ -25,7 +25,6 @@ def quoteattr(value: str) -> str:
     return '"' + escaped.replace("\n", "&#10;").replace("\r", "&#13;").replace("\t", "&#9;") + '"'
 
 
-
 __all__ = [
     "break_element",
     "mark_element",
