@@ -156,3 +156,18 @@ def test_command_names_its_controller() -> None:
     data = to_command(command, "zid42")
     assert command_controller(data) == "zid42" and from_command(data) == command
     assert command_controller(to_command(command)) is None
+
+
+def test_navigate_command_round_trip() -> None:
+    from mentorguide.backends.conversions.zenoh import (
+        from_command,
+        navigate_command,
+        navigate_goal,
+        to_command,
+    )
+
+    cmd = navigate_command("nav1", 1.5, -2.0, 90.0, speed=0.4, turn_rate=45.0, duration=12.5)
+    back = from_command(to_command(cmd))
+    assert back == cmd and back.kind == "navigate" and back.agent == "base"
+    assert navigate_goal(back) == (1.5, -2.0, 90.0, 0.4, 45.0)
+    assert navigate_goal(navigate_command("n", 0.0, 0.0, 0.0)) == (0.0, 0.0, 0.0, None, None)

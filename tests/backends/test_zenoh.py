@@ -312,3 +312,27 @@ async def test_a_dead_controllers_commands_are_stopped_on_the_robot(
             controller.wait()
     assert outcome == "cancelled"
     assert time.perf_counter() - t0 < 5.0
+
+
+async def test_navigation_over_zenoh_moves_the_base_and_cancels(
+    profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    ep = _endpoint()
+    sim_robot_process("--zenoh", ep)
+    async with asyncio.timeout(20), open_backend("zenoh", profile, endpoint=ep) as robot:
+        seen: list[float] = []
+        t0 = time.monotonic()
+        pose = await robot.navigate(1.0, 0.0, 0.0, seen.append, speed=2.0, turn_rate=180.0)  # type: ignore[attr-defined]
+        took = time.monotonic() - t0
+        assert pose == (1.0, 0.0, 0.0) and 0.4 <= took <= 3.0
+        assert seen and seen == sorted(seen)
+        state = await robot.state()  # type: ignore[attr-defined]
+        assert state["state"]["base"] == pytest.approx([1.0, 0.0, 0.0])
+        task = asyncio.create_task(robot.navigate(5.0, 0.0, 0.0, lambda f: None, speed=1.0))  # type: ignore[attr-defined]
+        await asyncio.sleep(1.0)
+        task.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await task
+        await asyncio.sleep(0.3)
+        x = (await robot.state())["state"]["base"][0]  # type: ignore[attr-defined]
+        assert 1.3 < x < 3.5  # halted on the way

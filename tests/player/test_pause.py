@@ -159,6 +159,8 @@ def test_pause_in_the_last_sentence_waits_before_settling(profile: Profile, tour
     assert pause["t"] == pytest.approx(full.duration)
     assert pause["offset"] == len(parse(TEXT, profile, tour).text)
     assert len(_ev(result, "speech_end")) == 1
+    (resume,) = _ev(result, "resume")
+    assert resume["t"] == pytest.approx(40.0) and resume["offset"] == pause["offset"]
     assert _ev(result, "done")[0]["t"] >= 40.0  # nothing moved on while paused
     assert len(_requests(result)) == 3
 

@@ -42,6 +42,7 @@ __all__ = [
     "Outcome",
     "SimRobot",
     "SimState",
+    "expected_navigation_seconds",
 ]
 
 COMMAND_KINDS: frozenset[str] = frozenset(
@@ -530,6 +531,22 @@ class SimRobot:
         """The outcome of the latest command with this action id, ``None`` if never received."""
         found = self.entries(action_id)
         return found[-1].outcome if found else None
+
+
+def expected_navigation_seconds(
+    start: tuple[float, float, float],
+    goal: tuple[float, float, float],
+    speed: float,
+    turn_rate: float,
+) -> float:
+    """How long the simulated base takes from ``start`` to ``goal`` (x, y, heading):
+    turn towards the goal, drive, turn to the final heading."""
+    x0, y0, h0 = start
+    x, y, h = goal
+    distance = math.hypot(x - x0, y - y0)
+    course = math.degrees(math.atan2(y - y0, x - x0)) if distance > 1e-6 else h0
+    turns = abs(_wrap(course - h0)) + abs(_wrap(h - course))
+    return distance / speed + turns / turn_rate
 
 
 def _wrap(angle: float) -> float:

@@ -40,6 +40,7 @@ from mentorguide.backends.conversions.zenoh import (
     from_speech_event,
     from_speech_plan,
     from_trace_event,
+    navigate_command,
     robot_id,
     to_cancel,
     to_command,
@@ -47,7 +48,8 @@ from mentorguide.backends.conversions.zenoh import (
     to_trace_event,
     to_utterance,
 )
-from mentorguide.errors import ActuatorFailed, BackendError, BackendUnavailable
+from mentorguide.backends.sim import expected_navigation_seconds
+from mentorguide.errors import ActuatorFailed, BackendError, BackendUnavailable, NavigationFailed
 from mentorguide.protocols import (
     Clock,
     Command,
@@ -179,6 +181,7 @@ class ZenohRobot:
         self._token: Any = None
         self.controller_id = str(session.zid())
         self._trace_sinks: list[tuple[Trace, Any]] = []
+        self._nav_count = 0
 
     # ------------------------------------------------------------------ opening
 
@@ -336,6 +339,47 @@ class ZenohRobot:
                         return
                     if data is not None and from_act_status(data).terminal:
                         return
+
+    # ------------------------------------------------------------------ Navigator
+
+    async def navigate(
+        self,
+        x: float,
+        y: float,
+        heading_deg: float,
+        on_progress: ProgressCallback,
+        *,
+        speed: float | None = None,
+        turn_rate: float | None = None,
+    ) -> tuple[float, float, float]:
+        """Drive the robot's base (SPEC §10): a ``navigate`` command like the others."""
+        self._nav_count += 1
+        duration = 120.0
+        with contextlib.suppress(Exception):  # the expected time, for the deadline
+            base = (await self.state()).get("state", {}).get("base")
+            if isinstance(base, list) and len(base) == 3:
+                duration = expected_navigation_seconds(
+                    (float(base[0]), float(base[1]), float(base[2])),
+                    (x, y, heading_deg),
+                    speed or 0.4,
+                    turn_rate or 45.0,
+                )
+        command = navigate_command(
+            f"nav{self._nav_count}-{self.controller_id[:8]}",
+            x,
+            y,
+            heading_deg,
+            speed=speed,
+            turn_rate=turn_rate,
+            duration=duration,
+        )
+        try:
+            await self.perform(command, on_progress)
+        except ActuatorFailed as exc:
+            if not self.alive:
+                raise BackendUnavailable(str(exc)) from exc
+            raise NavigationFailed(str(exc)) from exc
+        return (x, y, heading_deg)
 
     async def state(self, timeout: float = 2.0) -> dict[str, Any]:
         """The remote robot's body and command log (``SimState.to_dict()`` and ``log``)."""

@@ -31,6 +31,7 @@ from mentorguide.backends.conversions.zenoh import (
     from_command,
     from_speech_request,
     from_utterance,
+    navigate_goal,
     robot_id,
     to_act_status,
     to_speech_event,
@@ -197,7 +198,11 @@ class ZenohRobotServer:
 
         _reply(query, to_act_status(ActStatus(aid, "accepted")))
         try:
-            await self.robot.perform(command, progress)
+            if command.kind == "navigate":  # the base (SPEC §10), outside the forest
+                x, y, heading, speed, turn_rate = navigate_goal(command)
+                await self.robot.navigate(x, y, heading, progress, speed=speed, turn_rate=turn_rate)
+            else:
+                await self.robot.perform(command, progress)
             status = ActStatus(aid, "complete", 1.0)
         except asyncio.CancelledError:
             status = ActStatus(aid, "cancelled", fraction)

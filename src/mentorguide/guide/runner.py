@@ -75,8 +75,11 @@ def _wrap(angle: float) -> float:
 
 
 def robot_available(actuator: object) -> bool:
-    """Whether the robot answers right now (a backend without the notion: always)."""
-    value = getattr(actuator, "available", True)
+    """Whether the robot answers right now: the sim's ``available``, a Zenoh or ROS
+    robot's ``alive`` (its liveliness); a backend without the notion: always."""
+    value = getattr(actuator, "available", None)
+    if value is None:
+        value = getattr(actuator, "alive", True)
     return bool(value() if callable(value) else value)
 
 

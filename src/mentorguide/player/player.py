@@ -323,6 +323,8 @@ class _Run:
                     self._mark_paused(p.clock.now(), nothing_left=True)
                 await self.resumed.wait()
                 if not await self._next_segment():
+                    # nothing left to say: the run goes on (settle) from the resume
+                    p.trace.emit("resume", offset=len(self.utterance.text))
                     break
             self.speech_over = True
             self._send_unsent()  # marks an engine failed to report still get their tags

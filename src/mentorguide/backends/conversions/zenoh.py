@@ -42,6 +42,7 @@ from mentorguide.player.speech.plan import SpeechPlan
 from mentorguide.protocols import Command, Person, SpeechEvent, SpeechMark, Utterance
 
 __all__ = [
+    "NAVIGATE_AGENT",
     "WIRE_VERSION",
     "ActStatus",
     "ZenohKeys",
@@ -55,6 +56,8 @@ __all__ = [
     "from_speech_request",
     "from_trace_event",
     "from_utterance",
+    "navigate_command",
+    "navigate_goal",
     "robot_id",
     "to_act_status",
     "to_cancel",
@@ -183,6 +186,56 @@ def _vec3(value: Any) -> tuple[float, float, float] | None:
 
 
 # --------------------------------------------------------------------------- commands
+
+
+NAVIGATE_AGENT = "base"
+"""The pseudo-agent of a navigation command (outside the forest, SPEC §10)."""
+
+
+def navigate_command(
+    action_id: str,
+    x: float,
+    y: float,
+    heading_deg: float,
+    *,
+    speed: float | None = None,
+    turn_rate: float | None = None,
+    duration: float = 0.0,
+) -> Command:
+    """A navigation goal as a Zenoh command: kind ``navigate`` on agent ``base``,
+    ``target`` = (x, y, heading_deg), the tour's speeds in ``name``
+    (``speed=0.4;turn_rate=45``), ``duration`` the expected seconds (for deadlines)."""
+    speeds = []
+    if speed is not None:
+        speeds.append(f"speed={speed:g}")
+    if turn_rate is not None:
+        speeds.append(f"turn_rate={turn_rate:g}")
+    return Command(
+        action_id,
+        NAVIGATE_AGENT,
+        "navigate",
+        ";".join(speeds) or None,
+        target=(x, y, heading_deg),
+        duration=duration,
+    )
+
+
+def navigate_goal(command: Command) -> tuple[float, float, float, float | None, float | None]:
+    """(x, y, heading, speed, turn_rate) of a :func:`navigate_command`."""
+    if command.target is None:
+        raise BackendError(f"navigate command {command.action_id!r}: needs target (x, y, heading)")
+    speeds: dict[str, float] = {}
+    for part in (command.name or "").split(";"):
+        key, _, value = part.partition("=")
+        try:
+            if key.strip():
+                speeds[key.strip()] = float(value)
+        except ValueError:
+            raise BackendError(
+                f"navigate command {command.action_id!r}: speeds must be numbers (got {command.name!r})"
+            ) from None
+    x, y, heading = command.target
+    return x, y, heading, speeds.get("speed"), speeds.get("turn_rate")
 
 
 def to_command(command: Command, controller: str | None = None) -> bytes:

@@ -1,0 +1,55 @@
+"""A short two-exhibit corpus for real-time tours (two processes, Zenoh, ROS)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+SHORT_TOUR = """\
+name = "Short test tour"
+robot_start = [0.0, 0.0, 0.0]
+audience = [[2.0, 0.0, 1.6], [2.2, 0.8, 1.6]]
+base_speed = 1.0
+base_turn_rate = 180.0
+recover_timeout = 5.0
+
+[intro]
+text = "<facial:joy> Hello everyone."
+
+[outro]
+text = "Goodbye <anim:right_arm;wave;1> now."
+
+[[exhibit]]
+id = "first"
+title = "The first exhibit"
+position = [0.5, 1.0, 1.0]
+stand = [0.0, 0.0, 0.0]
+
+[[exhibit]]
+id = "second"
+title = "The second exhibit"
+position = [1.5, -0.8, 1.0]
+stand = [1.0, 0.0, 0.0]
+"""
+
+SCENARIOS = {
+    "first": "This <exh:first> is the first. It is small.",
+    "second": "And <facial:surprise> here is the second. <anim:head;nodding;1> Nice.",
+}
+
+
+def short_corpus(root: Path) -> Path:
+    """Write the short corpus under ``root`` and return its folder."""
+    folder = root / "short"
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "tour.toml").write_text(SHORT_TOUR, encoding="utf-8")
+    for exhibit_id, text in SCENARIOS.items():
+        sub = folder / exhibit_id
+        sub.mkdir(exist_ok=True)
+        (sub / "meta.toml").write_text(
+            f'id = "{exhibit_id}"\ntitle = "{exhibit_id}"\nlanguage = "en"\n'
+            "position = [1.0, 0.0, 1.0]\n",
+            encoding="utf-8",
+        )
+        (sub / "description.txt").write_text(f"The {exhibit_id} exhibit.", encoding="utf-8")
+        (sub / "scenario.txt").write_text(text, encoding="utf-8")
+    return folder

@@ -1,0 +1,117 @@
+"""A real two-process tour over Zenoh (``sim-robot --zenoh`` + ``tour --backend zenoh``),
+in real time, steered by operator commands on ``mentorguide/<robot>/operator``."""
+
+from __future__ import annotations
+
+import json
+import os
+import select
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+pytest.importorskip(
+    "zenoh", reason="eclipse-zenoh is not installed (pip install 'mentorguide[zenoh]')"
+)
+
+from mentorguide.backends.zenoh import import_zenoh, zenoh_config
+from mentorguide.trace import read_trace
+
+from ..backends.conftest import RobotProcess, free_port, sim_robot_process  # noqa: F401
+from .conftest import short_corpus
+
+pytestmark = pytest.mark.zenoh
+
+_MAIN = "import sys; from mentorguide.cli import main; sys.exit(main())"
+
+
+def _wait_line(proc: subprocess.Popen[str], prefix: str, timeout: float) -> str:
+    assert proc.stdout is not None
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([proc.stdout], [], [], 0.2)
+        if ready:
+            line = proc.stdout.readline()
+            if line.startswith(prefix):
+                return line
+            if not line and proc.poll() is not None:
+                break
+    raise AssertionError(f"no line starting {prefix!r} within {timeout} s")
+
+
+def test_a_two_process_tour_over_zenoh_with_operator_commands(
+    tmp_path: Path,
+    sim_robot_process: Callable[..., RobotProcess],  # noqa: F811
+) -> None:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    sim_robot_process("--zenoh", endpoint)
+    corpus = short_corpus(tmp_path)
+    trace = tmp_path / "tour.jsonl"
+    zenoh = import_zenoh()
+    session = zenoh.open(zenoh_config(mode="client", connect=[endpoint]))
+    results: list[dict[str, Any]] = []
+    sub = session.declare_subscriber(
+        "mentorguide/mentor_1/operator/result",
+        lambda s: results.append(json.loads(s.payload.to_bytes())),
+    )
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            _MAIN,
+            "tour",
+            str(corpus),
+            "--backend",
+            "zenoh",
+            "--zenoh-endpoint",
+            endpoint,
+            "--quiet",
+            "--trace",
+            str(trace),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ),
+    )
+    try:
+        _wait_line(proc, "mentorguide tour:", 40)
+        time.sleep(0.5)
+        key = "mentorguide/mentor_1/operator"
+        session.put(key, json.dumps({"command": "resume"}).encode())  # not paused
+        session.put(key, b"not json")
+        time.sleep(0.3)
+        session.put(key, json.dumps({"command": "pause"}).encode())
+        time.sleep(2.5)
+        session.put(key, json.dumps({"command": "resume"}).encode())
+        out, err = proc.communicate(timeout=90)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+        sub.undeclare()
+        session.close()
+    assert proc.returncode == 0, err
+    assert "summary: tour completed" in out
+    events = read_trace(trace)
+    assert events[0]["event"] == "header" and events[0]["backend"] == "zenoh"
+    outcomes = [(e["exhibit"], e["outcome"]) for e in events if e["event"] == "exhibit_done"]
+    assert outcomes == [("first", "presented"), ("second", "presented")]
+    (nav_start,) = [e for e in events if e["event"] == "nav_start"]
+    (nav_done,) = [e for e in events if e["event"] == "nav_done"]
+    assert nav_start["exhibit"] == "second" and nav_done["pose"] == pytest.approx([1.0, 0.0, 0.0])
+    assert 0.9 <= nav_done["duration"] <= 3.0  # 1 m at 1 m/s plus two quarter turns... none here
+    ops = [(e["command"], e["source"], e["result"]) for e in events if e["event"] == "operator"]
+    assert ops == [
+        ("resume", "zenoh", "not_paused"),
+        ("pause", "zenoh", "accepted"),
+        ("resume", "zenoh", "accepted"),
+    ]
+    assert [e["event"] for e in events if e["event"] in ("pause", "resume")] == ["pause", "resume"]
+    codes = [r["result"] for r in results]
+    assert "invalid" in codes and codes.count("accepted") == 2 and "not_paused" in codes
