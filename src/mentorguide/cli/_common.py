@@ -6,18 +6,88 @@ import argparse
 import sys
 from pathlib import Path
 
+from mentorguide._files import MAX_LINE_CHARS, MAX_SCENARIO_BYTES, read_stdin, read_text_file
 from mentorguide._secrets import scrub
-from mentorguide.errors import MentorguideError
+from mentorguide.errors import MentorguideError, ScenarioError
 from mentorguide.profile import Profile, load_profile
 from mentorguide.tour import Tour, load_tour
 
 __all__ = [
+    "add_limit_args",
     "add_profile_args",
     "add_same_instant_arg",
     "apply_same_instant",
+    "byte_size",
     "fail",
     "load_profile_and_tour",
+    "read_scenario",
 ]
+
+
+def byte_size(text: str) -> int:
+    """An argparse type: a positive size, ``65536``, ``64K`` or ``2M`` (powers of 1024)."""
+    units = {"k": 1024, "m": 1024**2, "g": 1024**3}
+    body = text.strip().lower().removesuffix("b")
+    factor = units.get(body[-1:], 1)
+    number = body[:-1] if body[-1:] in units else body
+    try:
+        value = int(float(number) * factor)
+    except (ValueError, OverflowError):
+        raise argparse.ArgumentTypeError(
+            f"expected a size such as 1048576, 64K or 2M (got {text!r})"
+        ) from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a size > 0 (got {text!r})")
+    return value
+
+
+def add_limit_args(parser: argparse.ArgumentParser) -> None:
+    """``--max-bytes`` and ``--max-line``: the scenario size limits of SPEC §2."""
+    parser.add_argument(
+        "--max-bytes",
+        type=byte_size,
+        default=MAX_SCENARIO_BYTES,
+        metavar="BYTES",
+        help="refuse a scenario file larger than this (default: 1M)",
+    )
+    parser.add_argument(
+        "--max-line",
+        type=byte_size,
+        default=MAX_LINE_CHARS,
+        metavar="CHARS",
+        help="refuse a scenario with a longer line (default: 64K characters)",
+    )
+
+
+def read_scenario(args: argparse.Namespace) -> tuple[str, str]:
+    """The scenario text and its name from ``args.file`` ('-' = stdin), within the limits.
+
+    Raises :class:`~mentorguide.errors.ScenarioError` naming the file and what is wrong:
+    missing, a folder, a pipe, a device, too big, a too long line, not UTF-8.
+    """
+    max_bytes: int = getattr(args, "max_bytes", MAX_SCENARIO_BYTES)
+    max_line: int = getattr(args, "max_line", MAX_LINE_CHARS)
+    if args.file == "-":
+        text = read_stdin(
+            what="scenario",
+            error=ScenarioError,
+            max_bytes=max_bytes,
+            max_line=max_line,
+            bytes_option="--max-bytes",
+            line_option="--max-line",
+        )
+        return text, "<stdin>"
+    text = read_text_file(
+        args.file,
+        what="scenario text file",
+        error=ScenarioError,
+        hint="or '-' to read stdin",
+        max_bytes=max_bytes,
+        max_line=max_line,
+        bytes_option="--max-bytes",
+        line_option="--max-line",
+    )
+    return text, str(args.file)
 
 
 def add_profile_args(parser: argparse.ArgumentParser) -> None:

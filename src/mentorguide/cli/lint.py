@@ -23,16 +23,16 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import sys
-from pathlib import Path
 from typing import Any
 
 from mentorguide.cli._common import (
+    add_limit_args,
     add_profile_args,
     add_same_instant_arg,
     apply_same_instant,
     fail,
     load_profile_and_tour,
+    read_scenario,
 )
 from mentorguide.errors import MentorguideError
 from mentorguide.language import Anim, Diagnostic, Pause, Pose, Scenario, parse
@@ -91,32 +91,17 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         action="store_true",
         help="with --simulate: exit 1 when any tag would be ignored, delayed or interrupted",
     )
+    add_limit_args(parser)
     parser.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
     try:
-        if args.file == "-":
-            source = sys.stdin.read()
-            name = "<stdin>"
-        else:
-            path = Path(args.file)
-            if not path.is_file():
-                print(
-                    f"mentorguide: error: {path}: no such file; give the path of a scenario "
-                    "text file (or '-' to read stdin)",
-                    file=sys.stderr,
-                )
-                return 2
-            source = path.read_text(encoding="utf-8")
-            name = str(path)
+        source, name = read_scenario(args)
         profile, tour = load_profile_and_tour(args)
         if args.simulate:
             profile = apply_same_instant(profile, args)
             tour = tour if tour is not None else default_tour()  # the tour play uses
-    except UnicodeDecodeError as exc:
-        print(f"mentorguide: error: {args.file}: not UTF-8 text ({exc.reason})", file=sys.stderr)
-        return 2
     except (MentorguideError, OSError) as exc:
         return fail(exc)
     scenario = parse(source, profile, tour)

@@ -20,7 +20,14 @@ from pathlib import Path
 from typing import Any
 
 from mentorguide.audience import load_people
-from mentorguide.cli._common import add_profile_args, add_same_instant_arg, apply_same_instant, fail
+from mentorguide.cli._common import (
+    add_limit_args,
+    add_profile_args,
+    add_same_instant_arg,
+    apply_same_instant,
+    fail,
+    read_scenario,
+)
 from mentorguide.cli._live import add_foxglove_arg, open_foxglove
 from mentorguide.clock import LoopClock, RealClock, VirtualClock
 from mentorguide.errors import BackendUnavailable, MentorguideError
@@ -209,6 +216,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     parser.add_argument("file", metavar="FILE", help="scenario text file ('-' for stdin)")
     add_profile_args(parser)
+    add_limit_args(parser)
     add_run_args(parser)
     parser.add_argument("--trace", type=Path, default=None, help="write the trace (JSONL) here")
     parser.add_argument(
@@ -457,25 +465,9 @@ def _run(args: argparse.Namespace) -> int:
 
 def _play(args: argparse.Namespace) -> int:
     try:
-        if args.file == "-":
-            source, name = sys.stdin.read(), "<stdin>"
-        else:
-            path = Path(args.file)
-            if not path.is_file():
-                print(
-                    f"mentorguide play: error: {path}: no such file; give the path of a "
-                    "scenario text file (or '-' to read stdin)",
-                    file=sys.stderr,
-                )
-                return 2
-            source, name = path.read_text(encoding="utf-8"), str(path)
+        source, name = read_scenario(args)
         profile = apply_same_instant(load_profile(args.profile), args)
         tour = load_tour(args.tour) if args.tour else default_tour()
-    except UnicodeDecodeError as exc:
-        print(
-            f"mentorguide play: error: {args.file}: not UTF-8 text ({exc.reason})", file=sys.stderr
-        )
-        return 2
     except (MentorguideError, OSError) as exc:
         return fail(exc)
     if args.system not in available_systems():

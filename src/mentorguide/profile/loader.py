@@ -9,10 +9,14 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from mentorguide._files import check_regular_file, decode_utf8
 from mentorguide.errors import ProfileError
 from mentorguide.profile.model import Profile
 
-__all__ = ["BUNDLED_PROFILES", "load_profile", "profile_from_dict"]
+__all__ = ["BUNDLED_PROFILES", "MAX_AGENT_DEPTH", "load_profile", "parse_toml", "profile_from_dict"]
+
+MAX_AGENT_DEPTH = 32
+"""The deepest agent tree a profile may have (MENTOR-1: 4 levels); deeper is refused."""
 
 BUNDLED_PROFILES: tuple[str, ...] = ("mentor1",)
 """Profiles shipped with the package, loadable by name."""
@@ -33,12 +37,24 @@ def load_profile(source: str | Path = "mentor1") -> Profile:
                 f"profile {label}: file not found; give a path to a TOML profile or one of "
                 f"the bundled names: {', '.join(BUNDLED_PROFILES)}"
             )
-        text = path.read_text(encoding="utf-8")
+        check_regular_file(path, what="TOML profile file", error=ProfileError)
+        text = decode_utf8(
+            path.read_bytes(), f"profile {label}", what="TOML profile", error=ProfileError
+        )
+    return profile_from_dict(parse_toml(text, f"profile {label}"), source=label)
+
+
+def parse_toml(text: str, where: str) -> dict[str, Any]:
+    """TOML text → data; a syntax error or a too deep nesting is a ProfileError at ``where``."""
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ProfileError(f"profile {label}: not valid TOML: {exc}") from exc
-    return profile_from_dict(data, source=label)
+        raise ProfileError(f"{where}: not valid TOML: {exc}") from exc
+    except RecursionError:
+        raise ProfileError(
+            f"{where}: arrays or tables nested too deeply to read; a profile, tour or meta "
+            f"file needs a few levels at most"
+        ) from None
 
 
 def profile_from_dict(data: dict[str, Any], *, source: str = "<memory>") -> Profile:
@@ -67,10 +83,21 @@ def profile_from_dict(data: dict[str, Any], *, source: str = "<memory>") -> Prof
         first = exc.errors()[0]
         raise ProfileError(
             f"profile {source}: {_key_path(first['loc'], agents)}: {first['msg']} "
-            f"(got {first.get('input')!r})"
+            f"(got {_shown(first.get('input'))})"
         ) from exc
+    except RecursionError:
+        raise ProfileError(f"profile {source}: values nested too deeply") from None
     _check(profile)
     return profile
+
+
+def _shown(value: object) -> str:
+    """A short repr of an offending value (a 1 MB string is not echoed)."""
+    try:
+        text = repr(value)
+    except RecursionError:
+        return "a value nested too deeply"
+    return text if len(text) <= 80 else text[:79] + f"… ({len(text)} characters)"
 
 
 def _key_path(loc: tuple[int | str, ...], agents: list[Any]) -> str:
@@ -98,17 +125,7 @@ def _check(p: Profile) -> None:
                 f"profile {src}: agent '{a.name}', key 'parent': unknown agent '{a.parent}'; "
                 f"expected one of {sorted(seen)}"
             )
-    for a in p.agents:  # cycles: walk up at most len(agents) steps
-        node: str | None = a.name
-        for _ in range(len(p.agents) + 1):
-            node = p.agent_map[node].parent if node is not None else None
-            if node is None:
-                break
-            if node == a.name:
-                raise ProfileError(
-                    f"profile {src}: agent '{a.name}', key 'parent': the parent chain loops back "
-                    f"to '{a.name}'; a profile is a forest, so one agent in the loop needs no parent"
-                )
+    _check_tree(p)
     owners: dict[str, str] = {}
     for a in p.agents:
         if a.resources and p.children[a.name]:
@@ -155,6 +172,35 @@ def _check(p: Profile) -> None:
     for s, target in p.synonyms.items():
         if target not in seen:
             raise ProfileError(f"profile {src}: key 'synonyms.{s}': unknown agent '{target}'")
+
+
+def _check_tree(p: Profile) -> None:
+    """No parent loops, no tree deeper than MAX_AGENT_DEPTH; linear time, no recursion."""
+    parent = {a.name: a.parent for a in p.agents}
+    depth: dict[str, int] = {}
+    for a in p.agents:
+        chain: list[str] = []
+        on_chain: set[str] = set()
+        node: str | None = a.name
+        while node is not None and node not in depth:
+            if node in on_chain:
+                raise ProfileError(
+                    f"profile {p.source}: agent '{node}', key 'parent': the parent chain loops "
+                    f"back to '{node}'; a profile is a forest, so one agent in the loop needs "
+                    f"no parent"
+                )
+            chain.append(node)
+            on_chain.add(node)
+            node = parent[node]
+        base = depth[node] if node is not None else 0
+        for offset, name in enumerate(reversed(chain), start=1):
+            depth[name] = base + offset
+        if depth[a.name] > MAX_AGENT_DEPTH:
+            raise ProfileError(
+                f"profile {p.source}: agent '{a.name}' is {depth[a.name]} levels deep; an agent "
+                f"tree may be at most {MAX_AGENT_DEPTH} levels deep (MENTOR-1 has 4): give the "
+                f"agents fewer levels of parents"
+            )
 
 
 def _check_action_text(p: Profile, agent: str, key: str, text: str) -> None:

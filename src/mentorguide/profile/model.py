@@ -8,11 +8,12 @@ computed once at load time so that conflict resolution does no tree walks.
 from __future__ import annotations
 
 from functools import cached_property
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat
 
 __all__ = [
+    "MAX_SECONDS",
     "AgentSpec",
     "ControlSettings",
     "Priorities",
@@ -21,8 +22,16 @@ __all__ = [
 ]
 
 
+MAX_SECONDS = 3600.0
+"""The longest duration or delay a profile may give (an hour: longer is a typo)."""
+
+_Seconds = Annotated[float, Field(gt=0.0, le=MAX_SECONDS)]
+"""A duration or delay: finite, > 0 and at most :data:`MAX_SECONDS`."""
+
+
 class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    # inf and nan are refused in every float (was: duration = inf loaded, then OverflowError)
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 class Priorities(_Frozen):
@@ -38,8 +47,8 @@ class ControlSettings(_Frozen):
     """Knobs of the conflict policy and the actuator deadline."""
 
     delay_threshold: float = Field(default=0.75, gt=0.0, le=1.0)
-    timeout_factor: float = Field(default=2.0, ge=1.0)
-    timeout_margin: float = Field(default=1.0, ge=0.0)
+    timeout_factor: float = Field(default=2.0, ge=1.0, le=100.0)
+    timeout_margin: float = Field(default=1.0, ge=0.0, le=MAX_SECONDS)
     same_instant: Literal["together", "sequential"] = "together"
     """Requests at one clock instant: decided together, highest priority first (SPEC §4
     rule 6), or one by one in arrival order (``sequential``, the paper's, for ablation)."""
@@ -50,11 +59,11 @@ class TagSpec(_Frozen):
 
     priority: int
     agent: str | None = None
-    duration: PositiveFloat | None = None
+    duration: _Seconds | None = None
     values: tuple[str, ...] = ()
     speed_deg_s: PositiveFloat | None = None
-    min_duration: float | None = None
-    point_duration: PositiveFloat | None = None
+    min_duration: Annotated[float, Field(ge=0.0, le=MAX_SECONDS)] | None = None
+    point_duration: _Seconds | None = None
     pointing_arms: dict[str, str] = Field(default_factory=dict)
 
 
@@ -66,12 +75,12 @@ class AgentSpec(_Frozen):
     description: str = ""
     resources: tuple[str, ...] = ()
     poses: tuple[str, ...] = ()
-    animations: dict[str, PositiveFloat] = Field(default_factory=dict)
+    animations: dict[str, _Seconds] = Field(default_factory=dict)
     default: str | None = None
-    default_delay: PositiveFloat | None = None
-    default_duration: PositiveFloat | None = None
+    default_delay: _Seconds | None = None
+    default_duration: _Seconds | None = None
     background: tuple[str, ...] = ()
-    background_delay: PositiveFloat | None = None
+    background_delay: _Seconds | None = None
     safe_pose: str | None = None
 
 
@@ -132,16 +141,14 @@ class Profile(_Frozen):
     def descendants(self) -> dict[str, tuple[str, ...]]:
         """Each agent's descendants, depth first."""
         out: dict[str, tuple[str, ...]] = {}
-
-        def walk(name: str) -> list[str]:
+        for a in self.agents:  # iterative pre-order walk: no recursion limit to hit
             acc: list[str] = []
-            for c in self.children[name]:
+            stack = list(reversed(self.children[a.name]))
+            while stack:
+                c = stack.pop()
                 acc.append(c)
-                acc.extend(walk(c))
-            return acc
-
-        for a in self.agents:
-            out[a.name] = tuple(walk(a.name))
+                stack.extend(reversed(self.children[c]))
+            out[a.name] = tuple(acc)
         return out
 
     @cached_property
