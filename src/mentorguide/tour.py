@@ -13,16 +13,19 @@ from __future__ import annotations
 
 import difflib
 import math
-import tomllib
+import re
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from mentorguide._files import check_regular_file, decode_utf8
 from mentorguide.errors import ProfileError
 
 __all__ = [
+    "EXHIBIT_ID",
+    "MAX_ROOM_M",
     "Corpus",
     "CorpusExhibit",
     "Exhibit",
@@ -38,11 +41,30 @@ __all__ = [
     "load_tour",
 ]
 
-Vec3 = tuple[float, float, float]
+MAX_ROOM_M = 1000.0
+"""The largest |x|, |y|, |z| of a room-frame position in a tour (beyond a kilometre: a typo)."""
+
+_Coord = Annotated[float, Field(ge=-MAX_ROOM_M, le=MAX_ROOM_M)]
+Vec3 = tuple[_Coord, _Coord, _Coord]
+"""A room-frame point in metres: finite (no NaN, no inf) and within :data:`MAX_ROOM_M`."""
+
+EXHIBIT_ID = re.compile(r"[a-z0-9][a-z0-9_]{0,63}")
+"""An exhibit id: lower_snake_case (letters, digits, ``_``), at most 64 characters.
+
+Tags are read in lower case (``<exh:XSS>`` means ``xss``), and an id names folders (the
+corpus, the scenario store, ``experiment --out``), so an id that is not of this form is
+refused where tours and corpora load: it could never be referenced, and ``../x`` would
+write outside the output folder.
+"""
 
 
 class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="ignore")
+    model_config = ConfigDict(frozen=True, extra="ignore", allow_inf_nan=False)
+
+
+def _id_fix(value: str) -> str:
+    fixed = re.sub(r"[^a-z0-9_]+", "_", value.strip().lower()).strip("_")
+    return fixed[:64] or "exhibit"
 
 
 class RobotPose(_Frozen):
@@ -70,7 +92,7 @@ def _wrap(angle: float) -> float:
 
 
 class Exhibit(_Frozen):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     id: str
     title: str = ""
@@ -80,6 +102,18 @@ class Exhibit(_Frozen):
     """Where the robot stands to present it: [x, y, heading_deg]; absent: where it is."""
     audience: tuple[Vec3, ...] | None = Field(default=None, min_length=1)
     """Listener heads while it is presented; absent: the tour's, moved with the robot."""
+
+    @field_validator("id")
+    @classmethod
+    def _identifier(cls, value: str) -> str:
+        if not EXHIBIT_ID.fullmatch(value):
+            shown = value if len(value) <= 64 else value[:63] + "…"
+            raise ValueError(
+                f"exhibit id {shown!r} is not lower_snake_case (a-z, 0-9 and _, at most 64 "
+                f"characters): tags are read in lower case and ids name folders; write "
+                f"{_id_fix(value)!r}"
+            )
+        return value
 
     @property
     def stand_pose(self) -> RobotPose | None:
@@ -124,7 +158,20 @@ class Tour(_Frozen):
     base_turn_rate: float = Field(default=45.0, gt=0, le=720.0)
     recover_timeout: float = Field(default=30.0, ge=0, le=3600.0)
 
-    model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
+    model_config = ConfigDict(
+        frozen=True, extra="forbid", populate_by_name=True, allow_inf_nan=False
+    )
+
+    @model_validator(mode="after")
+    def _unique_ids(self) -> Tour:
+        seen: set[str] = set()
+        for e in self.exhibits:
+            if e.id in seen:
+                raise ValueError(
+                    f"exhibit id '{e.id}' is given twice; each [[exhibit]] needs its own id"
+                )
+            seen.add(e.id)
+        return self
 
     @property
     def start_pose(self) -> RobotPose:
@@ -237,16 +284,19 @@ class Corpus(_Frozen):
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
-    try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError as exc:
+    from mentorguide.profile.loader import parse_toml
+
+    if not path.exists():
         raise ProfileError(
             f"{path}: file not found; give the path of a TOML file (the bundled tour is "
             f"{bundled_corpus_path() / 'tour.toml'}, its layout is in docs/profiles.md)"
-        ) from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ProfileError(f"{path}: not valid TOML: {exc}") from exc
+        )
+    check_regular_file(path, what="TOML file", error=ProfileError)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ProfileError(f"{path}: cannot be read ({exc.strerror or exc})") from exc
+    return parse_toml(decode_utf8(data, str(path), what="TOML file", error=ProfileError), str(path))
 
 
 def _validate(model: type[_Frozen], data: dict[str, Any], path: Path) -> Any:
@@ -264,9 +314,10 @@ def _validate(model: type[_Frozen], data: dict[str, Any], path: Path) -> Any:
             guess = difflib.get_close_matches(str(first["loc"][-1]), known, n=1)
             hint = f"did you mean '{guess[0]}'?" if guess else f"known keys: {', '.join(known)}"
             raise ProfileError(f"{path}: unknown key '{key}'; {hint}") from exc
-        raise ProfileError(
-            f"{path}: key '{key}': {first['msg']} (got {first.get('input')!r})"
-        ) from exc
+        shown = repr(first.get("input"))
+        if len(shown) > 80:
+            shown = shown[:79] + f"… ({len(shown)} characters)"
+        raise ProfileError(f"{path}: key '{key}': {first['msg']} (got {shown})") from exc
 
 
 def _fields_at(model: type[BaseModel], loc: tuple[int | str, ...]) -> list[str]:
@@ -331,7 +382,9 @@ def load_corpus(folder: str | Path) -> Corpus:
 
         def text(name: str, sub: Path = sub) -> str | None:
             f = sub / name
-            return f.read_text(encoding="utf-8") if f.is_file() else None
+            if not f.is_file():
+                return None
+            return decode_utf8(f.read_bytes(), str(f), what="text file", error=ProfileError)
 
         items.append(
             CorpusExhibit(
@@ -344,6 +397,14 @@ def load_corpus(folder: str | Path) -> Corpus:
                 expected=expected,
             )
         )
+    folders: dict[str, Path] = {}
+    for item in items:
+        if item.id in folders:
+            raise ProfileError(
+                f"corpus {root}: exhibit id '{item.id}' is given by {folders[item.id]} and by "
+                f"{item.folder}; each exhibit folder's meta.toml needs its own id"
+            )
+        folders[item.id] = item.folder
     items.sort(key=lambda e: order.get(e.id, len(order)))
     return Corpus(folder=root, tour=tour, exhibits=tuple(items))
 

@@ -18,9 +18,17 @@ import asyncio
 import contextlib
 import os
 import sys
-import tomllib
 from pathlib import Path
+from typing import Any
 
+from pydantic import ValidationError
+
+from mentorguide._files import (
+    MAX_SCENARIO_BYTES,
+    check_regular_file,
+    decode_utf8,
+    read_text_file,
+)
 from mentorguide._secrets import scrub, url_has_userinfo
 from mentorguide.cli._common import add_profile_args, fail
 from mentorguide.errors import GenerationError, MentorguideError, ProfileError
@@ -34,6 +42,7 @@ from mentorguide.generation.llm import (
 from mentorguide.generation.prompts import PromptSet
 from mentorguide.generation.store import ScenarioStore
 from mentorguide.profile import Profile, load_profile
+from mentorguide.profile.loader import parse_toml
 from mentorguide.tour import CorpusExhibit, Exhibit, GenerationParams, Tour, load_corpus, load_tour
 
 __all__ = ["EXIT_FALLBACK", "register", "resolve_source"]
@@ -116,15 +125,9 @@ def _exhibit_from_folder(folder: Path) -> tuple[CorpusExhibit, Tour | None]:
     meta_path = folder / "meta.toml"
     if (folder.parent / "tour.toml").is_file():
         corpus = load_corpus(folder.parent)
-        try:
-            meta_id = tomllib.loads(meta_path.read_text(encoding="utf-8")).get("id", folder.name)
-        except tomllib.TOMLDecodeError as exc:
-            raise ProfileError(f"{meta_path}: not valid TOML: {exc}") from exc
+        meta_id = _read_meta(meta_path).get("id", folder.name)
         return corpus.get(str(meta_id)), corpus.tour
-    try:
-        meta = tomllib.loads(meta_path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ProfileError(f"{meta_path}: not valid TOML: {exc}") from exc
+    meta = _read_meta(meta_path)
     gen = dict(meta.pop("generation", {}))
     gen.setdefault("language", meta.get("language", "en"))
     meta.setdefault("position", (1.5, 0.0, 1.0))
@@ -132,10 +135,18 @@ def _exhibit_from_folder(folder: Path) -> tuple[CorpusExhibit, Tour | None]:
 
     def text(name: str) -> str | None:
         f = folder / name
-        return f.read_text(encoding="utf-8") if f.is_file() else None
+        if not f.is_file():
+            return None
+        return decode_utf8(f.read_bytes(), str(f), what="text file", error=ProfileError)
 
+    try:
+        checked = Exhibit.model_validate(meta)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        key = ".".join(str(p) for p in first["loc"])
+        raise ProfileError(f"{meta_path}: key '{key}': {first['msg']}") from exc
     exhibit = CorpusExhibit(
-        exhibit=Exhibit.model_validate(meta),
+        exhibit=checked,
         folder=folder,
         description=text("description.txt") or "",
         scenario=text("scenario.txt"),
@@ -144,9 +155,18 @@ def _exhibit_from_folder(folder: Path) -> tuple[CorpusExhibit, Tour | None]:
     return exhibit, None
 
 
+def _read_meta(path: Path) -> dict[str, Any]:
+    check_regular_file(path, what="meta.toml file", error=ProfileError)
+    text = decode_utf8(path.read_bytes(), str(path), what="TOML file", error=ProfileError)
+    return parse_toml(text, str(path))
+
+
 def resolve_source(arg: str) -> tuple[CorpusExhibit | str, Tour | None]:
     """The CLI argument as a corpus exhibit (folder) or a description (file or text)."""
     path = Path(arg)
+    if len(arg) < 4096 and path.exists() and not path.is_dir():
+        # a pipe, a device or a socket is said so (and never opened: a FIFO would block)
+        check_regular_file(path, what="description file or exhibit folder", error=ProfileError)
     if len(arg) < 4096 and path.is_dir():
         if not (path / "meta.toml").is_file():
             raise ProfileError(
@@ -155,12 +175,14 @@ def resolve_source(arg: str) -> tuple[CorpusExhibit | str, Tour | None]:
             )
         return _exhibit_from_folder(path)
     if len(arg) < 4096 and path.is_file():
-        try:
-            return path.read_text(encoding="utf-8"), None
-        except UnicodeDecodeError as exc:
-            raise ProfileError(
-                f"{path}: not UTF-8 text ({exc.reason}); a description file is plain UTF-8 text"
-            ) from exc
+        text = read_text_file(
+            path,
+            what="description file",
+            error=ProfileError,
+            max_bytes=MAX_SCENARIO_BYTES,
+            bytes_option=None,
+        )
+        return text, None
     if _looks_like_a_path(arg):
         raise ProfileError(
             f"{arg}: no such exhibit folder or description file; check the path, or give "
