@@ -32,6 +32,7 @@ if TYPE_CHECKING:
         ScenarioError,
         SpeechError,
         SpeechUnavailable,
+        TraceError,
     )
     from mentorguide.experiment import (
         BaselineController,
@@ -110,6 +111,7 @@ _EXPORTS: dict[str, str] = {
     "SimRobot": "mentorguide.backends",
     "SpeechError": "mentorguide.errors",
     "SpeechUnavailable": "mentorguide.errors",
+    "TraceError": "mentorguide.errors",
     "Tag": "mentorguide.language",
     "TimingModel": "mentorguide.player",
     "Tour": "mentorguide.tour",
@@ -180,6 +182,7 @@ __all__ = [
     "TimingModel",
     "Tour",
     "Trace",
+    "TraceError",
     "Turn",
     "VirtualClock",
     "VirtualEventLoop",

@@ -60,7 +60,7 @@ def check_regular_file(
     try:
         info = p.stat()
     except FileNotFoundError:
-        raise error(f"{p}: no such file; give the path of a {what}{extra}") from None
+        raise error(f"{p}: no such file or directory; give the path of a {what}{extra}") from None
     except OSError as exc:
         raise error(f"{p}: cannot be read ({exc.strerror or exc}); give a {what}") from None
     kind = _kind(info.st_mode)

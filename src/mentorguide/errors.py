@@ -7,6 +7,7 @@ caller can catch one root::
     ├── ProfileError          (also ValueError)  a robot profile or tour file is invalid
     ├── ScenarioError         (also ValueError)  a scenario cannot be used (e.g. lint errors)
     ├── OperatorCommandError  (also ValueError)  an operator command is malformed
+    ├── TraceError            (also ValueError)  a trace file is malformed (file and line)
     ├── BackendError                             a robot backend misbehaved
     │   ├── BackendUnavailable                   not installed / peer not reachable
     │   ├── ActuatorFailed                       an actuator reported failure
@@ -43,6 +44,7 @@ __all__ = [
     "ScenarioError",
     "SpeechError",
     "SpeechUnavailable",
+    "TraceError",
 ]
 
 
@@ -60,6 +62,10 @@ class ScenarioError(MentorguideError, ValueError):
 
 class OperatorCommandError(MentorguideError, ValueError):
     """An operator command (keys, script, Zenoh, console) is malformed; names the source."""
+
+
+class TraceError(MentorguideError, ValueError):
+    """A trace file cannot be read as a trace: the message names the file and the line."""
 
 
 class BackendError(MentorguideError):

@@ -8,9 +8,12 @@ dictionaries with the SPEC's keys; absent keys are simply left out of the JSON.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any, Literal
+
+from mentorguide.errors import TraceError
 
 __all__ = [
     "EVENT_KINDS",
@@ -18,6 +21,7 @@ __all__ = [
     "EventKind",
     "Trace",
     "TraceEvent",
+    "check_event",
     "read_trace",
     "write_trace",
 ]
@@ -150,22 +154,141 @@ def write_trace(events: Iterable[TraceEvent], path: str | Path) -> Path:
     return target
 
 
+def _no_constants(name: str) -> float:
+    raise ValueError(f"{name} is not a number JSON allows (a finite number is expected)")
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _check_number(value: object, key: str) -> str | None:
+    if not _is_number(value):
+        return f"'{key}' must be a number (got {_shown(value)})"
+    if isinstance(value, float) and not math.isfinite(value):
+        return f"'{key}' must be a finite number (got {value})"
+    return None
+
+
+def _shown(value: object) -> str:
+    text = json.dumps(value) if not isinstance(value, str) else repr(value)
+    return text if len(text) <= 40 else text[:39] + "…"
+
+
+_STRING_KEYS = ("event", "agent", "action", "source", "reason", "by", "parent", "text", "rule")
+_NUMBER_KEYS = ("planned_t", "duration", "progress", "heading", "since")
+_INT_KEYS = ("priority", "offset")
+
+
+def check_event(record: object, *, first: bool = False) -> str | None:
+    """What is wrong with one trace event (SPEC §7 field types), or ``None``.
+
+    ``first``: the line is the trace's first, where a header (``"event": "header"``,
+    no ``t``) may stand.
+    """
+    if not isinstance(record, dict):
+        return f"a trace event is a JSON object (got {type(record).__name__})"
+    event = record.get("event")
+    if not isinstance(event, str) or not event:
+        return "a trace event needs an 'event' key holding a string"
+    if event == "header":
+        if not first:
+            return "the header must be the trace's first line"
+        schema = record.get("schema")
+        if schema is not None and (not isinstance(schema, int) or isinstance(schema, bool)):
+            return f"'schema' must be an integer (got {_shown(schema)})"
+        return None
+    if "t" not in record:
+        return "a trace event needs 't' and 'event' keys"
+    problem = _check_number(record["t"], "t")
+    if problem is not None:
+        return problem
+    for key in _STRING_KEYS:
+        value = record.get(key)
+        if value is not None and not isinstance(value, str):
+            return f"'{key}' must be a string (got {_shown(value)})"
+    for key in _NUMBER_KEYS:
+        if record.get(key) is not None:
+            problem = _check_number(record[key], key)
+            if problem is not None:
+                return problem
+    for key in _INT_KEYS:
+        value = record.get(key)
+        if value is not None and (not isinstance(value, int) or isinstance(value, bool)):
+            return f"'{key}' must be an integer (got {_shown(value)})"
+    action_id = record.get("action_id")
+    if action_id is not None and (
+        not isinstance(action_id, (str, int)) or isinstance(action_id, bool)
+    ):
+        return f"'action_id' must be a string (got {_shown(action_id)})"
+    resources = record.get("resources")
+    if resources is not None and (
+        not isinstance(resources, list) or not all(isinstance(r, str) for r in resources)
+    ):
+        return f"'resources' must be a list of strings (got {_shown(resources)})"
+    target = record.get("target")
+    if target is not None and (
+        not isinstance(target, list)
+        or len(target) != 3
+        or any(_check_number(v, "target") for v in target)
+    ):
+        return f"'target' must be [x, y, z], three finite numbers (got {_shown(target)})"
+    return None
+
+
 def read_trace(path: str | Path) -> list[TraceEvent]:
-    """Read a JSONL trace; a malformed line raises ``ValueError`` naming file and line."""
+    """Read a JSONL trace, checked line by line (SPEC §7).
+
+    Refused with :class:`~mentorguide.errors.TraceError` (a ``ValueError``) naming the
+    file and the line: a path that is not a regular file (a folder, a FIFO, a device),
+    text that is not UTF-8 or not JSON, numbers JSON does not allow (``NaN``) or too long
+    to convert, nesting too deep, fields of the wrong type, and events that go back in
+    time. The first line may be a header (``"event": "header"``, without ``t``).
+    """
+    from mentorguide._files import check_regular_file
+
     events: list[TraceEvent] = []
     p = Path(path)
+    check_regular_file(p, what="JSONL trace file", error=TraceError)
+    last_t: float | None = None
+    last_line = 0
+    seen_any = False
     with p.open(encoding="utf-8") as fh:
-        for lineno, line in enumerate(fh, start=1):
+        lineno = 0
+        while True:
+            try:
+                line = fh.readline()
+            except UnicodeDecodeError as exc:
+                raise TraceError(
+                    f"{p}: not UTF-8 text ({exc.reason} on line {lineno + 1}); a trace is "
+                    f"UTF-8 JSONL"
+                ) from None
+            if not line:
+                break
+            lineno += 1
             line = line.strip()
             if not line:
                 continue
             try:
-                record = json.loads(line)
+                record = json.loads(line, parse_constant=_no_constants)
             except json.JSONDecodeError as exc:
-                raise ValueError(f"{p}:{lineno}: not a JSON object: {exc.msg}") from exc
-            if not isinstance(record, dict) or "event" not in record:
-                raise ValueError(f"{p}:{lineno}: a trace event needs 't' and 'event' keys")
-            if "t" not in record and record["event"] != "header":  # the header has no 't'
-                raise ValueError(f"{p}:{lineno}: a trace event needs 't' and 'event' keys")
+                raise TraceError(f"{p}:{lineno}: not a JSON object: {exc.msg}") from None
+            except RecursionError:
+                raise TraceError(f"{p}:{lineno}: nested too deeply to be a trace event") from None
+            except ValueError as exc:  # NaN/Infinity, an integer of thousands of digits
+                raise TraceError(f"{p}:{lineno}: {exc}") from None
+            problem = check_event(record, first=not seen_any)
+            if problem is not None:
+                raise TraceError(f"{p}:{lineno}: {problem}")
+            seen_any = True
+            t = record.get("t")
+            if t is not None:
+                if last_t is not None and t < last_t:
+                    raise TraceError(
+                        f"{p}:{lineno}: event '{record['event']}' at t={t} goes back in time "
+                        f"(line {last_line} is at t={last_t}); trace events are written in "
+                        f"non-decreasing t (SPEC §7)"
+                    )
+                last_t, last_line = t, lineno
             events.append(record)
     return events

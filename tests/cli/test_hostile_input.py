@@ -127,6 +127,8 @@ def test_a_folder_a_fifo_or_a_device_is_named_as_what_it_is(
     code = _within(10, path if kind == "fifo" else None, lambda: main(argv))
     err = capsys.readouterr().err
     assert code == 2, err
+    if command[0] == "generate" and kind == "folder":
+        words = "not an exhibit folder (no meta.toml)"  # a folder is what generate takes
     assert f"{path}: {words}" in err
     assert "Traceback" not in err
 

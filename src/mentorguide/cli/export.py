@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from mentorguide.cli._common import fail
-from mentorguide.errors import MentorguideError
+from mentorguide.errors import MentorguideError, TraceError
 
 __all__ = ["register"]
 
@@ -77,6 +77,9 @@ def _run(args: argparse.Namespace) -> int:
         fmt = detect_format(args.out, args.format)
         tour = load_tour(args.tour) if args.tour else default_tour()
         events = read_trace(path)
+    except TraceError as exc:  # read_trace names the file and the line
+        print(f"mentorguide export: error: {exc}; a JSONL trace is expected", file=sys.stderr)
+        return 2
     except (MentorguideError, OSError) as exc:
         return fail(exc)
     except (ValueError, UnicodeDecodeError) as exc:

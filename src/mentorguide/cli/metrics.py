@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from mentorguide.cli._common import add_profile_args, fail
-from mentorguide.errors import MentorguideError
+from mentorguide.errors import MentorguideError, TraceError
 
 __all__ = ["register"]
 
@@ -56,15 +56,12 @@ def _run(args: argparse.Namespace) -> int:
             if is_tour_trace(events):
                 return _tour(path, events, profile, args.json)
             runs.append((path, events, compute_metrics(events, profile)))
+    except TraceError as exc:  # read_trace names file and line
+        return _not_a_trace(exc)
     except (MentorguideError, OSError) as exc:
         return fail(exc)
-    except ValueError as exc:  # a malformed trace line: read_trace names file and line
-        print(
-            f"mentorguide: error: {exc}; expected a JSONL trace, one event per line, as "
-            "written by `mentorguide play FILE --trace OUT.jsonl`",
-            file=sys.stderr,
-        )
-        return 2
+    except ValueError as exc:
+        return _not_a_trace(exc)
     if args.timeline is not None:
         from mentorguide.experiment.timeline_html import write_timeline
 
@@ -115,6 +112,15 @@ def _tour(path: Path, events: list[dict[str, object]], profile: object, as_json:
         cells = "".join(f"  {_fmt(float(x.get(k, 0.0))):>{col}}" for _, x in columns)
         print(f"{metric_label(k):<{width}}{cells}")
     return 0
+
+
+def _not_a_trace(exc: ValueError) -> int:
+    print(
+        f"mentorguide: error: {exc}; expected a JSONL trace, one event per line, as "
+        "written by `mentorguide play FILE --trace OUT.jsonl`",
+        file=sys.stderr,
+    )
+    return 2
 
 
 def _fmt(value: float) -> str:

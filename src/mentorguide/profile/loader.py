@@ -32,7 +32,7 @@ def load_profile(source: str | Path = "mentor1") -> Profile:
     else:
         path = Path(source)
         label = str(path)
-        if not path.is_file():
+        if not path.exists():
             raise ProfileError(
                 f"profile {label}: file not found; give a path to a TOML profile or one of "
                 f"the bundled names: {', '.join(BUNDLED_PROFILES)}"
