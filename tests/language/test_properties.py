@@ -17,17 +17,22 @@ from mentorguide.language.actions import (
     Pose,
     Turn,
 )
+from mentorguide.language.repair import LOOKALIKES, strip_bidi
 from mentorguide.profile import Profile, load_profile
 
 _PROFILE: Profile = load_profile("mentor1")
 
 _tagish = st.text(alphabet="<>:;*_@(){}\\ tfacilpose", max_size=30)
 _cyrillic = st.text(alphabet=st.characters(min_codepoint=0x400, max_codepoint=0x4FF), max_size=20)
+# look-alike tag characters and bidirectional controls (SPEC §2)
+_lookalike = st.text(
+    alphabet="‹›＜＞：；ｆａｃｉｌｊｏｙ\u3000\u202a\u202e\u2066\u2069<>:;joy", max_size=20
+)
 _anything = (
     st.text(max_size=200)
     | st.builds(
         lambda parts: "".join(parts),
-        st.lists(_cyrillic | _tagish | st.text(max_size=10), max_size=12),
+        st.lists(_cyrillic | _tagish | _lookalike | st.text(max_size=10), max_size=12),
     )
     | st.builds(lambda a, b, c: a + b + c, st.text(max_size=40), _tagish, st.text(max_size=40))
 )
@@ -47,9 +52,12 @@ def _strip_spans(source: str, spans: tuple[tuple[int, int], ...]) -> str:
 @given(_anything, st.booleans())
 def test_never_raises_and_text_is_source_minus_tag_spans(text: str, with_profile: bool) -> None:
     s = parse(text, _PROFILE if with_profile else None)
-    assert s.text == _strip_spans(text, s.spans)
+    # spoken: the source minus tag spans, minus bidirectional controls (never spoken)
+    assert s.text == strip_bidi(_strip_spans(text, s.spans))[0]
     for start, _ in s.spans:
-        assert "<" in text[start : start + 13]  # a span is a tag, maybe in a wrapper
+        window = strip_bidi(text[start:])[0][:13]
+        # a span is a tag (its '<' may be a look-alike), maybe in a wrapper
+        assert any(c == "<" or LOOKALIKES.get(c) == "<" for c in window)
     for tag in s.tags:
         assert 0 <= tag.offset <= len(s.text)
     assert [t.index for t in s.tags] == list(range(len(s.tags)))
@@ -57,7 +65,11 @@ def test_never_raises_and_text_is_source_minus_tag_spans(text: str, with_profile
 
 
 _prose = st.text(
-    alphabet=st.characters(blacklist_characters="<>*`\\{}@_(", blacklist_categories=("Cs",)),
+    alphabet=st.characters(
+        # tag syntax, and the look-alikes of '<' (they would open a look-alike tag)
+        blacklist_characters="<>*`\\{}@_(" + "".join(c for c, a in LOOKALIKES.items() if a == "<"),
+        blacklist_categories=("Cs",),
+    ),
     max_size=30,
 ) | st.sampled_from(["Привет, друзья! ", "Смотрите: ", "ёжик — это ", " 3D", "\n"])
 
@@ -81,7 +93,8 @@ _raw_tags = st.sampled_from(
 def test_spoken_characters_are_kept_verbatim(parts: list[tuple[str, str]], tail: str) -> None:
     source = "".join(p + t for p, t in parts) + tail
     s = parse(source, _PROFILE)
-    assert s.text == "".join(p for p, _ in parts) + tail
+    # every spoken character kept verbatim, except bidirectional controls (removed, warned)
+    assert s.text == strip_bidi("".join(p for p, _ in parts) + tail)[0]
     assert len(s.spans) == len(parts)
 
 

@@ -39,6 +39,14 @@ CODES: dict[str, tuple[Severity, str]] = {
     "synonym": ("warning", "a body-part synonym replaced by the profile's agent name"),
     "type-swap": ("warning", "a pose written as an animation (or back) moved to the right type"),
     "number-format": ("warning", "a number written in a non-canonical way normalised"),
+    "look-alike": (
+        "warning",
+        "full-width or look-alike characters in a tag (＜ｆａｃｉａｌ：, ‹…›) read as ASCII (NFKC)",
+    ),
+    "bidi-control": (
+        "warning",
+        "bidirectional control characters (U+202A-U+202E, U+2066-U+2069) removed from speech",
+    ),
     # drops (the tag is not executed)
     "syntax": ("error", "the tag text does not follow <TYPE:PARAM;PARAM...>"),
     "unclosed-tag": ("error", "a '<' opens a tag that is not closed on its line"),

@@ -28,7 +28,13 @@ from lark import Lark, LarkError, UnexpectedInput
 from mentorguide.errors import ScenarioError
 from mentorguide.language.actions import Action, Pause
 from mentorguide.language.diagnostics import Diagnostic, shorten
-from mentorguide.language.repair import WRAPPERS, find_wrapper, unescape_latex
+from mentorguide.language.repair import (
+    WRAPPERS,
+    find_wrapper,
+    normalize_lookalikes,
+    strip_bidi,
+    unescape_latex,
+)
 from mentorguide.language.ssml import break_element, mark_element, render_ssml
 from mentorguide.language.transform import RawTag, TagTransformer
 from mentorguide.language.validate import Note, Outcome, Validator, validator_for
@@ -239,10 +245,24 @@ def read_tag(text: str, profile: Profile | None = None, tour: Tour | None = None
 def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -> Scenario:
     """Parse scenario text; syntax only without a profile, full validation with one.
 
-    Never raises (on any ``str``): every problem is a :class:`Diagnostic`.
+    Never raises (on any ``str``): every problem is a :class:`Diagnostic`. Two pre-passes
+    keep look-alike text from being spoken silently (SPEC §2): bidirectional controls are
+    removed (a warning per line), and look-alike tags (full-width ``ｆａｃｉａｌ``, ``‹…›``)
+    are read as ASCII (a warning per tag). Spans, lines and columns stay those of ``text``.
     """
     validator = validator_for(profile, tour)
     source = text
+    cleaned, removed = strip_bidi(source)
+    scan, lookalikes = normalize_lookalikes(cleaned)
+    looked = {start: end for start, end in lookalikes}
+    shifts = [r - k for k, r in enumerate(removed)]  # cleaned index where removal k was
+
+    def to_src(i: int) -> int:
+        return i + bisect_right(shifts, i) if shifts else i
+
+    def to_src_end(i: int) -> int:
+        return to_src(i - 1) + 1 if shifts and i > 0 else i
+
     pieces: list[str] = []
     tags: list[Tag] = []
     diagnostics: list[Diagnostic] = []
@@ -250,36 +270,48 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
     line_starts: list[int] | None = None
     prev = 0
     out_len = 0
-    for m in _CANDIDATE.finditer(source):
+    for m in _CANDIDATE.finditer(scan):
         start, end = m.span()
-        closed = source[end - 1] == ">"
-        if closed and start and source[start - 1] in _WRAPPER_LAST_CHARS:
-            wrapper = find_wrapper(source, start, end, prev)
+        closed = scan[end - 1] == ">"
+        if closed and start and scan[start - 1] in _WRAPPER_LAST_CHARS:
+            wrapper = find_wrapper(scan, start, end, prev)
         else:
             wrapper = None
         span_start, span_end = (wrapper[0], wrapper[1]) if wrapper else (start, end)
         if span_start > prev:
-            piece = source[prev:span_start]
+            piece = cleaned[prev:span_start]
             pieces.append(piece)
             out_len += len(piece)
         prev = span_end
-        spans.append((span_start, span_end))
+        src_start, src_end, src_tag = to_src(span_start), to_src_end(span_end), to_src(start)
+        spans.append((src_start, src_end))
         if line_starts is None:
             line_starts = [0, *(i.end() for i in _NEWLINE.finditer(source))]
         if len(line_starts) == 1:
             line, line_start = 1, 0
         else:
-            line = bisect_right(line_starts, span_start)
+            line = bisect_right(line_starts, src_start)
             line_start = line_starts[line - 1]
-        col = span_start - line_start + 1
-        tag_col = start - line_start + 1
-        raw = source[span_start:span_end]
+        col = src_start - line_start + 1
+        tag_col = src_tag - line_start + 1
+        raw = source[src_start:src_end]
+        if start in looked:
+            read_as = scan[start:end]
+            diagnostics.append(
+                Diagnostic(
+                    "warning",
+                    "look-alike",
+                    f"full-width or look-alike characters in {shorten(raw)} read as "
+                    f"{shorten(read_as)} (NFKC)",
+                    line,
+                    tag_col,
+                    read_as if len(read_as) <= 80 else None,
+                )
+            )
         if not closed:
-            body = source[start + 1 : end]
+            body = scan[start + 1 : end]
             where = (
-                "the next '<'"
-                if end < len(source) and source[end] == "<"
-                else "the end of the line"
+                "the next '<'" if end < len(scan) and scan[end] == "<" else "the end of the line"
             )
             diagnostics.append(
                 Diagnostic(
@@ -293,7 +325,7 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
                 )
             )
             continue
-        reading = _read(source[start + 1 : end - 1], validator)
+        reading = _read(scan[start + 1 : end - 1], validator)
         outcome = reading.outcome
         if outcome.action is None:
             err = outcome.error
@@ -313,11 +345,47 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
             _report(diagnostics, outcome, reading, wrapper, raw, line, col, tag_col)
         tags.append(Tag(len(tags), outcome.action, out_len, line, col, raw))
     if prev == 0:
-        spoken = source
+        spoken = cleaned
     else:
-        pieces.append(source[prev:])
+        pieces.append(cleaned[prev:])
         spoken = "".join(pieces)
+    if removed:
+        diagnostics = sorted([*_bidi_warnings(source, removed), *diagnostics], key=_where)
     return Scenario(source, spoken, tuple(tags), tuple(diagnostics), tuple(spans))
+
+
+def _where(d: Diagnostic) -> tuple[int, int]:
+    return (d.line, d.col)
+
+
+def _bidi_warnings(source: str, removed: tuple[int, ...]) -> list[Diagnostic]:
+    """One warning per line that had bidirectional controls (they are not spoken)."""
+    out: list[Diagnostic] = []
+    line, line_start, scanned = 1, 0, 0
+    by_line: dict[int, list[int]] = {}
+    first_col: dict[int, int] = {}
+    for index in removed:
+        newlines = source.count("\n", scanned, index)
+        if newlines:
+            line += newlines
+            line_start = source.rfind("\n", 0, index) + 1
+        scanned = index
+        by_line.setdefault(line, []).append(index)
+        first_col.setdefault(line, index - line_start + 1)
+    for number, indices in by_line.items():
+        names = sorted({f"U+{ord(source[i]):04X}" for i in indices})
+        out.append(
+            Diagnostic(
+                "warning",
+                "bidi-control",
+                f"{len(indices)} bidirectional control character(s) ({', '.join(names)}) "
+                f"removed: they are not spoken and could make the text read otherwise than "
+                f"it is said",
+                number,
+                first_col[number],
+            )
+        )
+    return out
 
 
 def _report(
