@@ -349,6 +349,11 @@ def load_tour(path: str | Path) -> Tour:
         speech: TourSpeech | None = getattr(tour, key)
         if speech is not None and speech.text is None and speech.file is not None:
             f = p.parent / speech.file
+            # a FIFO or a device named here is refused, never opened (it could block)
+            if f.exists():
+                check_regular_file(
+                    f, what=f"scenario file for '{key}.file' of {p}", error=ProfileError
+                )
             try:
                 text = f.read_text(encoding="utf-8")
             except (OSError, UnicodeDecodeError) as exc:
