@@ -142,3 +142,44 @@ def test_sol_text_is_ssml_with_marks() -> None:
 )
 def test_sol_feedback_round_trip(event: SpeechEvent) -> None:
     assert from_sol_feedback(to_sol_feedback(event)) == event
+
+
+# --------------------------------------------------------------------------- move_base
+
+
+@given(
+    st.floats(-100, 100, allow_nan=False),
+    st.floats(-100, 100, allow_nan=False),
+    st.floats(-179.9, 180.0, allow_nan=False),
+)
+def test_move_base_goal_round_trip(x: float, y: float, heading: float) -> None:
+    from mentorguide.backends.conversions.ros import (
+        from_move_base_feedback,
+        from_move_base_goal,
+        to_move_base_feedback,
+        to_move_base_goal,
+    )
+
+    goal = to_move_base_goal(x, y, heading)
+    assert goal["target_pose"]["header"]["frame_id"] == "map"
+    gx, gy, gh = from_move_base_goal(goal)
+    assert (gx, gy) == (x, y) and gh == pytest.approx(heading, abs=1e-9)
+    fx, fy, fh = from_move_base_feedback(to_move_base_feedback(x, y, heading))
+    assert (fx, fy) == (x, y) and fh == pytest.approx(heading, abs=1e-9)
+
+
+def test_yaw_quaternion_pairs() -> None:
+    from mentorguide.backends.conversions.ros import quaternion_to_yaw, yaw_to_quaternion
+
+    assert yaw_to_quaternion(0.0) == {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+    assert quaternion_to_yaw(yaw_to_quaternion(90.0)) == pytest.approx(90.0)
+    assert quaternion_to_yaw(yaw_to_quaternion(180.0)) == pytest.approx(180.0)
+    assert quaternion_to_yaw(yaw_to_quaternion(-180.0)) == pytest.approx(180.0)
+
+
+def test_a_bad_move_base_goal_is_named() -> None:
+    from mentorguide.backends.conversions.ros import from_move_base_goal
+    from mentorguide.errors import BackendError
+
+    with pytest.raises(BackendError, match="move_base goal"):
+        from_move_base_goal({"target_pose": {"pose": {}}})

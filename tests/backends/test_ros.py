@@ -218,3 +218,34 @@ async def test_a_dead_controllers_goals_are_stopped_on_the_robot(
             controller.kill()
             controller.wait()
     assert outcome == "cancelled"
+
+
+async def test_move_base_navigates_the_base_and_cancels(
+    profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    pytest.importorskip("move_base_msgs", reason="needs Debian python3-move-base-msgs")
+    from mentorguide.backends import open_backend
+
+    ns = _ns()
+    sim_robot_process(
+        "--ros", "--robot", ns, "--base-speed", "2.0", "--base-turn-rate", "180", env=_ENV
+    )
+    async with asyncio.timeout(40), open_backend("ros", profile, namespace=ns) as robot:
+        assert robot.can_navigate  # type: ignore[attr-defined]
+        seen: list[float] = []
+        t0 = time.monotonic()
+        pose = await robot.navigate(1.0, 1.0, 90.0, seen.append)  # type: ignore[attr-defined]
+        took = time.monotonic() - t0
+        # turn 45° (0.25 s), drive 1.41 m (0.71 s), turn 45° (0.25 s)
+        assert pose == (1.0, 1.0, 90.0) and 1.0 <= took <= 4.0
+        assert seen and seen[-1] == 1.0
+        state = await robot.state()  # type: ignore[attr-defined]
+        assert state["state"]["base"] == pytest.approx([1.0, 1.0, 90.0])
+        task = asyncio.create_task(robot.navigate(1.0, 9.0, 90.0, lambda f: None))  # type: ignore[attr-defined]
+        await asyncio.sleep(1.5)
+        task.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await task
+        await asyncio.sleep(0.5)
+        y = (await robot.state())["state"]["base"][1]  # type: ignore[attr-defined]
+        assert 1.5 < y < 6.0  # halted on the way

@@ -23,6 +23,7 @@ import asyncio
 import contextlib
 import http.client
 import json
+import math
 import os
 import xmlrpc.client
 from typing import Any
@@ -30,13 +31,16 @@ from typing import Any
 from mentorguide.backends._bridge import LoopBridge
 from mentorguide.backends.conversions.ros import (
     ACTION_TYPES,
+    MOVE_BASE,
+    from_move_base_feedback,
     from_sol_feedback,
     progress_from_feedback,
     to_goal,
+    to_move_base_goal,
     to_sol_text,
 )
 from mentorguide.backends.ros_msgs import action_types
-from mentorguide.errors import ActuatorFailed, BackendUnavailable, SpeechError
+from mentorguide.errors import ActuatorFailed, BackendUnavailable, NavigationFailed, SpeechError
 from mentorguide.profile import Profile
 from mentorguide.protocols import (
     Clock,
@@ -153,6 +157,24 @@ def _fields(msg: Any) -> dict[str, Any]:
     return {slot: getattr(msg, slot) for slot in msg.__slots__}
 
 
+def _msg_dict(msg: Any) -> Any:
+    """A ROS message as nested dicts (for the pure conversions)."""
+    slots = getattr(msg, "__slots__", None)
+    if slots is None:
+        return msg
+    return {slot: _msg_dict(getattr(msg, slot)) for slot in slots}
+
+
+def _fill(msg: Any, fields: dict[str, Any]) -> Any:
+    """Set nested ``fields`` on a ROS message; returns the message."""
+    for key, value in fields.items():
+        if isinstance(value, dict):
+            _fill(getattr(msg, key), value)
+        else:
+            setattr(msg, key, value)
+    return msg
+
+
 class RosRobot:
     """A robot serving MENTOR-1's actions (``mentorguide sim-robot --ros``)."""
 
@@ -176,6 +198,12 @@ class RosRobot:
         self._closed = False
         pose = profile.tags.get("pose")
         self._nominal_pose = float(pose.duration) if pose is not None and pose.duration else 1.0
+        self.move_base: Any = None
+        """The ``move_base`` action client, when the robot serves one (navigation)."""
+
+    @property
+    def can_navigate(self) -> bool:
+        return self.move_base is not None
 
     @classmethod
     async def connect(
@@ -210,6 +238,7 @@ class RosRobot:
         self = cls(
             profile, clients, namespace=ns, cancel_timeout=cancel_timeout, dead_after=dead_after
         )
+        self.move_base = await _move_base_client(ns, min(timeout, 2.0))
         self._watch_status()
         return self
 
@@ -218,7 +247,8 @@ class RosRobot:
         from actionlib_msgs.msg import GoalStatusArray
 
         loop = self._bridge.loop
-        for action in self.clients:
+        actions = [*self.clients, *([MOVE_BASE] if self.move_base is not None else [])]
+        for action in actions:
             self._last_status[action] = loop.time()
 
             def on_status(_msg: Any, action: str = action) -> None:
@@ -315,6 +345,82 @@ class RosRobot:
                 + (f": {message or text}" if (message or text) else "")
             )
 
+    # ------------------------------------------------------------------ Navigator
+
+    async def navigate(
+        self,
+        x: float,
+        y: float,
+        heading_deg: float,
+        on_progress: ProgressCallback,
+        *,
+        speed: float | None = None,
+        turn_rate: float | None = None,
+    ) -> tuple[float, float, float]:
+        """Drive the base with the standard ``move_base`` action (SPEC §10); the speeds
+        are the robot's own (``move_base`` carries none)."""
+        from move_base_msgs.msg import MoveBaseGoal
+
+        where = f"ROS robot at {master_uri()}, {self.namespace}{MOVE_BASE}: goal ({x:.2f}, {y:.2f}, {heading_deg:.0f}°)"
+        if self._closed:
+            raise BackendUnavailable(f"{where}: the backend was closed")
+        if self.move_base is None:
+            raise BackendUnavailable(
+                f"{where}: the robot serves no {self.namespace}{MOVE_BASE} action"
+            )
+        goal = _fill(MoveBaseGoal(), to_move_base_goal(x, y, heading_deg))
+        queue: asyncio.Queue[tuple[str, Any]] = asyncio.Queue()
+        bridge = self._bridge
+
+        def on_transition(gh: Any) -> None:
+            bridge.call(queue.put_nowait, ("transition", gh))
+
+        def on_feedback(gh: Any, feedback: Any) -> None:
+            bridge.call(queue.put_nowait, ("feedback", _msg_dict(feedback)))
+
+        gh = self.move_base.send_goal(goal, on_transition, on_feedback)
+        loop = self._bridge.loop
+        start: tuple[float, float, float] | None = None
+        try:
+            while True:
+                try:
+                    what, data = await _get(queue, self.dead_after / 2)
+                except TimeoutError:
+                    if loop.time() - self._last_status[MOVE_BASE] > self.dead_after:
+                        raise BackendUnavailable(
+                            f"{where}: the robot went away (no action status for "
+                            f"{self.dead_after:g} s); " + _ROBOT_HINT
+                        ) from None
+                    continue
+                if what == "feedback":
+                    pose = from_move_base_feedback(data)
+                    start = start or pose
+                    total = math.hypot(x - start[0], y - start[1])
+                    left = math.hypot(x - pose[0], y - pose[1])
+                    on_progress(1.0 - left / total if total > 1e-6 else 0.0)
+                    continue
+                status = self._done_state(gh)
+                if status is None:
+                    continue
+                if status == 3:
+                    on_progress(1.0)
+                    return (x, y, heading_deg)
+                text = gh.get_goal_status_text() or ""
+                raise NavigationFailed(
+                    f"{where}: {_DONE_STATES.get(status, status)} by the robot"
+                    + (f": {text}" if text else "")
+                )
+        except asyncio.CancelledError:
+            with contextlib.suppress(Exception):
+                gh.cancel()
+            with contextlib.suppress(TimeoutError, asyncio.CancelledError):
+                async with asyncio.timeout(self.cancel_timeout):
+                    while True:
+                        what, _ = await queue.get()
+                        if what == "transition" and self._done_state(gh) is not None:
+                            break
+            raise
+
     async def state(self, timeout: float = 3.0) -> dict[str, Any]:
         """The simulated robot's body and log, from its latched state topic."""
         rospy = import_rospy()
@@ -403,6 +509,20 @@ class RosSpeech:
             with contextlib.suppress(Exception):
                 gh.cancel()
             raise
+
+
+async def _move_base_client(ns: str, timeout: float) -> Any:
+    """The ``move_base`` action client, or ``None`` when no robot serves it (or its
+    messages, Debian ``python3-move-base-msgs``, are not installed)."""
+    try:
+        import actionlib
+        from move_base_msgs.msg import MoveBaseAction
+    except ImportError:
+        return None
+    rospy = import_rospy()
+    client = actionlib.ActionClient(ns + MOVE_BASE, MoveBaseAction)
+    ok = await asyncio.to_thread(client.wait_for_server, rospy.Duration(timeout))
+    return client if ok else None
 
 
 async def _get(queue: asyncio.Queue[tuple[str, Any]], timeout: float) -> tuple[str, Any]:

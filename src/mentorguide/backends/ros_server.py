@@ -21,12 +21,17 @@ from typing import Any
 from mentorguide.backends._bridge import LoopBridge
 from mentorguide.backends.conversions.ros import (
     ACTION_TYPES,
+    MOVE_BASE,
     from_goal,
+    from_move_base_goal,
     from_sol_text,
+    to_move_base_feedback,
     to_sol_feedback,
 )
 from mentorguide.backends.ros import (
     _fields,
+    _fill,
+    _msg_dict,
     _ns,
     check_master,
     dead_nodes,
@@ -81,6 +86,7 @@ class RosRobotServer:
             )
             server.start()
             self._servers[action] = server
+        self._serve_move_base(actionlib)
         self._publish_state()
         self._watchdog = asyncio.create_task(self._watch_controllers(), name="controller watchdog")
 
@@ -145,6 +151,63 @@ class RosRobotServer:
             types = action_types(ACTION_TYPES[action])
             with contextlib.suppress(Exception):
                 gh.set_canceled(types.result(success=False, message="cancelled"))
+            self._publish_state()
+
+    # ------------------------------------------------------------------ move_base
+
+    def _serve_move_base(self, actionlib: Any) -> None:
+        """The standard navigation action (SPEC §10), served by the simulated base."""
+        try:
+            from move_base_msgs.msg import MoveBaseAction
+        except ImportError:  # Debian python3-move-base-msgs missing: no navigation
+            return
+        server = actionlib.ActionServer(
+            self.namespace + MOVE_BASE,
+            MoveBaseAction,
+            goal_cb=lambda gh: self._post(self._on_move_base, gh),
+            cancel_cb=lambda gh: self._post(self._on_cancel, gh.get_goal_id().id),
+            auto_start=False,
+        )
+        server.start()
+        self._servers[MOVE_BASE] = server
+
+    def _on_move_base(self, gh: Any) -> None:
+        goal_id = str(gh.get_goal_id().id)
+        gh.set_accepted()
+        task = asyncio.create_task(self._run_move_base(gh, goal_id), name=f"move_base {goal_id}")
+
+        def done(t: asyncio.Task[None]) -> None:
+            if self._tasks.get(goal_id) is t:
+                del self._tasks[goal_id]
+            if t.cancelled():
+                from move_base_msgs.msg import MoveBaseResult
+
+                with contextlib.suppress(Exception):
+                    gh.set_canceled(MoveBaseResult(), text="cancelled")
+                self._publish_state()
+
+        task.add_done_callback(done)
+        self._tasks[goal_id] = task
+
+    async def _run_move_base(self, gh: Any, goal_id: str) -> None:
+        from move_base_msgs.msg import MoveBaseFeedback, MoveBaseResult
+
+        def progress(_f: float) -> None:
+            fields = to_move_base_feedback(*self.robot.state.base)
+            gh.publish_feedback(_fill(MoveBaseFeedback(), fields))
+
+        try:
+            x, y, heading = from_move_base_goal(_msg_dict(gh.get_goal()))
+            await self.robot.navigate(x, y, heading, progress)
+            gh.set_succeeded(MoveBaseResult())
+        except asyncio.CancelledError:
+            with contextlib.suppress(Exception):
+                gh.set_canceled(MoveBaseResult(), text="cancelled")
+        except Exception as exc:
+            with contextlib.suppress(Exception):
+                gh.set_aborted(MoveBaseResult(), text=str(exc)[:200])
+        finally:
+            self._tasks.pop(goal_id, None)
             self._publish_state()
 
     def _on_cancel(self, goal_id: str) -> None:

@@ -48,6 +48,19 @@ def register(subparsers: Any) -> None:
     add_profile_args(p)
     p.add_argument("--robot", default=None, help="robot id in key names (default: from profile)")
     p.add_argument(
+        "--base-speed",
+        type=float,
+        default=None,
+        help="the base's speed for navigation, m/s (default: the --tour's, else 0.4; "
+        "a Zenoh controller sends the tour's own, ROS move_base carries none)",
+    )
+    p.add_argument(
+        "--base-turn-rate",
+        type=float,
+        default=None,
+        help="the base's turn rate, deg/s (default: the --tour's, else 45)",
+    )
+    p.add_argument(
         "--speech",
         default="model",
         choices=("model", "espeak"),
@@ -90,7 +103,17 @@ def _run(args: argparse.Namespace) -> int:
     except (MentorguideError, ValueError) as exc:
         print(f"mentorguide: error: {exc}", file=sys.stderr)
         return 2
-    robot = SimRobot(profile, faults=faults, progress_interval=args.progress_interval)
+    speed = args.base_speed or (_tour.base_speed if _tour is not None else 0.4)
+    turn_rate = args.base_turn_rate or (_tour.base_turn_rate if _tour is not None else 45.0)
+    start = _tour.start_pose if _tour is not None else None
+    robot = SimRobot(
+        profile,
+        faults=faults,
+        progress_interval=args.progress_interval,
+        base=(start.x, start.y, start.heading) if start is not None else (0.0, 0.0, 0.0),
+        base_speed=speed,
+        base_turn_rate=turn_rate,
+    )
     try:
         return asyncio.run(_serve(args, robot))
     except MentorguideError as exc:

@@ -83,7 +83,9 @@ def add_tour_args(parser: argparse.ArgumentParser) -> None:
         "--zenoh-endpoint", default=None, help="Zenoh endpoint, e.g. tcp/127.0.0.1:7447"
     )
     parser.add_argument(
-        "--robot", default="mentor_1", help="robot id on Zenoh/ROS (default mentor_1)"
+        "--robot",
+        default=None,
+        help="robot id: the Zenoh key's (default mentor_1), the ROS namespace (default none)",
     )
     parser.add_argument(
         "--speech", choices=(*SPEECH_ENGINES, "robot"), default="model", help="speech engine"
@@ -321,7 +323,9 @@ def _backend_options(
     elif args.backend == "zenoh":
         if args.zenoh_endpoint:
             options["endpoint"] = args.zenoh_endpoint
-        options["robot"] = args.robot
+        options["robot"] = args.robot or "mentor_1"
+    elif args.backend == "ros" and args.robot:
+        options["namespace"] = args.robot
     return options
 
 

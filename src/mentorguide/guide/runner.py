@@ -220,7 +220,11 @@ class TourRunner:
         self.header = header
         self.script = list(script)
         self.losses = list(losses)
-        nav = actuator if isinstance(actuator, Navigator) else None
+        nav = (
+            actuator
+            if isinstance(actuator, Navigator) and getattr(actuator, "can_navigate", True)
+            else None
+        )
         self.navigator: Navigator | None = nav
         # state
         self.pose: RobotPose = self.tour.start_pose

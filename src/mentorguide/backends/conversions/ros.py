@@ -16,12 +16,19 @@ action (ROS name)        kinds                  goal
 ``point_at``             point                  limb, x, y, z, duration
 ``turn_torso``           turn                   angle_deg, duration
 ``sol``                  (speech)               text (SSML with marks), language
+``move_base``            (navigation)           ``move_base_msgs/MoveBaseAction``: target_pose
 =======================  =====================  =====================================
+
+Navigation (SPEC §10) is the standard ``move_base`` action: :func:`to_move_base_goal`
+and :func:`from_move_base_goal` convert a goal (x, y, heading in degrees) to the goal's
+nested fields (``target_pose.header.frame_id``, ``pose.position``, ``pose.orientation``
+as a quaternion about z) and back; :func:`from_move_base_feedback` reads the base's pose.
 """
 
 from __future__ import annotations
 
 import html
+import math
 import re
 from collections.abc import Mapping
 from typing import Any
@@ -32,13 +39,20 @@ from mentorguide.protocols import Command, SpeechEvent, SpeechMark, Utterance
 __all__ = [
     "ACTION_OF_KIND",
     "ACTION_TYPES",
+    "MOVE_BASE",
     "from_goal",
+    "from_move_base_feedback",
+    "from_move_base_goal",
     "from_sol_feedback",
     "from_sol_text",
     "progress_from_feedback",
+    "quaternion_to_yaw",
     "to_goal",
+    "to_move_base_feedback",
+    "to_move_base_goal",
     "to_sol_feedback",
     "to_sol_text",
+    "yaw_to_quaternion",
 ]
 
 ACTION_TYPES: Mapping[str, str] = {
@@ -283,3 +297,70 @@ def from_sol_feedback(fields: Mapping[str, Any], t: float = 0.0) -> SpeechEvent:
         offset=None if offset < 0 else offset,
         length=None if length < 0 else length,
     )
+
+
+MOVE_BASE = "move_base"
+"""The navigation action's name (``move_base_msgs/MoveBaseAction``)."""
+
+
+def yaw_to_quaternion(heading_deg: float) -> dict[str, float]:
+    """A rotation of ``heading_deg`` about z as a quaternion (x, y, z, w)."""
+    half = math.radians(heading_deg) / 2.0
+    return {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)}
+
+
+def quaternion_to_yaw(q: Mapping[str, float]) -> float:
+    """The heading (degrees, in (-180, 180]) of a quaternion's rotation about z."""
+    x, y, z, w = (float(q.get(k, 0.0)) for k in ("x", "y", "z", "w"))
+    yaw = math.degrees(math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+    return 180.0 if yaw <= -180.0 else yaw
+
+
+def to_move_base_goal(
+    x: float, y: float, heading_deg: float, *, frame: str = "map"
+) -> dict[str, Any]:
+    """The fields of a ``MoveBaseGoal`` for the pose (x, y, heading) in ``frame``."""
+    return {
+        "target_pose": {
+            "header": {"frame_id": frame},
+            "pose": {
+                "position": {"x": x, "y": y, "z": 0.0},
+                "orientation": yaw_to_quaternion(heading_deg),
+            },
+        }
+    }
+
+
+def _pose_of(fields: Mapping[str, Any], where: str) -> tuple[float, float, float]:
+    try:
+        pose = fields["pose"]
+        pos, q = pose["position"], pose["orientation"]
+        return float(pos["x"]), float(pos["y"]), quaternion_to_yaw(q)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise BackendError(f"{where}: expected pose.position and pose.orientation ({exc})") from exc
+
+
+def from_move_base_goal(fields: Mapping[str, Any]) -> tuple[float, float, float]:
+    """(x, y, heading) of a ``MoveBaseGoal``'s fields."""
+    target = fields.get("target_pose")
+    if not isinstance(target, Mapping):
+        raise BackendError(f"move_base goal: expected target_pose (got {dict(fields)!r:.120})")
+    return _pose_of(target, "move_base goal target_pose")
+
+
+def from_move_base_feedback(fields: Mapping[str, Any]) -> tuple[float, float, float]:
+    """The base's pose (x, y, heading) of a ``MoveBaseFeedback``'s fields."""
+    base = fields.get("base_position")
+    if not isinstance(base, Mapping):
+        raise BackendError(
+            f"move_base feedback: expected base_position (got {dict(fields)!r:.120})"
+        )
+    return _pose_of(base, "move_base feedback base_position")
+
+
+def to_move_base_feedback(
+    x: float, y: float, heading_deg: float, *, frame: str = "map"
+) -> dict[str, Any]:
+    """The fields of a ``MoveBaseFeedback`` for the base at (x, y, heading)."""
+    goal = to_move_base_goal(x, y, heading_deg, frame=frame)
+    return {"base_position": goal["target_pose"]}

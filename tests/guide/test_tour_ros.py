@@ -1,0 +1,90 @@
+"""A real two-process tour over ROS 1 (``sim-robot --ros`` serving ``move_base`` +
+``tour --backend ros``), in real time, on a two-exhibit tour with short scenarios."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import uuid
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from mentorguide.trace import read_trace
+
+from ..backends.conftest import RobotProcess, sim_robot_process  # noqa: F401
+from .conftest import short_corpus
+
+
+def _ros_ready() -> str | None:
+    try:
+        import move_base_msgs  # noqa: F401
+
+        from mentorguide.backends.ros import check_master, import_rospy
+
+        import_rospy()
+        check_master(1.0)
+    except Exception as exc:
+        return f"ROS 1 with move_base messages and a roscore are needed: {exc}"
+    return None
+
+
+_why = _ros_ready()
+pytestmark = [
+    pytest.mark.ros,
+    pytest.mark.skipif(_why is not None, reason=_why or ""),
+    pytest.mark.filterwarnings("ignore::DeprecationWarning"),
+]
+_ENV = {
+    "ROS_HOME": os.environ.get("ROS_HOME", "/tmp/mentorguide-ros"),
+    "ROS_LOG_DIR": os.environ.get("ROS_LOG_DIR", "/tmp/mentorguide-ros/log"),
+}
+_MAIN = "import sys; from mentorguide.cli import main; sys.exit(main())"
+
+
+def test_a_two_process_tour_over_ros_with_move_base(
+    tmp_path: Path,
+    sim_robot_process: Callable[..., RobotProcess],  # noqa: F811
+) -> None:
+    ns = f"t{uuid.uuid4().hex[:8]}"
+    corpus = short_corpus(tmp_path)
+    sim_robot_process("--ros", "--robot", ns, "--tour", str(corpus / "tour.toml"), env=_ENV)
+    trace = tmp_path / "tour.jsonl"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            _MAIN,
+            "tour",
+            str(corpus),
+            "--backend",
+            "ros",
+            "--robot",
+            ns,
+            "--quiet",
+            "--trace",
+            str(trace),
+            "--operator",
+            "1 pause",
+            "--operator",
+            "2.5 resume",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, **_ENV},
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "summary: tour completed" in proc.stdout
+    events = read_trace(trace)
+    assert events[0]["event"] == "header" and events[0]["backend"] == "ros"
+    outcomes = [(e["exhibit"], e["outcome"]) for e in events if e["event"] == "exhibit_done"]
+    assert outcomes == [("first", "presented"), ("second", "presented")]
+    (nav_done,) = [e for e in events if e["event"] == "nav_done"]
+    assert nav_done["pose"] == pytest.approx([1.0, 0.0, 0.0])
+    assert 0.9 <= nav_done["duration"] <= 4.0  # 1 m at the tour's 1 m/s (sim-robot --tour)
+    assert [e["result"] for e in events if e["event"] == "operator"] == ["accepted", "accepted"]
+    starts = [e for e in events if e["event"] == "start"]
+    assert starts and not [e for e in events if e["event"] == "fail"]
