@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import asyncio
 import json
+import os
 import sys
 from pathlib import Path
+from typing import Any
 
-from mentorguide.cli._common import fail
-from mentorguide.errors import MentorguideError
+from mentorguide._secrets import scrub, url_has_userinfo
+from mentorguide.cli._common import add_same_instant_arg, apply_same_instant, fail
+from mentorguide.errors import GenerationError, MentorguideError
+from mentorguide.generation.llm import DEFAULT_BASE_URL, DEFAULT_MODEL, public_url
 
 __all__ = ["register"]
 
@@ -49,11 +54,63 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="robot profile: a bundled name or a TOML file (default: mentor1)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_same_instant_arg(parser)
+    parser.add_argument(
+        "--ablate",
+        choices=("same_instant",),
+        default=None,
+        help="same_instant: run the multi-agent system both ways (rule 6 and one by one) "
+        "in one run; the table shows the rule's effect",
+    )
+    gen = parser.add_argument_group(
+        "scenarios from descriptions (docs/experiment.md): one narrative per exhibit, then "
+        "both the multi-agent and the baseline scenario from it, cached in a store"
+    )
+    gen.add_argument(
+        "--generate",
+        choices=("offline", "openai"),
+        default=None,
+        help="make every exhibit's scenarios from its description.txt instead of playing "
+        "its scenario.txt / baseline.txt (offline: no network; openai: any compatible LLM)",
+    )
+    gen.add_argument(
+        "--store",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="scenario store for --generate (default: CORPUS_DIR/generated); a rerun with "
+        "the same parameters reads it back and asks nothing",
+    )
+    gen.add_argument("--model", default=DEFAULT_MODEL, help=f"LLM model (default {DEFAULT_MODEL})")
+    gen.add_argument(
+        "--base-url",
+        default=os.environ.get("OPENAI_BASE_URL", DEFAULT_BASE_URL),
+        help="OpenAI-compatible API root, e.g. http://127.0.0.1:11434/v1",
+    )
+    gen.add_argument(
+        "--api-key-env",
+        default="OPENAI_API_KEY",
+        help="environment variable holding the API key (default OPENAI_API_KEY)",
+    )
+    gen.add_argument("--timeout", type=float, default=60.0, help="seconds per LLM request")
+    gen.add_argument("--retries", type=int, default=3, help="retries on 429/5xx/timeouts")
+    gen.add_argument(
+        "--max-conflicts",
+        type=int,
+        default=0,
+        metavar="N",
+        help="predicted conflicts a generated multi-agent scenario may keep (default 0)",
+    )
     parser.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
-    from mentorguide.experiment.report import format_table, write_report
+    from mentorguide.experiment.report import (
+        format_ablation,
+        format_sources,
+        format_table,
+        write_report,
+    )
     from mentorguide.experiment.runner import RunResult, run_experiment
     from mentorguide.profile import load_profile
     from mentorguide.tour import bundled_corpus_path, load_corpus
@@ -79,24 +136,67 @@ def _run(args: argparse.Namespace) -> int:
         else:
             print(line, file=sys.stderr)
 
+    if args.generate == "openai" and url_has_userinfo(args.base_url):
+        return fail(
+            GenerationError(
+                f"--base-url {public_url(args.base_url)}: a user name or password in the URL is "
+                f"refused; give the URL without it and the key in {args.api_key_env}"
+            )
+        )
+    if args.max_conflicts < 0:
+        print("mentorguide: error: --max-conflicts must be >= 0", file=sys.stderr)
+        return 2
+    sequential = None
     try:
-        profile = load_profile(args.profile)
+        profile = apply_same_instant(load_profile(args.profile), args)
         folder = args.corpus if args.corpus is not None else bundled_corpus_path()
         corpus = load_corpus(folder)
         if not corpus.exhibits:
             print(f"mentorguide: error: corpus {folder}: no exhibit folders", file=sys.stderr)
             return 2
-        result = run_experiment(corpus, profile, seeds=args.seeds, out=args.out, progress=progress)
+        sources = _sources(args, corpus, profile)
+        texts = {key: src.text for key, src in sources.items()}
+        origins: dict[str, dict[str, dict[str, Any]]] = {}
+        for (exhibit, system), src in sources.items():
+            origins.setdefault(exhibit, {})[system] = src.to_json()
+        if args.ablate == "same_instant":
+            profile = profile.with_control(same_instant="together")
+        result = run_experiment(
+            corpus,
+            profile,
+            seeds=args.seeds,
+            out=args.out,
+            progress=progress,
+            scenarios=texts,
+            sources=origins,
+        )
+        if args.ablate == "same_instant":
+            sequential = run_experiment(
+                corpus,
+                profile.with_control(same_instant="sequential"),
+                seeds=args.seeds,
+                progress=progress,
+                scenarios=texts,
+                sources=origins,
+            )
         report = None
         if args.out is not None:
             report = write_report(result, profile, args.out, corpus_name=corpus.tour.name)
     except (MentorguideError, OSError) as exc:
         return fail(exc)
-    problems = result.problems()
+    problems = result.problems() + (sequential.problems() if sequential is not None else [])
     if args.json:
-        print(json.dumps(result.to_json(), indent=2, ensure_ascii=False))
+        payload = result.to_json()
+        if sequential is not None:
+            payload["ablation"] = {"same_instant": {"sequential": sequential.to_json()}}
+        print(json.dumps(payload, indent=2, ensure_ascii=False))
     else:
         print(format_table(result))
+        if sequential is not None:
+            print()
+            print(format_ablation(result, sequential))
+        print()
+        print(format_sources(result))
         print(f"{len(result.runs)} runs in {result.wall_s:.2f} s wall")
         if report is not None:
             print(f"report: {report}")
@@ -104,3 +204,38 @@ def _run(args: argparse.Namespace) -> int:
     for p in problems[:20]:
         print(f"invariant problem: {p}", file=sys.stderr)
     return 1 if problems else 0
+
+
+def _sources(args: argparse.Namespace, corpus: Any, profile: Any) -> Any:
+    """The scenarios to play: the corpus files, or generated from the descriptions."""
+    from mentorguide.experiment.sources import corpus_scenarios, prepare_scenarios
+    from mentorguide.generation import ScenarioStore
+    from mentorguide.generation.llm import OpenAIChatClient
+
+    if args.generate is None:
+        return corpus_scenarios(corpus)
+    store = ScenarioStore(args.store if args.store is not None else corpus.folder / "generated")
+
+    def say(line: str) -> None:
+        if not args.quiet:
+            print(f"· {scrub(line)}", file=sys.stderr, flush=True)
+
+    async def make() -> Any:
+        if args.generate == "offline":
+            return await prepare_scenarios(
+                corpus, profile, store, max_conflicts=args.max_conflicts, progress=say
+            )
+        async with OpenAIChatClient(
+            args.base_url,
+            args.model,
+            api_key_env=args.api_key_env,
+            timeout=args.timeout,
+            max_retries=args.retries,
+            backoff=0.5,
+        ) as client:
+            return await prepare_scenarios(
+                corpus, profile, store, client=client, max_conflicts=args.max_conflicts,
+                progress=say,
+            )  # fmt: skip
+
+    return asyncio.run(make())

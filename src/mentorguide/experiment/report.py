@@ -13,7 +13,13 @@ import math
 from pathlib import Path
 
 from mentorguide.experiment.metrics import metric_label, metric_sense
-from mentorguide.experiment.runner import SYSTEMS, ExperimentResult, RunResult, System
+from mentorguide.experiment.runner import (
+    SYSTEMS,
+    ExperimentResult,
+    RunResult,
+    System,
+    relative_change,
+)
 from mentorguide.experiment.timeline_html import (
     TimelineLayout,
     legend_html,
@@ -22,7 +28,14 @@ from mentorguide.experiment.timeline_html import (
 )
 from mentorguide.profile import Profile
 
-__all__ = ["SYSTEM_TITLES", "format_table", "render_report", "write_report"]
+__all__ = [
+    "SYSTEM_TITLES",
+    "format_ablation",
+    "format_sources",
+    "format_table",
+    "render_report",
+    "write_report",
+]
 
 SYSTEM_TITLES: dict[System, str] = {
     "baseline": "Baseline system",
@@ -73,6 +86,75 @@ def format_table(result: ExperimentResult) -> str:
         f"({len(result.exhibits)} scenarios × {len(result.seeds)} seeds × 2 systems = {runs} runs; "
         "mean over all runs ± sd over seeds of the per-seed mean)"
     )
+    return "\n".join(lines)
+
+
+def format_ablation(together: ExperimentResult, sequential: ExperimentResult) -> str:
+    """Table 3 both ways (``--ablate same_instant``): the multi-agent system with rule 6
+    (requests of one instant decided together) and one by one, the rule's effect
+    (together vs one by one, %) and each against the baseline (which decides one by one
+    either way)."""
+    base = together.mean("baseline")
+    new = together.mean("multiagent")
+    old_rule = sequential.mean("multiagent")
+    rows = [
+        (
+            "Metric, unit",
+            "Baseline",
+            "Multi-agent, rule 6",
+            "Multi-agent, one by one",
+            "Rule 6 effect, %",
+            "Change (rule 6), %",
+            "Change (one by one), %",
+        )
+    ]
+    for k in together.keys:
+        label = f"{metric_label(k)} {_ARROW[metric_sense(k)]}".rstrip()
+        rows.append(
+            (
+                label,
+                _fmt(base[k]),
+                _fmt(new[k]),
+                _fmt(old_rule[k]),
+                _change(relative_change(old_rule[k], new[k])),
+                _change(relative_change(base[k], new[k])),
+                _change(relative_change(base[k], old_rule[k])),
+            )
+        )
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = []
+    for n, r in enumerate(rows):
+        cells = [f"{r[0]:<{widths[0]}}"] + [
+            f"{c:>{w}}" for c, w in zip(r[1:], widths[1:], strict=True)
+        ]
+        lines.append("  ".join(cells))
+        if n == 0:
+            lines.append("-" * len(lines[0]))
+    lines.append(
+        f"(same_instant ablation: {len(together.exhibits)} scenarios × {len(together.seeds)} "
+        "seeds; rule 6 effect = (rule 6 − one by one) / one by one)"
+    )
+    return "\n".join(lines)
+
+
+def format_sources(result: ExperimentResult) -> str:
+    """Where each scenario came from, one line per exhibit and system."""
+    lines = ["scenarios:"]
+    for exhibit in result.exhibits:
+        for system in SYSTEMS:
+            src = result.sources.get(exhibit, {}).get(system)
+            if src is None:
+                continue
+            origin = str(src.get("origin"))
+            where = f" ({src['path']})" if src.get("path") else ""
+            if origin == "corpus":
+                what = "hand-written"
+            else:
+                verb = "generated" if origin == "generated" else "from the store, generated"
+                what = f"{verb} by {src.get('generator')}"
+                if src.get("conflicts_after") is not None:
+                    what += f", {src['conflicts_after']} predicted conflict(s) left"
+            lines.append(f"  {exhibit} {system}: {what}{where}")
     return "\n".join(lines)
 
 

@@ -110,6 +110,9 @@ class ExperimentResult:
     exhibits: tuple[str, ...]
     seeds: tuple[int, ...]
     wall_s: float = 0.0
+    sources: Mapping[str, Mapping[str, Mapping[str, Any]]] = field(default_factory=dict)
+    """Where each scenario came from: exhibit → system → ``ScenarioSource.to_json()``."""
+    same_instant: str = "together"
 
     def of(self, system: System, exhibit: str | None = None) -> list[RunResult]:
         return [
@@ -149,6 +152,8 @@ class ExperimentResult:
             "spread": {s: _rounded(self.spread(s)) for s in SYSTEMS},
             "exhibits": list(self.exhibits),
             "seeds": list(self.seeds),
+            "same_instant": self.same_instant,
+            "sources": {e: dict(v) for e, v in self.sources.items()},
             "runs": [r.to_json() for r in self.runs],
         }
 
@@ -232,6 +237,8 @@ def run_experiment(
     out: str | Path | None = None,
     progress: ProgressFn | None = None,
     check: bool = True,
+    scenarios: Mapping[tuple[str, str], str] | None = None,
+    sources: Mapping[str, Mapping[str, Mapping[str, Any]]] | None = None,
 ) -> ExperimentResult:
     """Play every exhibit on both systems for each seed, in virtual time.
 
@@ -239,7 +246,10 @@ def run_experiment(
     trace is written to ``out/traces/<exhibit>.<system>.s<seed>.jsonl``. ``progress``
     is called after each run with (done, total, run). ``check`` holds every trace
     against the SPEC invariants (the baseline is exempt from I2, I3, I5: it has no
-    priorities and no delays, by design).
+    priorities and no delays, by design). ``scenarios`` maps (exhibit, system) to the text
+    to play instead of the corpus files (generated ones, :mod:`.sources`); ``sources``
+    says where each came from, for the report. The profile's ``[control] same_instant``
+    applies to the multi-agent runs (``profile.with_control(same_instant=...)``).
     """
     seed_list = tuple(range(seeds)) if isinstance(seeds, int) else tuple(seeds)
     if not seed_list:
@@ -247,7 +257,10 @@ def run_experiment(
     parsed: dict[tuple[str, System], Scenario] = {}
     for item in corpus.exhibits:
         for system in SYSTEMS:
-            parsed[(item.id, system)] = parse(_text_of(item, system), profile, corpus.tour)
+            text = scenarios.get((item.id, system)) if scenarios is not None else None
+            parsed[(item.id, system)] = parse(
+                text if text is not None else _text_of(item, system), profile, corpus.tour
+            )
     out_dir = Path(out) if out is not None else None
     total = len(corpus.exhibits) * len(SYSTEMS) * len(seed_list)
     runs: list[RunResult] = []
@@ -305,6 +318,8 @@ def run_experiment(
         exhibits=tuple(e.id for e in corpus.exhibits),
         seeds=seed_list,
         wall_s=time.perf_counter() - started,
+        sources=dict(sources or {}),
+        same_instant=profile.control.same_instant,
     )
     if out_dir is not None:
         write_csvs(result, out_dir)

@@ -6,7 +6,7 @@ action tag** (anything else but ``pause``; the default behaviours — ``turn:aud
 ``look:listener``, a neutral pose — are ordinary tags there). :func:`check_baseline`
 reports every sentence that breaks the rule, as error diagnostics at the sentence
 (``baseline-emotion``, ``baseline-action``); :func:`sentence_spans` is how sentences are
-cut: a run of ``.``, ``!``, ``?`` or ``…`` ends one. A tag belongs to the sentence of the
+cut: a run of ``.``, ``!``, ``?`` or ``…`` before white space ends one (``0.3`` does not). A tag belongs to the sentence of the
 word it fires on (tags between two sentences open the next).
 """
 
@@ -27,7 +27,7 @@ __all__ = [
     "sentence_spans",
 ]
 
-_END = re.compile(r"[.!?…]+[\"»”')\]]*")
+_END = re.compile(r"[.!?…]+[\"»”')\]]*(?=\s|$)")
 _WORD = re.compile(r"\w", re.UNICODE)
 
 
