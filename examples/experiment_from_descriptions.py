@@ -47,8 +47,7 @@ def main() -> None:
             seeds=2,
             scenarios={key: s.text for key, s in sources.items()},
             sources={
-                e: {sys: s.to_json() for (ex, sys), s in sources.items() if ex == e}
-                for e in keep
+                e: {sys: s.to_json() for (ex, sys), s in sources.items() if ex == e} for e in keep
             },
         )
     print(format_table(result))
