@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mentorguide.language import parse
+from mentorguide.language.repair import normalize_lookalikes
 from mentorguide.profile import Profile
 
 
@@ -76,3 +79,29 @@ def test_columns_after_removed_controls_are_those_of_the_source(profile: Profile
     s = parse(source, profile)
     (err,) = s.errors
     assert source[err.col - 1 :].startswith("excited")
+
+
+_odd = st.text(
+    alphabet=st.sampled_from(
+        list("<>:;_ az\n\t") + list("‹›＜＞：；ｆａｃｉｌ\u3000ﬁ㎏①") + ["\u202e", "\u2066"]
+    ),
+    max_size=60,
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(_odd)
+def test_normalising_look_alikes_keeps_every_offset(text: str) -> None:
+    scan, spans = normalize_lookalikes(text)
+    assert len(scan) == len(text)
+    changed = [i for i, (a, b) in enumerate(zip(text, scan, strict=True)) if a != b]
+    assert all(any(s <= i < e for s, e in spans) for i in changed)  # only inside spans
+    for s, _ in spans:
+        assert scan[s] == "<"
+
+
+@settings(max_examples=300, deadline=None)
+@given(_odd)
+def test_bidi_controls_never_reach_speech(text: str) -> None:
+    spoken = parse(text).text
+    assert not any(c in spoken for c in "\u202a\u202b\u202c\u202d\u202e\u2066\u2067\u2068\u2069")
