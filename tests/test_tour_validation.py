@@ -126,3 +126,10 @@ def test_a_non_utf8_description_names_its_file(tmp_path: Path) -> None:
 def test_the_bundled_corpus_still_loads() -> None:
     corpus = load_corpus(bundled_corpus_path())
     assert len(corpus.exhibits) == len(corpus.tour.exhibits) == 6
+
+
+def test_deep_toml_arrays_in_a_tour_are_a_clear_error(tmp_path: Path) -> None:
+    # was: a RecursionError traceback from tomllib
+    path = _tour(tmp_path, GOOD + "deep = " + "[" * 100_000 + "]" * 100_000 + "\n")
+    with pytest.raises(ProfileError, match=rf"{path}: .*nested too deeply"):
+        load_tour(path)
