@@ -99,3 +99,15 @@ def test_missing_extra_says_how_to_install_it(
     err = capsys.readouterr().err
     assert "pip install 'mentorguide[export]'" in err and module in err
     assert not (tmp_path / out).exists()
+
+
+def test_foxglove_before_the_file_says_what_to_do(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scenario = tmp_path / "s.txt"
+    scenario.write_text("Hello <facial:joy> there.")
+    with pytest.raises(SystemExit) as exc:
+        main(["play", "--foxglove", str(scenario)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "expected a port number" in err and "before --foxglove" in err

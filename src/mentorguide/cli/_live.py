@@ -24,7 +24,10 @@ def _port(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a port number (got {text!r})") from None
+        raise argparse.ArgumentTypeError(
+            f"expected a port number (got {text!r}); give the file before --foxglove, "
+            "or a port after it"
+        ) from None
     if not 0 <= value <= 65535:
         raise argparse.ArgumentTypeError(f"expected a port 0..65535 (got {value})")
     return value
