@@ -181,13 +181,14 @@ class TourRunner:
         on_speech: SpeechListener | None = None,
         lead: float = 0.0,
         words: bool = True,
-        tick_period: float = 1.0,
+        tick_period: float = 10.0,
         nav_retries: int = 1,
         recover_timeout: float | None = None,
         backend: str = "sim",
         header: dict[str, Any] | None = None,
         script: Sequence[OperatorCommand] = (),
         losses: Sequence[tuple[float, float]] = (),
+        watch_period: float = 0.5,
     ) -> None:
         self.corpus = corpus
         self.tour = corpus.tour
@@ -219,6 +220,7 @@ class TourRunner:
         self.backend = backend
         self.header = header
         self.script = list(script)
+        self.watch_period = watch_period
         self.losses = list(losses)
         nav = (
             actuator
@@ -640,7 +642,7 @@ class TourRunner:
     async def _watch_robot(self) -> None:
         """While presenting: a lost robot ends the exhibit (speech stops, actions go)."""
         while True:
-            await self.clock.sleep(0.25)
+            await self.clock.sleep(self.watch_period)
             if not robot_available(self.actuator):
                 self.lost = True
                 player = self.player
