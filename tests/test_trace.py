@@ -8,7 +8,29 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mentorguide.trace import TERMINAL_EVENTS, Trace, read_trace
+import mentorguide
+from mentorguide.trace import (
+    SCHEMA,
+    TERMINAL_EVENTS,
+    Trace,
+    header,
+    make_header,
+    read_trace,
+    timed,
+    write_trace,
+)
+
+
+def _header(**extra: object) -> dict[str, object]:
+    return make_header(
+        profile="MENTOR-1",
+        system="multiagent",
+        seed=3,
+        clock="virtual",
+        tour="lab",
+        backend="sim",
+        **extra,
+    )
 
 
 def test_emit_drops_none_and_uses_clock(tmp_path: Path) -> None:
@@ -75,3 +97,50 @@ def test_written_times_never_go_back(times: list[float]) -> None:
     stamps = [e["t"] for e in trace.events]
     assert stamps == sorted(stamps)
     assert all(s >= round(t, 6) for s, t in zip(stamps, times, strict=True))
+def test_header_has_the_spec_keys_and_no_time() -> None:
+    assert _header() == {
+        "event": "header",
+        "schema": SCHEMA,
+        "mentorguide": mentorguide.__version__,
+        "profile": "MENTOR-1",
+        "system": "multiagent",
+        "seed": 3,
+        "clock": "virtual",
+        "tour": "lab",
+        "backend": "sim",
+    }
+    assert SCHEMA == 2
+    assert _header(stops=["a", "b"])["stops"] == ["a", "b"]  # a tour's own keys
+    with pytest.raises(ValueError, match="schema"):
+        _header(schema=1)  # the SPEC's keys are not the caller's to override
+
+
+def test_header_is_the_first_record_everywhere(tmp_path: Path) -> None:
+    """In ``events``, in the file, in every sink's stream; never in ``of()`` or ``timed()``."""
+    early: list[str] = []
+    trace = Trace(lambda: 1.0)
+    trace.add_sink(lambda e: early.append(e["event"]))
+    trace.set_header(_header())
+    late: list[str] = []
+    trace.add_sink(lambda e: late.append(e["event"]))
+    trace.emit("speech_start")
+    trace.emit("done")
+    assert trace.header == _header() and trace.events[0] == _header()
+    assert early == late == ["header", "speech_start", "done"]
+    assert [e["event"] for e in trace.of("speech_start", "done")] == ["speech_start", "done"]
+    assert [e["event"] for e in timed(trace.events)] == ["speech_start", "done"]
+    path = trace.write(tmp_path / "t.jsonl")
+    assert path.read_text(encoding="utf-8").splitlines()[0].startswith('{"event": "header"')
+    back = read_trace(path)
+    assert back == trace.events and header(back) == _header()
+    trace.set_header(_header(extra=1))  # replaced, not added
+    assert [e["event"] for e in trace.events].count("header") == 1
+    assert header(timed(back)) is None and header([]) is None
+
+
+def test_a_header_after_the_first_line_is_refused(tmp_path: Path) -> None:
+    path = write_trace([{"t": 0.0, "event": "speech_start"}, _header()], tmp_path / "t.jsonl")
+    with pytest.raises(ValueError, match=r"t.jsonl:2: a header is only allowed on the first"):
+        read_trace(path)
+    with pytest.raises(ValueError, match="make_header"):
+        Trace().set_header({"t": 0.0, "event": "header"})

@@ -3,6 +3,17 @@
 A :class:`Trace` is written to by the forest, the baseline and the player, and read by
 the metrics, the timeline picture and the invariant checker. Events are plain
 dictionaries with the SPEC's keys; absent keys are simply left out of the JSON.
+
+The header. A trace of a run starts with one ``{"event": "header", "schema": 2, ...}``
+record (:func:`make_header`): which version, profile, system, seed, clock, tour and
+backend made it. It is the only record without ``t``. It is part of the stream
+everywhere, so that a file, :attr:`Trace.events`, :func:`read_trace` and the live Zenoh
+trace all hold the same records in the same order: ``Trace.events[0]`` and the file's
+first line are the header (when one was set), a sink added to a trace that has one
+receives it first. Readers that want the timed events only call :func:`timed` (metrics,
+timeline, invariant checker and summary do; :meth:`Trace.of` never returns the header
+unless asked for ``"header"``); :func:`header` returns it, or ``None`` for a headerless
+list (a controller test's trace, an older file), which every reader still accepts.
 """
 
 from __future__ import annotations
@@ -18,11 +29,16 @@ from mentorguide.errors import TraceError
 __all__ = [
     "EVENT_KINDS",
     "TERMINAL_EVENTS",
+    "HEADER",
+    "SCHEMA",
     "EventKind",
     "Trace",
     "TraceEvent",
     "check_event",
+    "header",
+    "make_header",
     "read_trace",
+    "timed",
     "write_trace",
 ]
 
@@ -55,6 +71,10 @@ EventKind = Literal[
 ]
 """Scenario events (SPEC §7), the player's ``pause``/``resume`` (§11) and the tour's (§10)."""
 EVENT_KINDS: frozenset[str] = frozenset(EventKind.__args__)  # type: ignore[attr-defined]
+HEADER = "header"
+"""The ``event`` of a trace's first record, the one record without ``t``."""
+SCHEMA = 2
+"""The trace format's version, in the header's ``schema``."""
 TERMINAL_EVENTS: frozenset[str] = frozenset({"ignore", "complete", "cancel", "fail"})
 """Every ``request`` ends in exactly one of these."""
 
@@ -66,6 +86,54 @@ progress, text, since."""
 Sink = Callable[[TraceEvent], None]
 
 
+def make_header(
+    *,
+    profile: str,
+    system: str,
+    seed: int,
+    clock: Literal["virtual", "real"],
+    tour: str | None,
+    backend: str,
+    **extra: Any,
+) -> TraceEvent:
+    """The header record of a run's trace (SPEC §7): who made it and how.
+
+    ``profile`` and ``tour`` are their ``name`` s (``tour`` ``None`` when the run had
+    none). ``extra`` adds keys of the caller's own (a tour run names its stops, say); the
+    SPEC's keys come first and cannot be overridden.
+    """
+    from mentorguide import __version__
+
+    record: TraceEvent = {
+        "event": HEADER,
+        "schema": SCHEMA,
+        "mentorguide": __version__,
+        "profile": profile,
+        "system": system,
+        "seed": seed,
+        "clock": clock,
+        "tour": tour,
+        "backend": backend,
+    }
+    for key, value in extra.items():
+        if key in record:
+            raise ValueError(f"make_header: '{key}' is a header key of its own; pass it by name")
+        record[key] = value
+    return record
+
+
+def header(events: Iterable[TraceEvent]) -> TraceEvent | None:
+    """The header of a trace (its first record, when that is one), else ``None``."""
+    for e in events:
+        return e if e.get("event") == HEADER else None
+    return None
+
+
+def timed(events: Iterable[TraceEvent]) -> list[TraceEvent]:
+    """The events without the header: what metrics, timelines and checkers read."""
+    return [e for e in events if e.get("event") != HEADER]
+
+
 class Trace:
     """An append-only list of events with optional live sinks (file, Zenoh, live view).
 
@@ -75,13 +143,36 @@ class Trace:
     stamped at that last time instead, so the file, the live sinks and the list always
     agree on one order, the order of writing. Callers that decide several events at
     once read the clock once and pass the same ``t`` to each.
+
+    ``header`` (a :func:`make_header` record) becomes ``events[0]``; :meth:`set_header`
+    sets it later.
     """
 
-    def __init__(self, clock: Callable[[], float] | None = None) -> None:
+    def __init__(
+        self, clock: Callable[[], float] | None = None, *, header: TraceEvent | None = None
+    ) -> None:
         self.events: list[TraceEvent] = []
         self._clock = clock
         self._sinks: list[Sink] = []
         self._last_t = float("-inf")
+        if header is not None:
+            self.set_header(header)
+
+    @property
+    def header(self) -> TraceEvent | None:
+        """The header record, or ``None`` when this trace has none."""
+        return self.events[0] if self.events and self.events[0].get("event") == HEADER else None
+
+    def set_header(self, record: TraceEvent) -> None:
+        """Make ``record`` this trace's first record (replacing an earlier header)."""
+        if record.get("event") != HEADER or "t" in record:
+            raise ValueError("Trace.set_header: expected a make_header() record (no 't')")
+        if self.header is not None:
+            self.events[0] = record
+        else:
+            self.events.insert(0, record)
+        for sink in self._sinks:
+            sink(record)
 
     def bind_clock(self, clock: Callable[[], float]) -> None:
         self._clock = clock
@@ -92,8 +183,12 @@ class Trace:
         return self._last_t
 
     def add_sink(self, sink: Sink) -> None:
-        """Call ``sink(event)`` for every event emitted from now on."""
+        """Call ``sink(event)`` for every event emitted from now on (the header at once,
+        when there is one, so that every sink's stream starts like the file)."""
         self._sinks.append(sink)
+        head = self.header
+        if head is not None:
+            sink(head)
 
     def remove_sink(self, sink: Sink) -> None:
         self._sinks.remove(sink)
@@ -121,7 +216,8 @@ class Trace:
         return record
 
     def of(self, *events: str) -> list[TraceEvent]:
-        """The events of the given kinds, in order."""
+        """The events of the given kinds, in order (the header only if ``"header"`` is
+        asked for)."""
         wanted = set(events)
         return [e for e in self.events if e["event"] in wanted]
 

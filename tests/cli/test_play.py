@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+import mentorguide
 from mentorguide.cli import main
 
 
@@ -18,7 +19,19 @@ def test_play_fast_writes_a_trace(tmp_path: Path, capsys: pytest.CaptureFixture[
     text = capsys.readouterr().out
     assert "summary" in text and "interrupted" in text and str(out) in text
     events = [json.loads(line) for line in out.read_text(encoding="utf-8").splitlines()]
-    assert events[0]["event"] == "speech_start" and events[-1]["event"] == "done"
+    assert events[0]["event"] == "header" and events[-1]["event"] == "done"
+    assert events[1]["event"] == "speech_start"
+    assert events[0] == {
+        "event": "header",
+        "schema": 2,
+        "mentorguide": mentorguide.__version__,
+        "profile": "MENTOR-1",
+        "system": "multiagent",
+        "seed": 0,
+        "clock": "virtual",
+        "tour": "Robotics laboratory tour",
+        "backend": "sim",
+    }
 
 
 def test_play_refuses_errors_unless_repair(

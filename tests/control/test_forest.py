@@ -511,3 +511,45 @@ def test_join_returns_once_every_task_has_finished(make: Any, run: Any) -> None:
         assert all(task.done() for task in forest._tasks)
 
     run(body)
+
+
+def test_start_records_the_targets_chosen_at_run_time(make: Any, run: Any) -> None:
+    """SPEC §7: look and point record the point, turn the heading, a listener look whom."""
+
+    async def body() -> None:
+        h = make()
+        listener = h.req("look:listener")
+        await h.at(1.0)
+        turn = h.req("turn:audience")
+        await h.at(5.0)
+        exh = h.req("exh:soft_gripper")
+        await h.at(9.0)
+        point = next(
+            e["action_id"] for e in h.events("start", parent=exh) if "point" in e["action"]
+        )
+        start = h.of(listener, "start")[0]
+        person = start["person"]
+        assert isinstance(person, int) and 0 <= person < len(h.tour.audience)
+        assert start["target"] == list(h.tour.audience[person])
+        assert h.of(turn, "start")[0]["heading"] == pytest.approx(
+            h.tour.bearing_deg(h.tour.audience_centre), abs=1e-3
+        )
+        exhibit = h.tour.exhibit("soft_gripper")
+        assert exhibit is not None
+        assert h.of(point, "start")[0]["target"] == list(exhibit.position)
+        assert "person" not in h.of(point, "start")[0]
+
+    run(body)
+
+
+def test_two_seeds_look_at_different_listeners_in_the_trace(make: Any, run: Any) -> None:
+    async def body() -> list[int]:
+        seen: list[int] = []
+        for seed in range(6):
+            h = make(seed=seed)
+            aid = h.req("look:listener")
+            await h.at(h.clock.now() + 1.0)
+            seen.append(h.of(aid, "start")[0]["person"])
+        return seen
+
+    assert len(set(run(body))) > 1

@@ -89,3 +89,20 @@ def test_experiment_refuses_zero_seeds_and_a_non_corpus(
     assert main(["experiment", str(tmp_path), "--seeds", "0"]) == 2
     assert main(["experiment", str(tmp_path)]) == 2
     assert "not a corpus" in capsys.readouterr().err
+
+
+def test_two_seeds_give_different_traces(corpus: Corpus, tmp_path: Path) -> None:
+    """Issue 10: s0 and s1 were byte-identical (the chosen listener was not recorded)."""
+    from mentorguide.trace import header, read_trace, timed
+
+    root = _corpus_with(corpus.folder, tmp_path, ["soft_gripper"])
+    out = tmp_path / "out"
+    assert main(["experiment", str(root), "--seeds", "2", "--out", str(out), "--quiet"]) == 0
+    for system in ("multiagent", "baseline"):
+        s0, s1 = (read_trace(out / "traces" / f"soft_gripper.{system}.s{s}.jsonl") for s in (0, 1))
+        h0, h1 = header(s0), header(s1)
+        assert h0 is not None and h1 is not None
+        assert (h0["seed"], h1["seed"], h0["system"]) == (0, 1, system)
+        assert timed(s0) != timed(s1)  # the bodies differ, not only the headers
+        persons = [[e.get("person") for e in timed(s) if e["event"] == "start"] for s in (s0, s1)]
+        assert persons[0] != persons[1]

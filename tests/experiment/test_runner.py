@@ -239,5 +239,6 @@ def test_runs_record_every_word_for_the_speech_row(result: ExperimentResult) -> 
     assert len(words) == len(split_words(run.text))
     first = split_words(run.text)[0]
     assert (words[0]["offset"], words[0]["length"]) == (first.start, first.end - first.start)
-    times = [float(e["t"]) for e in run.events]
+    assert run.events[0]["event"] == "header"
+    times = [float(e["t"]) for e in run.events[1:]]
     assert times == sorted(times)

@@ -10,6 +10,7 @@ import pytest
 from mentorguide.player import run
 from mentorguide.player.session import default_tour
 from mentorguide.tour import Tour, bundled_corpus_path
+from mentorguide.trace import timed
 
 CONFLICTS = (
     "<anim:right_arm;wave;1> Hello <anim:right_arm;wave;1> there, dear friends. "
@@ -51,7 +52,8 @@ def scenario_traces() -> dict[str, list[dict[str, Any]]]:
         traces[name] = run(text, seed=1).trace.events
     baseline = (root / "soft_gripper" / "baseline.txt").read_text(encoding="utf-8")
     traces["baseline"] = run(baseline, system="baseline").trace.events
-    traces["conflicts"] = [header(), *run(CONFLICTS, seed=2).trace.events]
+    # a header of this file's own in place of the run's (the tests compare it)
+    traces["conflicts"] = [header(), *timed(run(CONFLICTS, seed=2).trace.events)]
     return traces
 
 

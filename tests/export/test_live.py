@@ -168,7 +168,7 @@ def test_a_client_sees_the_channels_and_every_message(tour: Tour) -> None:
         assert topics[topic]["encoding"] == "json"
         assert json.loads(topics[topic]["schema"]) == SCHEMAS[schema]
     events = result.trace.events
-    assert client.events == [{"t": e["t"], **e} for e in events]
+    assert client.events == [{"t": e.get("t", 0.0), **e} for e in events]  # header at t=0
     # the same channels and counts as the MCAP export of the same trace
     expected = Counter(m.topic for m in channel_messages(events, room_from_tour(tour)))
     assert client.by_topic == expected
@@ -176,7 +176,8 @@ def test_a_client_sees_the_channels_and_every_message(tour: Tour) -> None:
     # wall-clock log times, spaced as the trace's times
     spacing = [(b - a) for a, b in zip(client.log_times, client.log_times[1:], strict=False)]
     assert spacing == [
-        round(b["t"] * 1e9) - round(a["t"] * 1e9) for a, b in itertools.pairwise(events)
+        round(b.get("t", 0.0) * 1e9) - round(a.get("t", 0.0) * 1e9)
+        for a, b in itertools.pairwise(events)
     ]
     assert abs(client.log_times[0] - time.time_ns()) < 60 * 1e9
 

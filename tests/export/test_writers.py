@@ -15,6 +15,7 @@ import pytest
 from mentorguide.export import export_trace
 from mentorguide.export.model import build_recording, room_from_tour
 from mentorguide.tour import Tour
+from mentorguide.trace import timed
 
 Events = list[dict[str, Any]]
 NS = 1_000_000_000
@@ -143,7 +144,7 @@ def test_mcap_log_times_follow_a_wall_clock_start(
     out = export_trace(events, tmp_path / "run.mcap", tour=tour, start="2026-05-04T10:00:00Z")
     topics, _, _ = _read_mcap(out)
     base = 1777888800 * NS
-    assert topics["/mentorguide/events"][0][0] == base + round(events[0]["t"] * NS)
+    assert topics["/mentorguide/events"][0][0] == base + round(timed(events)[0]["t"] * NS)
     assert topics["/mentorguide/events"][-1][0] == base + round(events[-1]["t"] * NS)
 
 

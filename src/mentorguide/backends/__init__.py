@@ -28,6 +28,7 @@ __all__ = [
     "BACKENDS",
     "Fault",
     "SimRobot",
+    "backend_name",
     "backend_speech",
     "open_backend",
     "publish_trace",
@@ -102,3 +103,16 @@ def publish_trace(actuator: Actuator, trace: Trace) -> bool:
         return False
     publish(trace)
     return True
+
+
+def backend_name(actuator: Actuator) -> str:
+    """The name an actuator's backend goes by (``sim``, ``zenoh``, ``ros``), for the trace
+    header; an actuator of one's own gives its ``backend_name`` or its class name."""
+    own = getattr(actuator, "backend_name", None)
+    if isinstance(own, str):
+        return own
+    module = type(actuator).__module__
+    prefix = "mentorguide.backends."
+    if module.startswith(prefix) and module[len(prefix) :] in BACKENDS:
+        return module[len(prefix) :]
+    return type(actuator).__name__

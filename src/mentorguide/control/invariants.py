@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mentorguide.profile.model import Profile
-from mentorguide.trace import TERMINAL_EVENTS
+from mentorguide.trace import HEADER, TERMINAL_EVENTS
 
 __all__ = ["check_trace"]
 
@@ -91,6 +91,8 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
         stop_starts.append((t, running))
 
     for line, ev in enumerate(events, start=1):
+        if ev.get("event") == HEADER:  # the header (no ``t``) is not an event to check
+            continue
         kind = ev.get("event")
         t = float(ev.get("t", 0.0))
         if t < last_t:

@@ -13,7 +13,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from mentorguide.trace import TraceEvent
+from mentorguide.trace import TraceEvent, timed
 
 __all__ = [
     "ActionRecord",
@@ -245,6 +245,7 @@ class SpeechSegment:
 
 def trace_window(events: Sequence[TraceEvent]) -> Interval:
     """The scenario's time span: first ``speech_start`` (else 0) → ``done`` (else last event)."""
+    events = timed(events)
     start = next((float(e["t"]) for e in events if e["event"] == "speech_start"), 0.0)
     done = next((float(e["t"]) for e in events if e["event"] == "done"), None)
     if done is None:
@@ -267,6 +268,7 @@ def speech_intervals(events: Sequence[TraceEvent]) -> list[Interval]:
     once it was over) for that long. Speech still open at the
     end of the trace runs to the trace's last event.
     """
+    events = timed(events)
     spans: list[Interval] = []
     pauses: list[Interval] = []
     open_t: float | None = None

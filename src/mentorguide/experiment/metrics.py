@@ -51,7 +51,7 @@ from mentorguide.experiment.lifecycle import (
     trace_window,
 )
 from mentorguide.profile import Profile
-from mentorguide.trace import TraceEvent
+from mentorguide.trace import TraceEvent, timed
 
 __all__ = [
     "COUNT_KEYS",
@@ -287,8 +287,9 @@ def compute_metrics(
     """All metrics of one scenario run from its trace events.
 
     ``channels`` overrides the idle-time channels (name → resources); by default they
-    come from the profile (:func:`idle_channels`).
+    come from the profile (:func:`idle_channels`). A header record is skipped.
     """
+    events = timed(events)
     window = trace_window(events)
     t0, t1 = window
     duration = t1 - t0

@@ -38,7 +38,7 @@ from mentorguide.player.speech import TimingModel
 from mentorguide.profile import Profile
 from mentorguide.protocols import Clock, Controller
 from mentorguide.tour import Corpus, CorpusExhibit, Tour
-from mentorguide.trace import Trace, TraceEvent
+from mentorguide.trace import Trace, TraceEvent, make_header
 
 __all__ = [
     "SYSTEMS",
@@ -201,9 +201,21 @@ async def run_scenario(
     The player records the speech pauses (and, with ``words``, every word) of the
     timing plan in the trace as ``speech_mark`` events.
 
+    The first record is the trace header (:func:`mentorguide.trace.make_header`).
+
     Must run on a loop whose clock is ``clock`` (a :class:`VirtualClock` for experiments).
     """
-    trace = Trace(clock.now)
+    trace = Trace(
+        clock.now,
+        header=make_header(
+            profile=profile.name,
+            system=system,
+            seed=seed,
+            clock="virtual" if getattr(clock, "is_virtual", True) else "real",
+            tour=tour.name,
+            backend="sim",
+        ),
+    )
     robot = SimRobot(profile)
     controller = _controller(system, profile, robot, clock, trace, tour, seed)
     engine = TimingModel(clock, words=False)  # the player records words from the plan

@@ -26,7 +26,7 @@ from mentorguide.experiment.lifecycle import (
 )
 from mentorguide.experiment.metrics import idle_channels
 from mentorguide.profile import Profile
-from mentorguide.trace import TraceEvent
+from mentorguide.trace import TraceEvent, timed
 
 __all__ = [
     "SOURCE_COLOURS",
@@ -210,6 +210,7 @@ def timeline_svg(
 ) -> str:
     """One run's timeline as an ``<svg>`` element (embed several in one page with ``uid``)."""
     lay = layout or TimelineLayout()
+    events = timed(events)  # the header has no time to draw
     _, t_end = trace_window(events)
     t_end = max(t_end, max((float(e["t"]) for e in events), default=0.0))
     rows = _row_order(profile)

@@ -29,7 +29,7 @@ from mentorguide.protocols import (
     SpeechListener,
 )
 from mentorguide.tour import Tour, bundled_corpus_path, load_tour
-from mentorguide.trace import Trace
+from mentorguide.trace import Trace, TraceEvent, make_header
 
 __all__ = [
     "SYSTEMS",
@@ -41,6 +41,7 @@ __all__ = [
     "play_on",
     "play_text",
     "run",
+    "run_header",
 ]
 
 
@@ -115,6 +116,29 @@ def detect_language(text: str) -> str:
     return "ru" if cyrillic * 2 > len(letters) else "en"
 
 
+def run_header(
+    profile: Profile,
+    *,
+    system: str | ControllerFactory,
+    seed: int,
+    tour: Tour | None,
+    backend: str,
+    virtual: bool,
+    **extra: Any,
+) -> TraceEvent:
+    """The trace header of one run (:func:`mentorguide.trace.make_header` from the objects)."""
+    name = system if isinstance(system, str) else getattr(system, "__name__", "custom")
+    return make_header(
+        profile=profile.name,
+        system=name,
+        seed=seed,
+        clock="virtual" if virtual else "real",
+        tour=tour.name if tour is not None else None,
+        backend=backend,
+        **extra,
+    )
+
+
 async def play_on(
     actuator: Actuator,
     scenario: Scenario,
@@ -136,10 +160,26 @@ async def play_on(
     """Play one parsed scenario on an open actuator (the robot stays open afterwards).
 
     ``people`` is the live audience (SPEC §11), passed to the controller factory only
-    when given (a factory without the keyword still works without one)."""
+    when given (a factory without the keyword still works without one). A ``trace``
+    without a header gets this run's (:func:`run_header`) before anything is recorded;
+    one that has a header keeps it (a tour's trace, say).
+    """
+    from mentorguide.backends import backend_name
+
     clock = clock or LoopClock()
     trace = trace if trace is not None else Trace(clock.now)
     trace.bind_clock(clock.now)
+    if trace.header is None:
+        trace.set_header(
+            run_header(
+                profile,
+                system=system,
+                seed=seed,
+                tour=tour,
+                backend=backend_name(actuator),
+                virtual=clock.is_virtual,
+            )
+        )
     if isinstance(speech, str):
         engine = open_speech(speech, clock, words=on_speech is not None)
     else:
