@@ -19,7 +19,7 @@ from mentorguide.player.speech import TimingModel
 from mentorguide.profile import Profile, load_profile
 from mentorguide.protocols import Utterance
 from mentorguide.tour import Corpus, bundled_corpus_path, load_corpus
-from mentorguide.trace import Trace
+from mentorguide.trace import Trace, timed
 
 CORPUS = load_corpus(bundled_corpus_path())
 PROFILE = load_profile("mentor1")
@@ -92,7 +92,7 @@ def test_every_exhibit_is_presented_in_order_between_intro_and_outro(
     events = result.trace.events
     assert events[0]["event"] == "header" and events[1]["event"] == "tour_start"
     assert events[-1]["event"] == "tour_done" and events[-1]["reason"] == "completed"
-    times = [e["t"] for e in events]
+    times = [e["t"] for e in events[1:]]  # the header has no t
     assert times == sorted(times), "t is non-decreasing over the whole tour"
 
 
@@ -128,7 +128,7 @@ def test_every_agent_is_safe_before_the_base_moves(whole: tuple[TourResult, SimR
             assert entry.ended is not None
             assert entry.ended <= a + 1e-9 or entry.started >= b - 1e-9, entry.command
     for nav in ev(result, "nav_start"):  # every scenario before it is done
-        before = [e for e in result.trace.events if e["t"] <= nav["t"] and "scenario" in e]
+        before = [e for e in timed(result.trace.events) if e["t"] <= nav["t"] and "scenario" in e]
         parts = {e["scenario"] for e in before}
         done = {e["scenario"] for e in before if e["event"] == "done"}
         assert parts == done

@@ -16,7 +16,6 @@ import contextlib
 import os
 import sys
 from collections.abc import Callable, Sequence
-from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
@@ -284,28 +283,18 @@ def _tree_text(corpus: Corpus, profile: Profile, ids: Sequence[str]) -> str:
 
 
 def _header(args: argparse.Namespace, profile: Profile, corpus: Corpus) -> dict[str, Any]:
-    try:
-        from mentorguide.trace import trace_header  # type: ignore[attr-defined]
-    except ImportError:
-        trace_header = None
-    fields: dict[str, Any] = {
-        "schema": 2,
-        "mentorguide": version("mentorguide"),
-        "profile": profile.name,
-        "system": args.system,
-        "seed": args.seed,
-        "clock": "virtual" if args.fast else "real",
-        "tour": corpus.tour.name,
-        "backend": args.backend,
-    }
-    if callable(trace_header):
-        with contextlib.suppress(Exception):
-            built = trace_header(
-                **{k: v for k, v in fields.items() if k not in ("schema", "mentorguide")}
-            )
-            if isinstance(built, dict):
-                return {k: v for k, v in built.items() if k not in ("t", "event")}
-    return fields
+    """The tour trace's header fields (:func:`mentorguide.trace.make_header`)."""
+    from mentorguide.trace import make_header
+
+    record = make_header(
+        profile=profile.name,
+        system=args.system,
+        seed=args.seed,
+        clock="virtual" if args.fast else "real",
+        tour=corpus.tour.name,
+        backend=args.backend,
+    )
+    return {k: v for k, v in record.items() if k != "event"}
 
 
 def _backend_options(

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from mentorguide.profile import Profile
-from mentorguide.trace import TraceEvent
+from mentorguide.trace import TraceEvent, timed
 
 __all__ = [
     "TOUR_EVENTS",
@@ -172,6 +172,7 @@ def render_tour_timeline(
 ) -> str:
     """The whole tour on one page: the base's moves, each exhibit visit (coloured by
     outcome, linking to its own timeline), speech, pauses and operator commands."""
+    events = timed(events)  # the header has no time
     t_end = max((float(e["t"]) for e in events), default=1.0) or 1.0
     width, left = 1200.0, 90.0
 

@@ -40,7 +40,7 @@ from mentorguide.player.summary import PlaySummary, summarize
 from mentorguide.profile import Profile
 from mentorguide.protocols import Actuator, Navigator, SpeechEngine, SpeechListener
 from mentorguide.tour import Corpus, Exhibit, RobotPose
-from mentorguide.trace import Trace, TraceEvent
+from mentorguide.trace import HEADER, Trace, TraceEvent
 
 __all__ = [
     "EXHIBIT_OUTCOMES",
@@ -264,8 +264,9 @@ class TourRunner:
         trace = self.trace
         trace.bind_clock(self.clock.now)
         self._t0 = self.clock.now()
-        if self.header is not None:
-            trace.emit("header", t=self._t0, **self.header)
+        if self.header is not None:  # the first record, without ``t`` (SPEC §7)
+            fields = {k: v for k, v in self.header.items() if k not in ("t", "event")}
+            trace.set_header({"event": HEADER, **fields})
         trace.emit(
             "tour_start",
             t=self._t0,
