@@ -28,9 +28,9 @@ from mentorguide.errors import TraceError
 
 __all__ = [
     "EVENT_KINDS",
-    "TERMINAL_EVENTS",
     "HEADER",
     "SCHEMA",
+    "TERMINAL_EVENTS",
     "EventKind",
     "Trace",
     "TraceEvent",
