@@ -140,7 +140,7 @@ def test_header_is_the_first_record_everywhere(tmp_path: Path) -> None:
 
 def test_a_header_after_the_first_line_is_refused(tmp_path: Path) -> None:
     path = write_trace([{"t": 0.0, "event": "speech_start"}, _header()], tmp_path / "t.jsonl")
-    with pytest.raises(ValueError, match=r"t.jsonl:2: a header is only allowed on the first"):
+    with pytest.raises(ValueError, match=r"t.jsonl:2: the header must be the trace.s first line"):
         read_trace(path)
     with pytest.raises(ValueError, match="make_header"):
         Trace().set_header({"t": 0.0, "event": "header"})
