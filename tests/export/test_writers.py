@@ -11,11 +11,14 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from hypothesis import HealthCheck, given, settings
 
 from mentorguide.export import export_trace
 from mentorguide.export.model import build_recording, room_from_tour
 from mentorguide.tour import Tour
 from mentorguide.trace import timed
+
+from .test_model import lifecycles
 
 Events = list[dict[str, Any]]
 NS = 1_000_000_000
@@ -396,3 +399,26 @@ def test_every_mcap_message_matches_its_channel_schema(
             for _, payload in messages:
                 validator.validate(payload)
                 assert not _undeclared(payload, schema), (topic, _undeclared(payload, schema))
+
+
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(events=lifecycles())
+def test_eaf_and_csv_hold_every_interval_of_random_traces(events: Events, tmp_path: Path) -> None:
+    """Random action lives (overlapping on one agent too): every interval exactly once,
+    overlaps moved to extra lanes, bounds in ms."""
+    import pympi
+
+    eaf = pympi.Elan.Eaf(str(export_trace(events, tmp_path / "r.eaf")))
+    rec = build_recording(events)
+    for agent in {i.agent for i in rec.intervals}:
+        want = sorted(
+            (round(i.start * 1000), max(round(i.end * 1000), round(i.start * 1000) + 1), i.action)
+            for i in rec.intervals
+            if i.agent == agent
+        )
+        assert _agent_tier_annotations(eaf, agent) == want
+    with export_trace(events, tmp_path / "r.csv").open(newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == sum(e["event"] == "start" for e in events)
