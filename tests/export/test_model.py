@@ -341,3 +341,30 @@ def test_the_audience_follows_the_robot_to_each_stand() -> None:
     assert moved[0][0] == pytest.approx((1.0, 3.0, 1.6))  # 2 m in front, turned to +y
     assert rec.gazes[0].target == pytest.approx((1.0, 3.0, 1.6))
     assert moved[-1] == ((6.0, 4.0, 1.7),)  # the exhibit's own listeners
+
+
+def test_questions_and_answers_are_spans() -> None:
+    events: Events = [
+        {
+            "t": 1.0,
+            "event": "question",
+            "text": "How heavy is it?",
+            "person": 2,
+            "source": "script",
+        },
+        {
+            "t": 3.5,
+            "event": "answer",
+            "text": "About two kilos.",
+            "source": "offline",
+            "latency": 2.5,
+        },
+        {"t": 9.0, "event": "question", "text": "And the price?", "source": "script"},
+    ]
+    rec = build_recording(events)
+    got = [(s.kind, s.label, s.start, s.end, s.outcome) for s in rec.spans]
+    assert got == [
+        ("question", "2: How heavy is it?", 1.0, 3.5, "answered"),
+        ("answer", "About two kilos.", 3.5, 3.5, "offline"),
+        ("question", "And the price?", 9.0, 9.0, "unanswered"),
+    ]

@@ -422,3 +422,17 @@ def test_eaf_and_csv_hold_every_interval_of_random_traces(events: Events, tmp_pa
     with export_trace(events, tmp_path / "r.csv").open(newline="", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == sum(e["event"] == "start" for e in events)
+
+
+def test_eaf_has_questions_and_answers(tmp_path: Path) -> None:
+    import pympi
+
+    events: Events = [
+        {"t": 1.0, "event": "question", "text": "How heavy is it?", "person": 2},
+        {"t": 3.5, "event": "answer", "text": "About two kilos.", "source": "offline"},
+    ]
+    eaf = pympi.Elan.Eaf(str(export_trace(events, tmp_path / "q.eaf")))
+    assert eaf.get_annotation_data_for_tier("questions") == [
+        (1000, 3500, "2: How heavy is it?: answered")
+    ]
+    assert eaf.get_annotation_data_for_tier("answers") == [(3500, 3800, "About two kilos.")]

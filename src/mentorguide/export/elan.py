@@ -10,7 +10,8 @@ Tiers, for coding a session next to its video:
 - ``ignored`` (each ignored request, its tag and reason) and ``delayed`` (from the delay
   to when the action started);
 - for tours: ``exhibits`` (presented / skipped / failed), ``navigation``, ``operator``
-  and ``paused``.
+  and ``paused``; for listeners' questions (SPEC §11): ``questions`` (asked → the answer's
+  first word) and ``answers`` (its text).
 
 ELAN keeps annotations of one tier apart, so when two would overlap (two ignored tags at
 one instant) the second goes to a tier of the same name with ``#2``. An annotation lasts
@@ -95,7 +96,14 @@ def eaf_tiers(recording: Recording) -> dict[str, list[EafAnnotation]]:
             tiers["delayed"].append(
                 EafAnnotation(a, b, f"{d.action} waits for {d.waits_for or '?'}")
             )
-    names = {"exhibit": "exhibits", "nav": "navigation", "operator": "operator", "pause": "paused"}
+    names = {
+        "exhibit": "exhibits",
+        "nav": "navigation",
+        "operator": "operator",
+        "pause": "paused",
+        "question": "questions",
+        "answer": "answers",
+    }
     for span in recording.spans:
         tier = tiers.setdefault(names.get(span.kind, span.kind), [])
         a, b = _span(span.start, span.end if span.end > span.start else None)
@@ -104,7 +112,7 @@ def eaf_tiers(recording: Recording) -> dict[str, list[EafAnnotation]]:
             if span.kind == "exhibit"
             else span.label
         )
-        value = f"{label}: {span.outcome}" if span.kind != "operator" else label
+        value = label if span.kind in ("operator", "answer") else f"{label}: {span.outcome}"
         if span.reason:
             value += f" ({span.reason})"
         tier.append(EafAnnotation(a, b, value))

@@ -81,9 +81,11 @@ TOUR_EVENTS: frozenset[str] = frozenset(
         "pause",
         "resume",
         "tour_done",
+        "question",
+        "answer",
     }
 )
-"""The tour-level events of SPEC §10 (outside any scenario's forest)."""
+"""The tour-level and interaction events of SPEC §10 and §11 (outside the forest)."""
 
 _TERMINAL = {"complete", "cancel", "fail"}
 
@@ -217,7 +219,8 @@ class Mark:
 
 @dataclass(frozen=True, slots=True)
 class Span:
-    """A tour-level interval: ``exhibit``, ``nav`` (navigation) or ``pause``."""
+    """A tour-level interval: ``exhibit``, ``nav`` (navigation), ``pause``, ``operator``,
+    ``question`` (asked → answered) or ``answer`` (its first word, an instant)."""
 
     kind: str
     label: str
@@ -463,6 +466,7 @@ class RecordingBuilder:
         self._exhibit_open: tuple[float, str] | None = None
         self._nav: _Nav | None = None
         self._pause_open: float | None = None
+        self._question_open: tuple[float, str] | None = None
         self._first_t: float | None = None
         self._last_t = 0.0
 
@@ -830,6 +834,24 @@ class RecordingBuilder:
             self.spans.append(span)
             changes.append(span)
             self._pause_open = None
+        elif kind == "question":
+            person = e.get("person")
+            text = str(e.get("text", ""))
+            self._question_open = (t, f"{person}: {text}" if person is not None else text)
+        elif kind == "answer":
+            text = str(e.get("text", ""))
+            reason = e.get("reason") if isinstance(e.get("reason"), str) else None
+            if self._question_open is not None:
+                qt, label = self._question_open
+                outcome = "answered" if text else "not answered"
+                span = Span("question", label, qt, t, outcome, reason)
+                self.spans.append(span)
+                changes.append(span)
+                self._question_open = None
+            if text:
+                span = Span("answer", text, t, t, str(e.get("source", "")), reason)
+                self.spans.append(span)
+                changes.append(span)
         elif kind == "operator":
             command = str(e.get("command", e.get("text", "")))
             span = Span("operator", command, t, t, str(e.get("result", e.get("source", ""))))
@@ -883,6 +905,9 @@ class RecordingBuilder:
             self.spans.append(Span("nav", self._nav.label, self._nav.t, end, "unfinished"))
         if self._pause_open is not None:
             self.spans.append(Span("pause", "paused", self._pause_open, end, "unfinished"))
+        if self._question_open is not None:
+            qt, label = self._question_open
+            self.spans.append(Span("question", label, qt, end, "unanswered"))
         self.intervals.sort(key=lambda i: (i.start, i.end, i.key))
         return Recording(
             header=self.header,
