@@ -120,13 +120,14 @@ def add_run_args(parser: argparse.ArgumentParser) -> None:
 
 
 def add_people_arg(parser: argparse.ArgumentParser) -> None:
-    """``--people FILE.toml|zenoh``: the live audience (SPEC §11, docs/interaction.md)."""
+    """``--people FILE.toml|zenoh|ros``: the live audience (SPEC §11, docs/interaction.md)."""
     parser.add_argument(
         "--people",
         default=None,
-        metavar="FILE.toml|zenoh",
-        help="live audience for eye contact: a scripted people file, or 'zenoh' for the "
-        "robot's people key (mentorguide/<robot_id>/people at --zenoh-endpoint)",
+        metavar="FILE.toml|zenoh|ros",
+        help="live audience for eye contact: a scripted people file, 'zenoh' for the "
+        "robot's people key (mentorguide/<robot_id>/people at --zenoh-endpoint), or 'ros' "
+        "for ROS4HRI topics (/humans/faces/tracked, face_<id> frames in map)",
     )
 
 
@@ -200,6 +201,15 @@ async def open_people(
         endpoint = getattr(args, "zenoh_endpoint", None) or DEFAULT_ENDPOINT
         async with await ZenohPeople.open(endpoint, robot=robot_id(profile.name)) as source:
             yield source
+        return
+    if spec == "ros":
+        from mentorguide.audience.ros import RosPeople
+
+        ros_source = await asyncio.to_thread(RosPeople.open)
+        try:
+            yield ros_source
+        finally:
+            ros_source.close()
         return
     yield load_people(spec)
 
