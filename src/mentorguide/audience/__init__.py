@@ -10,13 +10,20 @@ asks it whenever a target depends on the listeners (:mod:`mentorguide.audience.g
 from __future__ import annotations
 
 from mentorguide.audience.gaze import choose_person, group_centre
-from mentorguide.audience.scripted import ScriptedPeople, Track, load_people, parse_people
+from mentorguide.audience.scripted import (
+    ScriptedPeople,
+    ShiftedPeople,
+    Track,
+    load_people,
+    parse_people,
+)
 from mentorguide.protocols import PeopleSource, Person
 
 __all__ = [
     "PeopleSource",
     "Person",
     "ScriptedPeople",
+    "ShiftedPeople",
     "Track",
     "choose_person",
     "group_centre",

@@ -23,9 +23,16 @@ from pathlib import Path
 from typing import Any
 
 from mentorguide.errors import ProfileError
-from mentorguide.protocols import Person
+from mentorguide.protocols import PeopleSource, Person
 
-__all__ = ["MAX_COORDINATE", "ScriptedPeople", "Track", "load_people", "parse_people"]
+__all__ = [
+    "MAX_COORDINATE",
+    "ScriptedPeople",
+    "ShiftedPeople",
+    "Track",
+    "load_people",
+    "parse_people",
+]
 
 MAX_COORDINATE = 100.0
 """Head coordinates are bounded like scenario coordinates (SPEC §2): |x|, |y|, |z| ≤ 100 m."""
@@ -154,3 +161,15 @@ def _samples(raw: Any, where: str) -> tuple[tuple[float, float, float, float], .
             )
         out.append((t, x, y, z))
     return tuple(out)
+
+
+class ShiftedPeople:
+    """A people source seen on another clock: ``people(t)`` asks ``source`` at
+    ``t - origin`` (a tour's scripted audience counts from the tour's start)."""
+
+    def __init__(self, source: PeopleSource, origin: float) -> None:
+        self.source = source
+        self.origin = origin
+
+    def people(self, t: float) -> Sequence[Person]:
+        return self.source.people(t - self.origin)

@@ -21,7 +21,7 @@ from typing import Any
 
 from mentorguide.cli._common import add_same_instant_arg, apply_same_instant, fail
 from mentorguide.cli._live import add_foxglove_arg, open_foxglove
-from mentorguide.cli.play import reader_gone
+from mentorguide.cli.play import add_people_arg, open_people, reader_gone
 from mentorguide.clock import LoopClock, RealClock, VirtualClock
 from mentorguide.errors import BackendUnavailable, MentorguideError, ProfileError
 from mentorguide.guide import ScenarioChooser, TourFaults, TourResult, TourRunner, parse_fault
@@ -138,6 +138,14 @@ def add_tour_args(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--show-tree", action="store_true", help="print the behaviour tree first")
     parser.add_argument("--quiet", action="store_true", help="no live view, only the summary")
+    add_people_arg(parser)
+    parser.add_argument(
+        "--answer-timeout",
+        type=float,
+        default=4.0,
+        help="seconds an answer to a question may take from the LLM (--llm openai) "
+        "before the offline answer (default 4)",
+    )
     add_same_instant_arg(parser)
     add_foxglove_arg(parser)
 
@@ -340,9 +348,10 @@ async def _tour(
         check = getattr(local, "check_output", None)
         if callable(check):
             check()
-    async with open_backend(
-        args.backend, profile, **_backend_options(args, corpus, faults)
-    ) as actuator:
+    async with (
+        open_backend(args.backend, profile, **_backend_options(args, corpus, faults)) as actuator,
+        open_people(args, profile) as people,
+    ):
         speech = local or backend_speech(actuator, clock)
         if speech is None:
             raise BackendUnavailable(
@@ -370,6 +379,8 @@ async def _tour(
             header=_header(args, profile, corpus),
             script=script,
             losses=faults.losses,
+            people=people,
+            answer_timeout=args.answer_timeout,
         )
         if view is not None:
             view.status = runner.status_line

@@ -1,7 +1,8 @@
 """Operator commands from the terminal's keys and from the Zenoh key (SPEC §11).
 
 :class:`KeyReader` reads single keys while the live view runs (``p`` pause, ``r`` resume,
-``s`` skip, ``R`` repeat, ``g`` goto — then type the exhibit id and Enter — ``q`` stop)
+``s`` skip, ``R`` repeat, ``g`` goto — then type the exhibit id and Enter — ``q`` stop,
+``?`` question — then type ``[#ID|N] TEXT`` and Enter, as a listener asked it)
 and queues them on the tour's :class:`~mentorguide.operator.OperatorChannel`.
 :func:`subscribe_operator` listens on ``mentorguide/<robot_id>/operator`` when the robot
 is reached over Zenoh, and publishes each result on ``…/operator/result``.
@@ -22,6 +23,7 @@ from mentorguide.operator import (
     CommandResult,
     OperatorChannel,
     OperatorCommand,
+    parse_command,
     parse_json_command,
 )
 
@@ -34,7 +36,7 @@ KEYS: dict[str, str] = {"p": "pause", "r": "resume", "s": "skip", "R": "repeat",
 class KeyReader:
     """Keys of a terminal → operator commands; a no-op when stdin is not a terminal."""
 
-    HELP = "keys: p pause · r resume · s skip · R repeat · g goto · q stop"
+    HELP = "keys: p pause · r resume · s skip · R repeat · g goto · ? question · q stop"
 
     def __init__(
         self, channel: OperatorChannel, *, view: Any = None, stream: TextIO | None = None
@@ -45,6 +47,7 @@ class KeyReader:
         self._fd: int | None = None
         self._saved: Any = None
         self._goto: str | None = None
+        self._ask: str | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
 
     def __enter__(self) -> KeyReader:
@@ -85,6 +88,8 @@ class KeyReader:
 
     def feed(self, ch: str) -> OperatorCommand | None:
         """Handle one key (also for tests); returns the command it queued, if any."""
+        if self._ask is not None:
+            return self._feed_question(ch)
         if self._goto is not None:
             if ch in ("\r", "\n"):
                 target, self._goto = self._goto.strip(), None
@@ -101,6 +106,10 @@ class KeyReader:
                 self._goto += ch
                 self._say(f"goto: {self._goto}▏")
             return None
+        if ch == "?":
+            self._ask = ""
+            self._say("question: [#ID or listener number] the question, Enter (Esc cancels)")
+            return None
         if ch == "g":
             self._goto = ""
             self._say("goto: type an exhibit id, Enter (Esc cancels)")
@@ -109,6 +118,30 @@ class KeyReader:
         if verb is None:
             return None
         return self._send(OperatorCommand(verb, "keys"))  # type: ignore[arg-type]
+
+    def _feed_question(self, ch: str) -> OperatorCommand | None:
+        assert self._ask is not None
+        if ch in ("\r", "\n"):
+            text, self._ask = self._ask.strip(), None
+            self._say("")
+            if not text:
+                return None
+            try:
+                command = parse_command(f"question {text}", source="keys")
+            except OperatorCommandError as exc:
+                self._say(str(exc))
+                return None
+            return self._send(command)
+        if ch == "\x1b":
+            self._ask = None
+            self._say("question cancelled")
+        elif ch in ("\x7f", "\b"):
+            self._ask = self._ask[:-1]
+            self._say(f"question: {self._ask}▏")
+        elif ch.isprintable():
+            self._ask += ch
+            self._say(f"question: {self._ask}▏")
+        return None
 
     def _send(self, command: OperatorCommand) -> OperatorCommand:
         future = self.channel.submit_nowait(command)

@@ -28,6 +28,7 @@ from typing import Any, Literal
 
 import py_trees
 
+from mentorguide.audience.scripted import ShiftedPeople
 from mentorguide.clock import LoopClock
 from mentorguide.errors import BackendUnavailable, NavigationFailed, ScenarioError
 from mentorguide.guide.present import ScenarioChooser
@@ -38,7 +39,16 @@ from mentorguide.player.player import Player, PlayResult
 from mentorguide.player.session import controller_factory, detect_language
 from mentorguide.player.summary import PlaySummary, summarize
 from mentorguide.profile import Profile
-from mentorguide.protocols import Actuator, Navigator, SpeechEngine, SpeechListener
+from mentorguide.protocols import (
+    Actuator,
+    ChatClient,
+    Navigator,
+    PeopleSource,
+    SpeechEngine,
+    SpeechListener,
+)
+from mentorguide.questions import DEFAULT_TIMEOUT, AnswerContext
+from mentorguide.questions.flow import QuestionFlow
 from mentorguide.tour import Corpus, Exhibit, RobotPose
 from mentorguide.trace import HEADER, Trace, TraceEvent
 
@@ -189,6 +199,9 @@ class TourRunner:
         script: Sequence[OperatorCommand] = (),
         losses: Sequence[tuple[float, float]] = (),
         watch_period: float = 0.5,
+        people: PeopleSource | None = None,
+        answer_client: ChatClient | None = None,
+        answer_timeout: float = DEFAULT_TIMEOUT,
     ) -> None:
         self.corpus = corpus
         self.tour = corpus.tour
@@ -222,6 +235,10 @@ class TourRunner:
         self.script = list(script)
         self.watch_period = watch_period
         self.losses = list(losses)
+        self.people = people
+        self.answer_client = answer_client
+        self.answer_timeout = answer_timeout
+        self._questions: QuestionFlow | None = None
         nav = (
             actuator
             if isinstance(actuator, Navigator) and getattr(actuator, "can_navigate", True)
@@ -253,6 +270,7 @@ class TourRunner:
         self._tasks: set[asyncio.Task[Any]] = set()
         self._parts = 0
         self._t0 = 0.0
+        self._speaking: tuple[str, str, str] = ("", "en", "")
 
     # ------------------------------------------------------------------ the run
 
@@ -467,6 +485,9 @@ class TourRunner:
         self._parts += 1
         sub = ExhibitTrace(self.trace, exhibit, self._parts)
         view = self.tour.seen_from(self.pose, at)
+        extra: dict[str, Any] = {}
+        if self.people is not None:  # the audience's clock counts from the tour start
+            extra["people"] = ShiftedPeople(self.people, self._t0)
         controller = controller_factory(self.system)(
             self.profile,
             self.actuator,
@@ -474,6 +495,7 @@ class TourRunner:
             trace=sub,
             tour=view,
             seed=self.seed + self._parts,
+            **extra,
         )
         player = Player(
             controller,
@@ -486,6 +508,8 @@ class TourRunner:
             words=self.words,
         )
         self.player = player
+        self._questions = None
+        self._speaking = (exhibit, language or detect_language(scenario.text), scenario.text)
         self.body_safe = False
         try:
             result = await player.play(
@@ -493,6 +517,7 @@ class TourRunner:
             )
         finally:
             self.player = None
+            self._questions = None
         self.body_safe = True  # the player's stop (or preempt) sent every limb to its safe pose
         return result
 
@@ -730,6 +755,8 @@ class TourRunner:
             return CommandResult.accepted(f"{command.render()}: preempting"), self._jump(
                 verb, target
             )
+        if verb == "question":
+            return self._question(command), None
         if verb == "stop":
             if self.phase == "outro":
                 self.stopped = True
@@ -738,6 +765,46 @@ class TourRunner:
         return CommandResult(
             "not_applicable", f"'{verb}' is not handled by the tour runner here"
         ), None
+
+    def _question(self, command: OperatorCommand) -> CommandResult:
+        """A listener's question: answered at the end of the current sentence while a
+        scenario plays (SPEC §11, :mod:`mentorguide.questions.flow`)."""
+        player = self.player
+        if player is None or not player.playing:
+            return CommandResult(
+                "not_applicable", "questions are answered while the robot speaks at an exhibit"
+            )
+        if self._questions is None or self._questions.player is not player:
+            self._questions = QuestionFlow(
+                player,
+                self._answer_context,
+                clock=self.clock,
+                trace=player.trace,
+                client=self._answer_llm(),
+                timeout=self.answer_timeout,
+            )
+        self.spawn(self._questions.ask(command))
+        return CommandResult.accepted("answering at the end of the sentence")
+
+    def _answer_llm(self) -> ChatClient | None:
+        if self.answer_client is not None:
+            return self.answer_client
+        return self.chooser.client if self.chooser.llm == "openai" else None
+
+    def _answer_context(self, said: str) -> AnswerContext:
+        exhibit, language, text = self._speaking
+        entry = next((e for e in self.corpus.exhibits if e.id == exhibit), None)
+        found = self.tour.exhibit(exhibit)
+        return AnswerContext(
+            description=entry.description if entry is not None and entry.description else text,
+            profile=self.profile,
+            tour=self.tour,
+            exhibit_id=exhibit if found is not None else (self.order[0] if self.order else exhibit),
+            exhibit_title=found.title if found is not None else "",
+            narrative=said,
+            language=language,
+            location=self.tour.name,
+        )
 
     async def _preempt_player(self) -> None:
         if self.player is not None:

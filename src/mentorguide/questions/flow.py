@@ -9,9 +9,11 @@ playing :class:`~mentorguide.player.Player`:
 2. Speech pauses at the end of the current sentence (the player's own pause).
 3. In the same tick the robot turns its gaze to the person (``look:listener`` resolved
    to that person: a tracked id, or the index of a tour listener; without a person,
-   eye contact's usual choice) and shows it is thinking: :data:`THINKING` (a thinking
-   pose and a questioning face), through the controller like any scenario action.
-   While the question lasts, eye contact stays on the person.
+   eye contact's usual choice; if the head is still busy with a running gesture, which
+   a pause lets finish, as soon as it is free) and shows it is thinking: :data:`THINKING`
+   (a thinking pose and a questioning face) as a filler (source ``background``) that
+   the answer's own tags pre-empt at once. While the question lasts, eye contact stays
+   on the person.
 4. When the answer is ready, the arm drops back (a low-priority neutral pose that the
    answer's own gestures pre-empt) and the answer is spoken as a short scenario whose
    tags fire on its words; ``answer`` is traced at its first word (text, source,
@@ -111,8 +113,9 @@ class QuestionFlow:
         builder = _builder(player)
         if builder is not None:
             builder.attend(_person_value(q.command.person))
+        gaze: asyncio.Future[None] | None = None
         try:
-            self._request(("look:listener",))
+            gaze = asyncio.ensure_future(self._look_at_asker())
             self._request(THINKING, source="background")
             answer = await q.answer
             self.answers.append(answer)
@@ -133,12 +136,31 @@ class QuestionFlow:
 
             await player.interject(scenario, language=language, on_first_word=first_word)
         finally:
+            if gaze is not None and not gaze.done():
+                gaze.cancel()
             if builder is not None:
                 builder.attend(None)
         if operator_paused:
             return CommandResult.accepted("answered; speech stays paused (the operator paused it)")
         player.resume()
         return CommandResult.accepted("answered; speech resumes at the next sentence")
+
+    async def _look_at_asker(self) -> None:
+        """Look at the person now; if the head is busy (an exhibit gesture finishing),
+        as soon as it is free (while the question lasts)."""
+        controller = self.player.controller
+        forest = getattr(controller, "forest", None)
+        profile = getattr(controller, "profile", None)
+        if profile is None:
+            return
+        look = parse_action("look:listener", profile)
+        aid = controller.request(look, source="scenario")
+        if not isinstance(forest, AgentForest) or aid in forest.alive:
+            return
+        head = profile.subtree_resources[action_agent(look, profile)]
+        ceiling = profile.priorities.background
+        await forest.wait_until(lambda: not forest.busy(head, above=ceiling))
+        controller.request(look, source="scenario")
 
     def _request(self, tags: tuple[str, ...], source: Source = "scenario") -> None:
         """Request ``tags`` now through the controller. The thinking gesture is a filler
