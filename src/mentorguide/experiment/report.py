@@ -336,9 +336,19 @@ def render_report(
         f"{_table_html(result)}{_chart_svg(result)}"
         '<p class="note">Each chart row is scaled to its own largest value; whiskers: ± sd over '
         "seeds. Definitions of every metric: docs/experiment.md.</p>"
+        f"{_sources_html(result)}"
         f"<h2>Timelines, both systems one above the other</h2>{legend_html()}{nav}{sections}"
         "</body></html>\n"
     )
+
+
+def _sources_html(result: ExperimentResult) -> str:
+    """Where each scenario came from (when the run knows)."""
+    if not result.sources:
+        return ""
+    lines = format_sources(result).splitlines()[1:]
+    items = "".join(f"<li>{_e(line.strip())}</li>" for line in lines)
+    return f"<h2>Where the scenarios came from</h2><ul>{items}</ul>"
 
 
 def write_report(
@@ -347,7 +357,10 @@ def write_report(
     """Write ``report.html`` and ``table.txt`` into ``out``; returns the report's path."""
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "table.txt").write_text(format_table(result) + "\n", encoding="utf-8")
+    table = format_table(result)
+    if result.sources:
+        table += "\n\n" + format_sources(result)
+    (folder / "table.txt").write_text(table + "\n", encoding="utf-8")
     path = folder / "report.html"
     path.write_text(render_report(result, profile, corpus_name=corpus_name), encoding="utf-8")
     return path
