@@ -32,13 +32,25 @@ def _played(path: Path, tour: Path, system: str, seed: int, *extra: str) -> list
     return read_trace(out)
 
 
-def _same(path: Path, tour_path: Path, tour: Tour, system: str, seed: int, *extra: str) -> None:
+def _same(
+    path: Path,
+    tour_path: Path,
+    tour: Tour,
+    system: str,
+    seed: int,
+    *,
+    same_instant: str | None = None,
+    lead: float = 0.0,
+) -> None:
     text = path.read_text(encoding="utf-8")
+    extra = ["--lead", str(lead)]
+    if same_instant is not None:
+        extra += ["--same-instant", same_instant]
     played = _played(path, tour_path, system, seed, *extra)
-    same_instant = extra[1] if extra else None
     sim = simulate(
-        text, profile=MENTOR1, tour=tour, system=system, seed=seed, same_instant=same_instant
-    )
+        text, profile=MENTOR1, tour=tour, system=system, seed=seed, same_instant=same_instant,
+        lead=lead,
+    )  # fmt: skip
     scenario = parse(text, MENTOR1, tour)
     assert predictions_from_trace(played, scenario) == list(sim.predictions)
     body = [e for e in played if e.get("event") != "header"]
@@ -73,8 +85,18 @@ def test_hypothesis_scenarios_are_predicted_exactly_on_both_systems(text: str, s
 def test_one_by_one_is_predicted_exactly_too(tmp_path: Path) -> None:
     path = tmp_path / "s.txt"
     path.write_text("<pose:right_arm;raised> <anim:right_arm;wave;1> Hello there.", "utf-8")
-    _same(path, bundled_corpus_path() / "tour.toml", TOUR, "multiagent", 0,
-          "--same-instant", "sequential")  # fmt: skip
+    tour_path = bundled_corpus_path() / "tour.toml"
+    _same(path, tour_path, TOUR, "multiagent", 0, same_instant="sequential")
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_a_lead_is_predicted_exactly_too(corpus: Corpus, tmp_path: Path, system: str) -> None:
+    exhibit = corpus.get("mentor1_robot")
+    path = tmp_path / "s.txt"
+    text = exhibit.scenario if system == "multiagent" else exhibit.baseline
+    assert text is not None
+    path.write_text(text, encoding="utf-8")
+    _same(path, corpus.folder / "tour.toml", corpus.tour, system, 1, lead=0.8)
 
 
 def test_an_ignored_gesture_names_its_cause_word_and_times(profile: Profile) -> None:
