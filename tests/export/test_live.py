@@ -57,6 +57,7 @@ class Client:
         self.by_topic: Counter[str] = Counter()
         self.events: list[dict[str, Any]] = []
         self.log_times: list[int] = []
+        self.probes = 0
         self.subscribed = threading.Event()
         self.finished = threading.Event()
         self.stop = threading.Event()
@@ -123,13 +124,18 @@ class Client:
                     continue
                 sid, log_time = struct.unpack_from("<IQ", raw, 1)
                 topic = subs[sid]
-                self.by_topic[topic] += 1
                 if topic == "/mentorguide/events":
                     event = json.loads(raw[13:])
+                    if event.get("probe"):  # see _until_subscribed: not part of the run
+                        self.probes += 1
+                        continue
+                    self.by_topic[topic] += 1
                     self.events.append(event)
                     self.log_times.append(log_time)
                     if self.until_done and event["event"] == "done":
                         return
+                else:
+                    self.by_topic[topic] += 1
         finally:
             await ws.close()
 
@@ -137,15 +143,11 @@ class Client:
 def _until_subscribed(live: FoxgloveLive, client: Client) -> None:
     """Probe events until the client gets one (the server applied the subscription)."""
     deadline = time.monotonic() + 10
-    while not client.events:
+    while not client.probes:
         assert time.monotonic() < deadline, "subscription never applied"
         live.on_event({"event": "header", "probe": True})
         time.sleep(0.05)
-    time.sleep(0.3)  # probes still in flight arrive, then the count starts over
-    client.events.clear()
-    client.log_times.clear()
-    client.by_topic.clear()
-    live.sent = 0
+    live.sent = 0  # the client does not count probes
 
 
 def test_a_client_sees_the_channels_and_every_message(tour: Tour) -> None:
