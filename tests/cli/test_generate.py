@@ -179,3 +179,28 @@ def test_userinfo_in_base_url_is_refused_and_nothing_is_sent(
     assert "user name or password" in err and "MG_CLI_KEY" in err
     assert "hunter2" not in err and "sk-cli-SECRET" not in err
     assert sent == []  # not silently sent as Basic auth
+
+
+def test_max_conflicts_flag_sends_conflicts_back_and_stores_them(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    corpus: Corpus,
+) -> None:
+    monkeypatch.setenv("MG_CLI_KEY", "sk-cli-SECRET")
+    clash = TAGGED.replace("Hello and welcome!", "Hello <anim:right_arm;beckon;1> and welcome!")
+    replies = [FakeReply.answer(NARRATIVE), FakeReply.answer(clash), FakeReply.answer(TAGGED)]
+    folder = str(corpus.get("soft_gripper").folder)
+    with FakeChatServer(replies) as server:
+        argv = ["generate", folder, "--llm", "openai", "--base-url", server.base_url,
+                "--api-key-env", "MG_CLI_KEY", "--length", "200", "--store", str(tmp_path),
+                "--retries", "0"]  # fmt: skip
+        assert main(argv) == 0
+    out, err = capsys.readouterr()
+    assert out.strip() == TAGGED and len(server.requests) == 3
+    assert "would be ignored" in server.requests[2].messages[-1]["content"]
+    assert "simulate: 1 ignored" in err
+    meta = json.loads(next(tmp_path.rglob("*.json")).read_text(encoding="utf-8"))
+    assert (meta["conflicts"]["before"], meta["conflicts"]["after"]) == (1, 0)
+    assert main(["generate", folder, "--max-conflicts", "-1"]) == 2
+    assert "--max-conflicts" in capsys.readouterr().err
