@@ -11,8 +11,8 @@ Measures, in this process with everything warm (imports, profile, tour, parser c
 * the generation repair loop (a scripted in-process LLM, so only mentorguide's own work
   is timed): two repair rounds whose answers keep one predicted conflict, with the
   simulation (``max_conflicts=0``, three answers simulated, then the local repair) and
-  without it (``max_conflicts=None``, the reference); the difference per simulated
-  answer is what conflict checking adds to a round.
+  without it (``max_conflicts=None``, the reference); what conflict checking adds to a
+  round is one simulation of the answer (measured alone), the local repair a few more.
 
 Run: ``python bench/bench_predict.py [--repeat 30]``
 """
@@ -30,7 +30,7 @@ from pathlib import Path
 
 from mentorguide.cli import main as cli
 from mentorguide.generation import ScriptedChatClient, generate_scenario
-from mentorguide.generation.conflicts import repair_conflicts
+from mentorguide.generation.conflicts import predict_conflicts, repair_conflicts
 from mentorguide.language import parse
 from mentorguide.predict import simulate
 from mentorguide.profile import load_profile
@@ -164,6 +164,7 @@ def main() -> None:
     with_sim = _median(_generation(0), repeat)
     scenario = parse(_CONFLICTING, profile, tour)
     local = _median(lambda: repair_conflicts(scenario, profile, tour), repeat)
+    one = _median(lambda: predict_conflicts(scenario, profile, tour), repeat)
     print()
     print("generation repair loop (scripted LLM, 2 repair rounds, 1 conflict kept by the LLM)")
     print(f"{'what':<44} {'median ms':>10} {'× ref':>8}")
@@ -171,7 +172,7 @@ def main() -> None:
         ("without simulation (reference)", without),
         ("with simulation (3 answers + local repair)", with_sim),
         ("local repair alone", local),
-        ("added per round (simulating one answer)", (with_sim - without - local) / 3),
+        ("added per round: simulate one answer", one),
     ):
         print(f"{name:<44} {seconds * 1e3:>10.2f} {seconds / without:>8.2f}")
 
