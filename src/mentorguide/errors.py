@@ -10,6 +10,8 @@ caller can catch one root::
     ├── TraceError            (also ValueError)  a trace file is malformed (file and line)
     ├── BackendError                             a robot backend misbehaved
     │   ├── BackendUnavailable                   not installed / peer not reachable
+    │   │   ├── RobotLost                        the robot went away mid-run
+    │   │   └── RobotBusy                        another controller owns the robot
     │   ├── ActuatorFailed                       an actuator reported failure
     │   ├── NavigationFailed                     the base could not reach its goal
     │   └── ActuatorTimeout                      an actuator did not answer in time
@@ -41,6 +43,8 @@ __all__ = [
     "NavigationFailed",
     "OperatorCommandError",
     "ProfileError",
+    "RobotBusy",
+    "RobotLost",
     "ScenarioError",
     "SpeechError",
     "SpeechUnavailable",
@@ -74,6 +78,26 @@ class BackendError(MentorguideError):
 
 class BackendUnavailable(BackendError):
     """The backend cannot be used: an extra is not installed or the peer is not there."""
+
+
+class RobotLost(BackendUnavailable):
+    """The robot was there and went away (its liveliness ended): stop speech, end the run.
+
+    Raised by :meth:`mentorguide.protocols.RobotLiveness.wait_lost`'s callers (the
+    player records ``done`` with reason ``robot_lost`` and raises it); a tour treats
+    it as a failed exhibit and waits for the robot to come back.
+    """
+
+
+class RobotBusy(BackendUnavailable):
+    """Another controller owns the robot (SPEC §12: one controller at a time).
+
+    ``owner`` names the controller that holds the claim (as the robot reports it).
+    """
+
+    def __init__(self, message: str, owner: str | None = None) -> None:
+        super().__init__(message)
+        self.owner = owner
 
 
 class ActuatorFailed(BackendError):

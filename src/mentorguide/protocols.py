@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 
 if TYPE_CHECKING:
+    from mentorguide.errors import RobotLost
     from mentorguide.language.actions import Action
 
 __all__ = [
@@ -27,6 +28,7 @@ __all__ = [
     "PeopleSource",
     "Person",
     "ProgressCallback",
+    "RobotLiveness",
     "Source",
     "SpeechEngine",
     "SpeechEvent",
@@ -125,6 +127,31 @@ class Navigator(Protocol):
         speed: float | None = None,
         turn_rate: float | None = None,
     ) -> tuple[float, float, float]: ...
+
+
+@runtime_checkable
+class RobotLiveness(Protocol):
+    """A backend that knows whether its robot is there (Zenoh: the robot's liveliness
+    token; the simulated robot: :meth:`~mentorguide.backends.sim.SimRobot.lose`).
+
+    The player races :meth:`wait_lost` against each scenario: when it returns, speech
+    stops, the run is preempted, ``done`` is recorded with reason ``robot_lost`` and the
+    returned :class:`~mentorguide.errors.RobotLost` is raised. A tour then calls
+    :meth:`wait_alive` to wait (bounded) for the robot to come back (SPEC §10).
+    Get one with :func:`mentorguide.backends.robot_liveness` (None: the backend cannot
+    tell).
+    """
+
+    @property
+    def alive(self) -> bool: ...
+
+    async def wait_lost(self) -> RobotLost:
+        """Return (at once if it already is) when the robot is gone; the error says how."""
+        ...
+
+    async def wait_alive(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` seconds for the robot to be there; whether it is."""
+        ...
 
 
 # --------------------------------------------------------------------------- audience

@@ -293,7 +293,12 @@ async def test_a_dead_controllers_commands_are_stopped_on_the_robot(
     try:
         assert controller.stdout is not None
         assert controller.stdout.readline().strip() == "sending"
-        async with asyncio.timeout(20), open_backend("zenoh", profile, endpoint=ep) as robot:
+        # an observer: it reads the robot's state without claiming it (the dying
+        # controller owns the robot)
+        async with (
+            asyncio.timeout(20),
+            open_backend("zenoh", profile, endpoint=ep, claim=False) as robot,
+        ):
             assert isinstance(robot, ZenohRobot)
             await asyncio.sleep(0.8)
             controller.kill()

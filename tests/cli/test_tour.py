@@ -51,7 +51,7 @@ def test_robot_lost_exits_non_zero(capsys: pytest.CaptureFixture[str]) -> None:
             "5",
         ]
     )
-    assert code == 1
+    assert code == 3  # EXIT_ROBOT_LOST, as play's
     assert "summary: tour robot_lost" in capsys.readouterr().out
 
 

@@ -48,12 +48,18 @@ class ZenohPeople:
 
     @classmethod
     async def open(
-        cls, endpoint: str, *, robot: str = "mentor_1", max_age: float = DEFAULT_MAX_AGE
+        cls,
+        endpoint: str,
+        *,
+        robot: str = "mentor_1",
+        max_age: float = DEFAULT_MAX_AGE,
+        **security: Any,
     ) -> ZenohPeople:
+        """``security``: ``allow_remote``, ``config_file`` (see ``backends.zenoh``)."""
         from mentorguide.backends.zenoh import open_client
 
         self = cls(max_age=max_age)
-        session = await open_client(endpoint)
+        session = await open_client(endpoint, **security)
         self._owned = True
         self.attach(session, robot)
         return self

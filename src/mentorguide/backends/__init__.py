@@ -8,6 +8,9 @@ installed, and a missing extra fails with its install line
 point ``open_actuator(profile, **options)``. A backend that also carries the robot's
 voice or can publish the trace exposes ``speech(clock)`` / ``publish_trace(trace)``;
 :func:`backend_speech` and :func:`publish_trace` ask for them without knowing the kind.
+A backend that can tell when its robot goes away (Zenoh, the simulated robot) is a
+:class:`~mentorguide.protocols.RobotLiveness`; :func:`robot_liveness` returns it (the
+player watches it and ends a run ``robot_lost``).
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from typing import Any, cast
 from mentorguide.backends.sim import Fault, SimRobot
 from mentorguide.errors import BackendUnavailable
 from mentorguide.profile import Profile
-from mentorguide.protocols import Actuator, Clock, SpeechEngine
+from mentorguide.protocols import Actuator, Clock, RobotLiveness, SpeechEngine
 from mentorguide.trace import Trace
 
 __all__ = [
@@ -32,6 +35,7 @@ __all__ = [
     "backend_speech",
     "open_backend",
     "publish_trace",
+    "robot_liveness",
 ]
 
 BACKENDS: tuple[str, ...] = ("sim", "zenoh", "ros")
@@ -116,3 +120,9 @@ def backend_name(actuator: Actuator) -> str:
     if module.startswith(prefix) and module[len(prefix) :] in BACKENDS:
         return module[len(prefix) :]
     return type(actuator).__name__
+
+
+def robot_liveness(actuator: Actuator) -> RobotLiveness | None:
+    """The backend as a :class:`~mentorguide.protocols.RobotLiveness` when it can tell
+    whether its robot is there (Zenoh, sim), else None."""
+    return actuator if isinstance(actuator, RobotLiveness) else None

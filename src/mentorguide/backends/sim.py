@@ -17,18 +17,21 @@ It is also a :class:`~mentorguide.protocols.Navigator` (SPEC §10): :meth:`SimRo
 turns in place towards the goal, drives straight, turns to the final heading, at the
 tour's speeds, with progress and cancel; :class:`NavFault` makes a goal fail, and
 :meth:`SimRobot.lose` makes the whole robot unreachable for a while (every command and
-move then raises :class:`~mentorguide.errors.BackendUnavailable`).
+move then raises :class:`~mentorguide.errors.RobotLost`, a ``BackendUnavailable``). It is
+a :class:`~mentorguide.protocols.RobotLiveness` too, so a loss ends a playing scenario
+``robot_lost`` and a tour can wait for the robot to come back, in virtual time.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from mentorguide.errors import ActuatorFailed, BackendUnavailable, NavigationFailed
+from mentorguide.errors import ActuatorFailed, BackendUnavailable, NavigationFailed, RobotLost
 from mentorguide.profile import Profile
 from mentorguide.protocols import Command, ProgressCallback
 
@@ -193,6 +196,7 @@ class SimRobot:
         self.base_speed = base_speed
         self.base_turn_rate = base_turn_rate
         self._lost: list[tuple[float, float]] = []  # (from, until) in loop time
+        self._schedule_waiters: list[asyncio.Future[None]] = []  # woken by lose()
         self.log: list[LogEntry] = []
         self.overlaps: list[tuple[str, str, str]] = []
         """(resource, holding action_id, newcomer action_id) whenever two overlap."""
@@ -401,6 +405,56 @@ class SimRobot:
     def lose(self, at: float, seconds: float) -> None:
         """The robot is gone (unreachable) from loop time ``at`` for ``seconds``."""
         self._lost.append((at, at + seconds))
+        for fut in self._schedule_waiters:  # wait_lost / wait_alive look again
+            if not fut.done():
+                fut.set_result(None)
+        self._schedule_waiters.clear()
+
+    # RobotLiveness (the player and the tour watch it)
+
+    @property
+    def alive(self) -> bool:
+        """The robot answers right now (:attr:`available`)."""
+        return self.available
+
+    def lost_error(self) -> RobotLost:
+        return RobotLost(
+            f"sim robot '{self.profile.name}': the robot is not reachable (lost, injected "
+            "with SimRobot.lose); the controller waits for it to come back"
+        )
+
+    async def wait_lost(self) -> RobotLost:
+        """Return when a loss begins (at once during one)."""
+        loop = asyncio.get_running_loop()
+        while not self._is_lost():
+            ahead = [a - loop.time() for a, _ in self._lost if a > loop.time() + _EPSILON]
+            await self._wait_schedule(min(ahead) if ahead else None)
+        return self.lost_error()
+
+    async def wait_alive(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` s (loop time) for the current loss to end."""
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + timeout
+        while self._is_lost() and loop.time() < deadline - _EPSILON:
+            now = loop.time()
+            ends = [b - now for a, b in self._lost if a <= now + _EPSILON and now < b - _EPSILON]
+            await self._wait_schedule(min([deadline - now, *ends]))
+        return self.available
+
+    async def _wait_schedule(self, seconds: float | None) -> None:
+        """Sleep ``seconds`` (None: for ever), or until :meth:`lose` changes the schedule."""
+        fut: asyncio.Future[None] = asyncio.get_running_loop().create_future()
+        self._schedule_waiters.append(fut)
+        try:
+            if seconds is None:
+                await fut
+            else:
+                with contextlib.suppress(TimeoutError):
+                    async with asyncio.timeout(max(0.0, seconds)):
+                        await fut
+        finally:
+            if fut in self._schedule_waiters:
+                self._schedule_waiters.remove(fut)
 
     @property
     def available(self) -> bool:
@@ -423,7 +477,7 @@ class SimRobot:
 
     def _check_reachable(self, what: str) -> None:
         if self._is_lost():
-            raise BackendUnavailable(
+            raise RobotLost(
                 f"sim robot '{self.profile.name}': {what}: the robot is not reachable "
                 "(lost, injected); the controller waits for it to come back"
             )

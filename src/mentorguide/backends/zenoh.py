@@ -18,7 +18,18 @@ robot's endpoint and listens nowhere; multicast and gossip scouting are off. An
 endpoint with nothing behind it, or with a zenoh node but no robot, raises
 :class:`~mentorguide.errors.BackendUnavailable` naming the endpoint and what to start.
 If the robot process dies, its liveliness token disappears and every pending
-``perform`` fails with :class:`~mentorguide.errors.ActuatorFailed` at once.
+``perform`` fails with :class:`~mentorguide.errors.ActuatorFailed` at once; the robot
+is then *lost*: :class:`ZenohRobot` is a :class:`~mentorguide.protocols.RobotLiveness`
+(:meth:`ZenohRobot.wait_lost` returns a :class:`~mentorguide.errors.RobotLost`, which
+the player turns into ``done`` reason ``robot_lost``; :meth:`ZenohRobot.wait_alive`
+waits for it to come back).
+
+One controller at a time (SPEC §12): after declaring its liveliness token a controller
+*claims* the robot (``claim`` key); the robot refuses every other controller, naming
+the owner (:class:`~mentorguide.errors.RobotBusy`), until the owner's token ends.
+Endpoints must be loopback unless ``allow_remote`` (the CLI's ``--allow-remote``), and
+``config_file`` (``--zenoh-config``) loads a Zenoh JSON5 configuration (TLS, access
+control) under mentorguide's mode, endpoints and scouting.
 
 This module runs on a real-time loop (``RealClock``): a remote robot moves in real time.
 """
@@ -27,29 +38,43 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import ipaddress
 import json
+import os
 import re
+import socket
 import uuid
 from collections.abc import AsyncGenerator, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mentorguide.backends._bridge import LoopBridge
 from mentorguide.backends.conversions.zenoh import (
     ZenohKeys,
     from_act_status,
+    from_claim_reply,
     from_speech_event,
     from_speech_plan,
     from_trace_event,
     navigate_command,
     robot_id,
     to_cancel,
+    to_claim,
     to_command,
     to_speech_request,
     to_trace_event,
     to_utterance,
 )
 from mentorguide.backends.sim import expected_navigation_seconds
-from mentorguide.errors import ActuatorFailed, BackendError, BackendUnavailable, NavigationFailed
+from mentorguide.errors import (
+    ActuatorFailed,
+    BackendError,
+    BackendUnavailable,
+    NavigationFailed,
+    RobotBusy,
+    RobotLost,
+    SpeechError,
+)
 from mentorguide.protocols import (
     Clock,
     Command,
@@ -72,8 +97,10 @@ __all__ = [
     "ZenohRobot",
     "ZenohSpeech",
     "import_zenoh",
+    "is_loopback",
     "open_actuator",
     "open_client",
+    "remote_warning",
     "watch_trace",
     "zenoh_config",
     "zenoh_error_text",
@@ -85,6 +112,10 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 INSTALL_HINT = "pip install 'mentorguide[zenoh]'"
 
 _ROBOT_HINT = "start the robot first: mentorguide sim-robot --zenoh {endpoint}"
+
+_LOST_GRACE = 0.5
+"""Seconds a broken reply stream waits for the robot's liveliness to say it is gone
+(the token's end and the stream's end travel separately)."""
 
 
 def import_zenoh() -> Any:
@@ -99,28 +130,133 @@ def import_zenoh() -> Any:
     return zenoh
 
 
+_LOCAL_PROTOCOLS = frozenset({"unixsock-stream", "unixpipe"})
+"""Endpoint protocols that never leave the machine."""
+
+
+def is_loopback(endpoint: str) -> bool:
+    """Whether a zenoh endpoint (``tcp/127.0.0.1:7447``) stays on this machine.
+
+    Loopback addresses (127.0.0.0/8, ::1), ``localhost`` and unix sockets do; any other
+    address, a wildcard (``0.0.0.0``, ``[::]``) and any host name do not.
+    """
+    proto, _, rest = endpoint.partition("/")
+    if proto in _LOCAL_PROTOCOLS:
+        return True
+    address = rest.split("#", 1)[0].split("?", 1)[0]
+    host = address.rpartition(":")[0] if ":" in address else address
+    host = host.strip("[]")
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _check_endpoints(endpoints: Sequence[str], allow_remote: bool) -> None:
+    for endpoint in endpoints:
+        if not allow_remote and not is_loopback(endpoint):
+            raise BackendUnavailable(
+                f"zenoh endpoint {endpoint}: not a loopback address, and robot commands "
+                "over Zenoh are not authenticated (SPEC §12); to use it anyway pass "
+                "--allow-remote (allow_remote=True), with --zenoh-config FILE setting TLS "
+                "and access control; or use tcp/127.0.0.1:PORT"
+            )
+
+
+def remote_warning(endpoints: Sequence[str], config_file: str | Path | None = None) -> str | None:
+    """The warning to print before opening non-loopback ``endpoints`` (None: all local).
+
+    Commands are unauthenticated unless the configuration file sets TLS (``tls/`` or
+    ``quic/`` endpoints) and enables access control; with both, there is no warning.
+    """
+    remote = [e for e in endpoints if not is_loopback(e)]
+    if not remote:
+        return None
+    if config_file is not None and _secured(remote, config_file):
+        return None
+    return (
+        f"warning: {', '.join(remote)} is not loopback: anyone who can reach it can send "
+        "the robot commands, which are not authenticated unless the Zenoh configuration "
+        "given with --zenoh-config FILE sets TLS (tls/ endpoints) and access control"
+    )
+
+
+def _secured(endpoints: Sequence[str], config_file: str | Path) -> bool:
+    try:
+        cfg = _load_config_file(config_file)
+        acl = json.loads(cfg.get_json("access_control/enabled"))
+    except Exception:  # unreadable or odd: not known to be secured
+        return False
+    return acl is True and all(e.split("/", 1)[0] in ("tls", "quic") for e in endpoints)
+
+
+def _load_config_file(config_file: str | Path) -> Any:
+    zenoh = import_zenoh()
+    path = Path(config_file)
+    if not path.is_file():
+        raise BackendUnavailable(
+            f"--zenoh-config {path}: no such file; give a Zenoh JSON5 configuration file"
+        )
+    try:
+        return zenoh.Config.from_file(str(path))
+    except Exception as exc:  # zenoh.ZError: not JSON5, or unknown keys
+        raise BackendUnavailable(
+            f"--zenoh-config {path}: not a valid Zenoh configuration "
+            f"({_config_error_text(exc)}); see the zenoh DEFAULT_CONFIG.json5 for the keys"
+        ) from exc
+
+
+def _config_error_text(exc: BaseException) -> str:
+    """zenoh's parse error without the quoted source lines (they may hold key material)."""
+    lines = zenoh_error_text(exc).splitlines()
+    kept = [
+        line.strip()
+        for line in lines
+        if not re.match(r"\s*(\d+\s*)?\|", line) and line.strip() not in ("", "|")
+    ]
+    text = " ".join(kept)
+    return text[:300] + ("…" if len(text) > 300 else "")
+
+
 def zenoh_config(
-    *, mode: str, listen: Sequence[str] = (), connect: Sequence[str] = ()
+    *,
+    mode: str,
+    listen: Sequence[str] = (),
+    connect: Sequence[str] = (),
+    config_file: str | Path | None = None,
+    allow_remote: bool = False,
 ) -> _zenoh.Config:
     """A zenoh config: ``mode`` peer/client, explicit endpoints, no scouting at all.
 
     A peer with no ``listen`` endpoints would listen on every interface; callers pass
-    loopback endpoints (the robot) or use client mode (the controller).
+    loopback endpoints (the robot) or use client mode (the controller). A non-loopback
+    endpoint raises :class:`BackendUnavailable` unless ``allow_remote``. ``config_file``
+    (a Zenoh JSON5 file: TLS, access control, …) is the base; mode, endpoints and
+    scouting are set over it.
     """
     zenoh = import_zenoh()
-    cfg: dict[str, Any] = {
+    _check_endpoints([*listen, *connect], allow_remote)
+    cfg: _zenoh.Config = (
+        _load_config_file(config_file) if config_file is not None else zenoh.Config()
+    )
+    settings: dict[str, Any] = {
         "mode": mode,
-        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
-        "listen": {"endpoints": list(listen)},
-        "connect": {"endpoints": list(connect)},
+        "scouting/multicast/enabled": False,
+        "scouting/gossip/enabled": False,
+        "listen/endpoints": list(listen),
+        "connect/endpoints": list(connect),
     }
-    try:
-        return zenoh.Config.from_json5(json.dumps(cfg))  # type: ignore[no-any-return]
-    except Exception as exc:  # zenoh.ZError
-        raise BackendUnavailable(
-            f"zenoh config: endpoints must look like tcp/127.0.0.1:7447 "
-            f"(got listen={list(listen)}, connect={list(connect)}): {zenoh_error_text(exc)}"
-        ) from exc
+    for key, value in settings.items():
+        try:
+            cfg.insert_json5(key, json.dumps(value))
+        except Exception as exc:  # zenoh.ZError
+            raise BackendUnavailable(
+                f"zenoh config: endpoints must look like tcp/127.0.0.1:7447 "
+                f"(got listen={list(listen)}, connect={list(connect)}): {zenoh_error_text(exc)}"
+            ) from exc
+    return cfg
 
 
 def zenoh_error_text(exc: BaseException) -> str:
@@ -128,15 +264,22 @@ def zenoh_error_text(exc: BaseException) -> str:
     return re.sub(r"\s+at /\S+\.rs:\d+\.?", "", str(exc)).strip()
 
 
-async def open_client(endpoint: str) -> _zenoh.Session:
+async def open_client(
+    endpoint: str, *, config_file: str | Path | None = None, allow_remote: bool = False
+) -> _zenoh.Session:
     """A client session connected to ``endpoint`` (listening nowhere, no scouting), or
-    :class:`BackendUnavailable` naming the endpoint; the caller closes it."""
-    return await _open_client(endpoint)
+    :class:`BackendUnavailable` naming the endpoint; the caller closes it. A non-loopback
+    endpoint needs ``allow_remote``; ``config_file`` is a Zenoh JSON5 configuration."""
+    return await _open_client(endpoint, config_file=config_file, allow_remote=allow_remote)
 
 
-async def _open_client(endpoint: str) -> _zenoh.Session:
+async def _open_client(
+    endpoint: str, *, config_file: str | Path | None = None, allow_remote: bool = False
+) -> _zenoh.Session:
     zenoh = import_zenoh()
-    config = zenoh_config(mode="client", connect=[endpoint])
+    config = zenoh_config(
+        mode="client", connect=[endpoint], config_file=config_file, allow_remote=allow_remote
+    )
     try:
         session: _zenoh.Session = await asyncio.to_thread(zenoh.open, config)
     except Exception as exc:  # zenoh.ZError: nothing listens there
@@ -153,6 +296,9 @@ class ZenohRobot:
     Build it with :meth:`connect`. ``cancel_timeout`` bounds the wait for the robot to
     confirm a cancel; ``reply_slack`` is added to each query's zenoh timeout beyond the
     command's own deadline (so the forest's deadline fires first).
+
+    It is a :class:`~mentorguide.protocols.RobotLiveness`: :attr:`alive`,
+    :meth:`wait_lost` (returns the :class:`RobotLost` to raise) and :meth:`wait_alive`.
     """
 
     def __init__(
@@ -180,8 +326,13 @@ class ZenohRobot:
         self._live_sub: Any = None
         self._token: Any = None
         self.controller_id = str(session.zid())
+        self.controller_name = ""
+        self._claimed = False
         self._trace_sinks: list[tuple[Trace, Any]] = []
         self._nav_count = 0
+        self._lost = asyncio.Event()
+        self._back = asyncio.Event()
+        self._back.set()
 
     # ------------------------------------------------------------------ opening
 
@@ -192,10 +343,19 @@ class ZenohRobot:
         *,
         robot: str = "mentor_1",
         timeout: float = 3.0,
+        claim: bool = True,
+        name: str | None = None,
+        config_file: str | Path | None = None,
+        allow_remote: bool = False,
         **options: Any,
     ) -> ZenohRobot:
-        """Connect to the robot at ``endpoint``; ``BackendUnavailable`` if it is not there."""
-        session = await _open_client(endpoint)
+        """Connect to the robot at ``endpoint``; ``BackendUnavailable`` if it is not there.
+
+        With ``claim`` (the default) the robot is claimed for this controller (``name``
+        says who it is in a refusal another controller gets); another controller's claim
+        raises :class:`RobotBusy` naming it.
+        """
+        session = await _open_client(endpoint, config_file=config_file, allow_remote=allow_remote)
         keys = ZenohKeys(robot)
         try:
             present = await asyncio.to_thread(_liveliness_present, session, keys.alive, timeout)
@@ -208,12 +368,42 @@ class ZenohRobot:
                     + (f" --robot {robot}" if robot != "mentor_1" else "")
                 )
             self = cls(session, keys, endpoint, **options)
+            self.controller_name = name or f"pid {os.getpid()} on {socket.gethostname()}"
             self._watch_liveliness()
             self._token = session.liveliness().declare_token(keys.controller(self.controller_id))
+            if claim:
+                await self.claim(timeout)
         except BaseException:
             await asyncio.to_thread(session.close)
             raise
         return self
+
+    async def claim(self, timeout: float = 3.0) -> None:
+        """Claim the robot for this controller (SPEC §12); :class:`RobotBusy` if another
+        controller owns it. The claim lasts as long as this session's liveliness."""
+        k = self.keys
+        data = await asyncio.to_thread(
+            _get_one,
+            self.session,
+            k.claim,
+            to_claim(self.controller_id, self.controller_name),
+            timeout,
+        )
+        if data is None:
+            raise BackendUnavailable(
+                f"zenoh robot {k.robot!r} at {self.endpoint}: no answer to the claim on "
+                f"{k.claim} within {timeout:g} s; is the robot the same mentorguide version?"
+            )
+        reply = from_claim_reply(data)
+        if not reply.granted:
+            raise RobotBusy(
+                f"zenoh robot {k.robot!r} at {self.endpoint} is driven by another controller: "
+                f"{reply.owner} ({reply.owner_name or 'no name'}); one controller at a time "
+                "(SPEC §12): stop that controller first (its claim ends when its session "
+                "does), or drive another robot",
+                owner=reply.owner,
+            )
+        self._claimed = True
 
     def _watch_liveliness(self) -> None:
         zenoh = import_zenoh()
@@ -228,7 +418,12 @@ class ZenohRobot:
 
     def _set_alive(self, alive: bool) -> None:
         self._alive = alive
-        if not alive:
+        if alive:
+            self._lost.clear()
+            self._back.set()
+        else:
+            self._back.clear()
+            self._lost.set()
             for queue in self._pending.values():
                 queue.put_nowait(("gone", None))
 
@@ -236,6 +431,41 @@ class ZenohRobot:
     def alive(self) -> bool:
         """Whether the robot's liveliness token is present right now."""
         return self._alive and not self._closed
+
+    def lost_error(self) -> RobotLost:
+        """The error that says this robot went away (and what to do)."""
+        return RobotLost(
+            f"zenoh robot {self.keys.robot!r} at {self.endpoint} went away (its liveliness "
+            f"token {self.keys.alive} disappeared); check the robot and the link, or restart "
+            f"it (mentorguide sim-robot --zenoh {self.endpoint})"
+        )
+
+    async def wait_lost(self) -> RobotLost:
+        """Return when the robot's liveliness token disappears (at once if it has)."""
+        await self._lost.wait()
+        return self.lost_error()
+
+    async def wait_alive(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` s for the robot to be back; claim it again if it was
+        claimed (:class:`RobotBusy` when another controller got it first)."""
+        if not self._alive:
+            try:
+                async with asyncio.timeout(timeout):
+                    await self._back.wait()
+            except TimeoutError:
+                return False
+            if self._claimed:
+                await self.claim()
+        return self.alive
+
+    async def _lost_within(self, seconds: float) -> bool:
+        """Whether the robot is, or within ``seconds`` turns out to be, lost."""
+        try:
+            async with asyncio.timeout(seconds):
+                await self._lost.wait()
+        except TimeoutError:
+            return False
+        return True
 
     def _where(self, command: Command) -> str:
         return (
@@ -251,7 +481,7 @@ class ZenohRobot:
         if self._closed:
             raise BackendUnavailable(f"{self._where(command)}: the backend was closed")
         if not self._alive:
-            raise BackendUnavailable(
+            raise RobotLost(
                 f"{self._where(command)}: the robot process is gone (its liveliness token "
                 f"{self.keys.alive} disappeared); " + _ROBOT_HINT.format(endpoint=self.endpoint)
             )
@@ -330,7 +560,7 @@ class ZenohRobot:
     ) -> None:
         """Tell the robot to stop, then wait (bounded) for its confirmation."""
         with contextlib.suppress(Exception):
-            self.session.put(self.keys.cancel, to_cancel(command.action_id))
+            self.session.put(self.keys.cancel, to_cancel(command.action_id, self.controller_id))
         with contextlib.suppress(TimeoutError, asyncio.CancelledError):
             async with asyncio.timeout(self.cancel_timeout):
                 while True:
@@ -377,7 +607,7 @@ class ZenohRobot:
             await self.perform(command, on_progress)
         except ActuatorFailed as exc:
             if not self.alive:
-                raise BackendUnavailable(str(exc)) from exc
+                raise self.lost_error() from exc
             raise NavigationFailed(str(exc)) from exc
         return (x, y, heading_deg)
 
@@ -488,7 +718,7 @@ class ZenohSpeech:
             r.session.get(
                 r.keys.speech_say,
                 zenoh.handlers.Callback(on_reply, on_drop),
-                payload=to_speech_request(request_id, utterance),
+                payload=to_speech_request(request_id, utterance, r.controller_id),
                 consolidation=zenoh.ConsolidationMode.NONE,
                 timeout=self.timeout,
             )
@@ -498,16 +728,14 @@ class ZenohSpeech:
             while True:
                 what, data = await queue.get()
                 if what == "end":
-                    from mentorguide.errors import SpeechError
-
+                    if await r._lost_within(_LOST_GRACE):  # the stream ended: robot gone?
+                        raise r.lost_error()
                     raise SpeechError(
                         f"zenoh speech at {r.endpoint}: the robot stopped answering before "
-                        "the end of speech (robot gone?)"
+                        "the end of speech"
                     )
                 assert data is not None
                 if what == "err":
-                    from mentorguide.errors import SpeechError
-
                     raise SpeechError(
                         f"zenoh speech at {r.endpoint}: {data.decode(errors='replace')}"
                     )
@@ -517,7 +745,10 @@ class ZenohSpeech:
                     return
         except asyncio.CancelledError:
             with contextlib.suppress(Exception):
-                r.session.put(r.keys.speech_cancel, json.dumps({"v": 1, "id": request_id}))
+                r.session.put(
+                    r.keys.speech_cancel,
+                    json.dumps({"v": 1, "id": request_id, "controller": r.controller_id}),
+                )
             raise
 
 
@@ -528,12 +759,20 @@ async def open_actuator(
     robot: str | None = None,
     timeout: float = 3.0,
     cancel_timeout: float = 1.0,
+    claim: bool = True,
+    controller_name: str | None = None,
+    config_file: str | Path | None = None,
+    allow_remote: bool = False,
 ) -> ZenohRobot:
     """The entry point of :func:`mentorguide.backends.open_backend` for ``zenoh``."""
     return await ZenohRobot.connect(
         endpoint,
         robot=robot or robot_id(profile.name),
         timeout=timeout,
+        claim=claim,
+        name=controller_name,
+        config_file=config_file,
+        allow_remote=allow_remote,
         cancel_timeout=cancel_timeout,
         timeout_factor=profile.control.timeout_factor,
         timeout_margin=profile.control.timeout_margin,
@@ -541,13 +780,18 @@ async def open_actuator(
 
 
 async def watch_trace(
-    endpoint: str = DEFAULT_ENDPOINT, *, robot: str = "mentor_1"
+    endpoint: str = DEFAULT_ENDPOINT,
+    *,
+    robot: str = "mentor_1",
+    config_file: str | Path | None = None,
+    allow_remote: bool = False,
 ) -> AsyncGenerator[TraceEvent, None]:
     """Trace events another process publishes for ``robot``, as they happen.
 
     ``async for event in watch_trace(...)``; the session closes when the loop ends.
+    A watcher only listens: it never claims the robot.
     """
-    session: Any = await _open_client(endpoint)
+    session: Any = await _open_client(endpoint, config_file=config_file, allow_remote=allow_remote)
     queue: asyncio.Queue[TraceEvent] = asyncio.Queue()
     bridge = LoopBridge()
 

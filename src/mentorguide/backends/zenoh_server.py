@@ -10,6 +10,12 @@ controller). A ``cancel`` message cancels that task: the simulated motion stops 
 is and the query is answered ``cancelled``. Speech requests run a speech engine (the
 timing model by default) and stream its events as replies.
 
+One owner at a time (SPEC §12): the first live controller that claims the robot (the
+``claim`` query, or its first command) owns it; commands, speech and cancels from any
+other controller are refused with an error naming the owner. The claim ends when the
+owner's liveliness token ends (its process exits or dies), and the owner's running
+commands are cancelled then.
+
 Zenoh calls back on its own threads; each callback only hands its work to the loop.
 Used by ``mentorguide sim-robot --zenoh``; it runs in real time.
 """
@@ -20,20 +26,25 @@ import asyncio
 import contextlib
 import json
 from collections import deque
+from pathlib import Path
 from typing import Any
 
 from mentorguide.backends._bridge import LoopBridge
 from mentorguide.backends.conversions.zenoh import (
     ActStatus,
+    Claim,
     ZenohKeys,
     command_controller,
     from_cancel,
+    from_claim,
     from_command,
     from_speech_request,
     from_utterance,
+    message_controller,
     navigate_goal,
     robot_id,
     to_act_status,
+    to_claim_reply,
     to_speech_event,
     to_speech_plan,
 )
@@ -55,6 +66,9 @@ class ZenohRobotServer:
 
     ``async with ZenohRobotServer(robot, speech, endpoint=...) as server: ...``.
     ``robot_id`` defaults to the profile name as a key-safe id (``mentor_1``).
+    A non-loopback ``endpoint`` needs ``allow_remote``; ``config_file`` is a Zenoh
+    JSON5 configuration (TLS, access control). :attr:`owner` is the controller that
+    owns the robot now (None: free).
     """
 
     def __init__(
@@ -64,10 +78,19 @@ class ZenohRobotServer:
         *,
         endpoint: str = DEFAULT_ENDPOINT,
         robot_id: str | None = None,
+        config_file: str | Path | None = None,
+        allow_remote: bool = False,
+        claim_check: float = 2.0,
     ) -> None:
         self.robot = robot
         self.speech = speech
         self.endpoint = endpoint
+        self.config_file = config_file
+        self.allow_remote = allow_remote
+        self.claim_check = claim_check
+        self.owner: str | None = None
+        self.owner_name = ""
+        self._live: set[str] = set()  # controllers whose liveliness token is present
         self.keys = ZenohKeys(robot_id or _default_id(robot))
         self._session: Any = None
         self._declared: list[Any] = []
@@ -83,13 +106,24 @@ class ZenohRobotServer:
         """Open the session, declare everything, then the liveliness token."""
         zenoh = import_zenoh()
         self._bridge = LoopBridge()
-        config = zenoh_config(mode="peer", listen=[self.endpoint])
+        config = zenoh_config(
+            mode="peer",
+            listen=[self.endpoint],
+            config_file=self.config_file,
+            allow_remote=self.allow_remote,
+        )
         try:
             self._session = await asyncio.to_thread(zenoh.open, config)
         except Exception as exc:  # zenoh.ZError: address in use, bad endpoint
             raise BackendUnavailable(
-                f"zenoh robot server: cannot listen on {self.endpoint} ({zenoh_error_text(exc)}); is another "
-                "robot already running there? Pick a free port with --zenoh tcp/127.0.0.1:PORT"
+                f"zenoh robot server: cannot listen on {self.endpoint} "
+                f"({zenoh_error_text(exc)}); is another robot already running there? Pick a "
+                "free port with --zenoh tcp/127.0.0.1:PORT"
+                + (
+                    f", or check what --zenoh-config {self.config_file} sets"
+                    if self.config_file is not None
+                    else ""
+                )
             ) from exc
         s = self._session
         k = self.keys
@@ -100,7 +134,8 @@ class ZenohRobotServer:
             s.declare_queryable(k.speech_say, self._on_say),
             s.declare_queryable(k.speech_plan, self._on_plan),
             s.declare_subscriber(k.speech_cancel, self._on_speech_cancel),
-            s.liveliness().declare_subscriber(k.controller_all, self._on_controller),
+            s.declare_queryable(k.claim, self._on_claim),
+            s.liveliness().declare_subscriber(k.controller_all, self._on_controller, history=True),
         ]
         self._declared.append(s.liveliness().declare_token(k.alive))
 
@@ -137,6 +172,65 @@ class ZenohRobotServer:
 
     # ------------------------------------------------------------------ actions
 
+    # ------------------------------------------------------------------ ownership
+
+    def _on_claim(self, query: Any) -> None:  # zenoh thread
+        try:
+            controller, name = from_claim(query.payload.to_bytes() if query.payload else b"")
+        except BackendError as exc:
+            with contextlib.suppress(Exception):
+                query.reply_err(str(exc))
+            query.drop()
+            return
+        self._post(self._claim, query, controller, name)
+
+    def _claim(self, query: Any, controller: str, name: str) -> None:
+        granted = self._take(controller, name)
+        assert self.owner is not None
+        _reply(query, to_claim_reply(Claim(granted, self.owner, self.owner_name)))
+        with contextlib.suppress(Exception):
+            query.drop()
+
+    def _take(self, controller: str, name: str = "") -> bool:
+        """Give the robot to ``controller`` if it is free (or already its); whether it is."""
+        if self.owner is not None and self.owner != controller:
+            return False
+        if self.owner is None:
+            self.owner, self.owner_name = controller, name
+            if controller not in self._live:  # its token has not reached us yet: make sure
+                asyncio.get_running_loop().call_later(
+                    self.claim_check, self._check_owner_alive, controller
+                )
+        elif name:
+            self.owner_name = name
+        return True
+
+    def _check_owner_alive(self, controller: str) -> None:
+        """A claim whose liveliness token never arrived is no claim (the process died)."""
+        if self.owner == controller and controller not in self._live:
+            self._release(controller)
+
+    def _release(self, controller: str) -> None:
+        if self.owner == controller:
+            self.owner, self.owner_name = None, ""
+
+    def refusal(self, controller: str | None) -> str | None:
+        """Why a message from ``controller`` is refused (None: it is the owner, or the
+        robot is free and it becomes the owner)."""
+        if self.owner is None:
+            if controller is not None:
+                self._take(controller)
+            return None
+        if controller == self.owner:
+            return None
+        return (
+            f"robot {self.keys.robot!r} is driven by controller {self.owner} "
+            f"({self.owner_name or 'no name'}); one controller at a time (SPEC §12): "
+            f"this one ({controller or 'unnamed'}) is refused until that one's session ends"
+        )
+
+    # ------------------------------------------------------------------ actions
+
     def _on_act(self, query: Any) -> None:  # zenoh thread
         try:
             data = query.payload.to_bytes() if query.payload else b""
@@ -151,17 +245,28 @@ class ZenohRobotServer:
 
     def _on_controller(self, sample: Any) -> None:  # zenoh thread
         zenoh = import_zenoh()
+        controller = str(sample.key_expr).rsplit("/", 1)[-1]
         if sample.kind == zenoh.SampleKind.DELETE:
-            self._post(self._controller_gone, str(sample.key_expr).rsplit("/", 1)[-1])
+            self._post(self._controller_gone, controller)
+        else:
+            self._post(self._live.add, controller)
 
     def _controller_gone(self, controller_id: str) -> None:
-        """A controller vanished (its process died): stop every command it had running."""
+        """A controller vanished (it exited or died): stop every command it had running,
+        and its claim on the robot ends."""
+        self._live.discard(controller_id)
         for aid, owner in list(self._owners.items()):
             if owner == controller_id:
                 self._cancel(aid)
+        self._release(controller_id)
 
     def _start_act(self, query: Any, command: Command, owner: str | None = None) -> None:
         aid = command.action_id
+        refused = self.refusal(owner)
+        if refused is not None:
+            _reply(query, to_act_status(ActStatus(aid, "failed", error=refused)))
+            query.drop()
+            return
         if aid in self._early_cancels:
             self._early_cancels.remove(aid)
             _reply(query, to_act_status(ActStatus(aid, "cancelled")))
@@ -217,7 +322,13 @@ class ZenohRobotServer:
 
     def _on_cancel(self, sample: Any) -> None:  # zenoh thread
         with contextlib.suppress(BackendError):
-            self._post(self._cancel, from_cancel(sample.payload.to_bytes()))
+            data = sample.payload.to_bytes()
+            self._post(self._owner_cancel, from_cancel(data), message_controller(data))
+
+    def _owner_cancel(self, action_id: str, controller: str | None) -> None:
+        """Only the owner cancels (another controller's ``a1`` is not the owner's)."""
+        if self.owner is None or controller == self.owner:
+            self._cancel(action_id)
 
     def _cancel(self, action_id: str) -> None:
         task = self._acts.get(action_id)
@@ -252,17 +363,25 @@ class ZenohRobotServer:
 
     def _on_say(self, query: Any) -> None:  # zenoh thread
         try:
-            request_id, utterance = from_speech_request(
-                query.payload.to_bytes() if query.payload else b""
-            )
+            data = query.payload.to_bytes() if query.payload else b""
+            request_id, utterance = from_speech_request(data)
+            controller = message_controller(data, "speech request")
         except BackendError as exc:
             with contextlib.suppress(Exception):
                 query.reply_err(str(exc))
             query.drop()
             return
-        self._post(self._start_say, query, request_id, utterance)
+        self._post(self._start_say, query, request_id, utterance, controller)
 
-    def _start_say(self, query: Any, request_id: str, utterance: Utterance) -> None:
+    def _start_say(
+        self, query: Any, request_id: str, utterance: Utterance, controller: str | None = None
+    ) -> None:
+        refused = self.refusal(controller)
+        if refused is not None:
+            with contextlib.suppress(Exception):
+                query.reply_err(refused)
+            query.drop()
+            return
         task = asyncio.create_task(
             self._run_say(query, request_id, utterance), name=f"speech {request_id}"
         )
@@ -324,10 +443,14 @@ class ZenohRobotServer:
 
     def _on_speech_cancel(self, sample: Any) -> None:  # zenoh thread
         with contextlib.suppress(Exception):
-            request_id = str(json.loads(sample.payload.to_bytes())["id"])
-            self._post(self._cancel_speech, request_id)
+            message = json.loads(sample.payload.to_bytes())
+            request_id = str(message["id"])
+            controller = message.get("controller")
+            self._post(self._cancel_speech, request_id, controller)
 
-    def _cancel_speech(self, request_id: str) -> None:
+    def _cancel_speech(self, request_id: str, controller: str | None = None) -> None:
+        if self.owner is not None and controller is not None and controller != self.owner:
+            return
         task = self._speeches.get(request_id)
         if task is not None:
             task.cancel()

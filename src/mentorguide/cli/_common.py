@@ -1,27 +1,99 @@
-"""Helpers shared by subcommands: loading a profile and a tour from CLI flags."""
+"""Helpers shared by subcommands: profile and tour flags, Zenoh security flags, exit codes.
+
+Exit codes of the commands that drive a robot (``play``, ``demo``; docs/backends.md):
+
+====  =====================================================================
+0     done
+1     refused: the scenario has errors (``play`` without ``--repair``)
+2     bad input or setup: a file, a flag, a backend that is not there
+3     the robot was lost mid-run (``done`` reason ``robot_lost``)
+4     the robot is owned by another controller (SPEC §12)
+130   interrupted (Ctrl-C): preempted, safe state, trace written
+143   terminated (SIGTERM): the same as Ctrl-C
+====  =====================================================================
+"""
 
 from __future__ import annotations
 
 import argparse
+import asyncio
+import signal
 import sys
+from collections.abc import Coroutine
 from pathlib import Path
+from typing import Any, TypeVar
 
 from mentorguide._files import MAX_LINE_CHARS, MAX_SCENARIO_BYTES, read_stdin, read_text_file
 from mentorguide._secrets import scrub
-from mentorguide.errors import MentorguideError, ScenarioError
+from mentorguide.errors import MentorguideError, RobotBusy, RobotLost, ScenarioError
 from mentorguide.profile import Profile, load_profile
 from mentorguide.tour import Tour, load_tour
 
 __all__ = [
+    "EXIT_ROBOT_BUSY",
+    "EXIT_ROBOT_LOST",
+    "EXIT_TERMINATED",
+    "Terminated",
     "add_limit_args",
     "add_profile_args",
     "add_same_instant_arg",
+    "add_zenoh_security_args",
     "apply_same_instant",
     "byte_size",
     "fail",
+    "fail_robot",
+    "fail_terminated",
     "load_profile_and_tour",
     "read_scenario",
+    "until_terminated",
+    "warn_remote",
+    "zenoh_security_options",
 ]
+
+EXIT_ROBOT_LOST = 3
+"""Exit code: the robot went away mid-run."""
+
+EXIT_ROBOT_BUSY = 4
+"""Exit code: another controller owns the robot."""
+
+EXIT_TERMINATED = 128 + signal.SIGTERM
+"""Exit code after SIGTERM (143), the shell's convention."""
+
+T = TypeVar("T")
+
+
+class Terminated(Exception):
+    """SIGTERM arrived; the run was preempted and cleaned up as on Ctrl-C (not an error
+    of mentorguide's, so not a :class:`MentorguideError`)."""
+
+
+async def until_terminated(main: Coroutine[Any, Any, T]) -> T:
+    """Await ``main``; SIGTERM cancels it as Ctrl-C does (every ``finally`` runs: the
+    player preempts and moves to the safe pose, traces are written, sessions closed),
+    then :class:`Terminated` is raised instead of the cancellation."""
+    loop = asyncio.get_running_loop()
+    task = asyncio.current_task()
+    got: list[int] = []
+
+    def on_sigterm() -> None:
+        got.append(signal.SIGTERM)
+        if task is not None:
+            task.cancel()
+
+    try:
+        loop.add_signal_handler(signal.SIGTERM, on_sigterm)
+    except (NotImplementedError, RuntimeError, ValueError):  # no signals here (thread, OS)
+        return await main
+    try:
+        return await main
+    except asyncio.CancelledError:
+        if not got:
+            raise
+        if task is not None:
+            task.uncancel()
+        raise Terminated("terminated by SIGTERM") from None
+    finally:
+        loop.remove_signal_handler(signal.SIGTERM)
 
 
 def byte_size(text: str) -> int:
@@ -134,3 +206,65 @@ def fail(exc: MentorguideError | OSError) -> int:
         text = str(exc)
     print(f"mentorguide: error: {scrub(text)}", file=sys.stderr)
     return 2
+
+
+def add_zenoh_security_args(parser: argparse.ArgumentParser) -> None:
+    """``--allow-remote`` and ``--zenoh-config FILE``, for every command that opens Zenoh."""
+    parser.add_argument(
+        "--allow-remote",
+        action="store_true",
+        help="accept a non-loopback Zenoh endpoint (robot commands are not authenticated "
+        "unless --zenoh-config sets TLS and access control; a warning is printed)",
+    )
+    parser.add_argument(
+        "--zenoh-config",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="a Zenoh JSON5 configuration (TLS, access control, ...); mentorguide sets the "
+        "mode, endpoints and scouting over it",
+    )
+
+
+def zenoh_security_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The backend options of those flags (``allow_remote``, ``config_file``)."""
+    options: dict[str, Any] = {"allow_remote": bool(getattr(args, "allow_remote", False))}
+    if getattr(args, "zenoh_config", None) is not None:
+        options["config_file"] = args.zenoh_config
+    return options
+
+
+def warn_remote(args: argparse.Namespace, endpoint: str) -> None:
+    """Before opening ``endpoint``: the warning for a non-loopback one (SPEC §12)."""
+    if not getattr(args, "allow_remote", False):
+        return  # the backend refuses it with the fix
+    from mentorguide.backends.zenoh import remote_warning
+
+    warning = remote_warning([endpoint], getattr(args, "zenoh_config", None))
+    if warning is not None:
+        print(f"mentorguide: {warning}", file=sys.stderr)
+
+
+def fail_terminated(command: str, kept: Path | str | None = None) -> int:
+    """One line after SIGTERM (the run was preempted and cleaned up), and exit 143."""
+    where = f"; trace written to {kept}" if kept is not None else ""
+    print(
+        f"mentorguide {command}: terminated (SIGTERM): preempted, limbs sent to the safe "
+        f"pose{where}",
+        file=sys.stderr,
+    )
+    return EXIT_TERMINATED
+
+
+def fail_robot(command: str, exc: RobotLost | RobotBusy, trace: Path | None = None) -> int:
+    """One line for a lost or busy robot, and its exit code (3 or 4)."""
+    if isinstance(exc, RobotLost):
+        kept = f"; the trace is in {trace}" if trace is not None else ""
+        print(
+            f"mentorguide {command}: robot lost: {scrub(str(exc))}; speech stopped, run "
+            f"ended 'robot_lost'{kept}",
+            file=sys.stderr,
+        )
+        return EXIT_ROBOT_LOST
+    print(f"mentorguide {command}: refused: {scrub(str(exc))}", file=sys.stderr)
+    return EXIT_ROBOT_BUSY

@@ -15,10 +15,10 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from mentorguide.cli._common import fail
+from mentorguide.cli._common import Terminated, fail, fail_robot, fail_terminated
 from mentorguide.cli.play import reader_gone
 from mentorguide.cli.tour import add_tour_args, run_tour
-from mentorguide.errors import MentorguideError
+from mentorguide.errors import MentorguideError, RobotBusy, RobotLost
 from mentorguide.tour import bundled_corpus_path, load_corpus
 
 __all__ = ["DEMO_EXHIBITS", "register"]
@@ -82,5 +82,9 @@ def _run(args: argparse.Namespace) -> int:
         return code
     except BrokenPipeError:
         return reader_gone()
+    except Terminated:  # the tour trace holds what was played
+        return fail_terminated("demo", args.trace)
+    except (RobotLost, RobotBusy) as exc:
+        return fail_robot("demo", exc, args.trace)
     except (MentorguideError, OSError) as exc:
         return fail(exc)

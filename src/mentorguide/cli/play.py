@@ -21,16 +21,23 @@ from typing import Any
 
 from mentorguide.audience import load_people
 from mentorguide.cli._common import (
+    Terminated,
     add_limit_args,
     add_profile_args,
     add_same_instant_arg,
+    add_zenoh_security_args,
     apply_same_instant,
     fail,
+    fail_robot,
+    fail_terminated,
     read_scenario,
+    until_terminated,
+    warn_remote,
+    zenoh_security_options,
 )
 from mentorguide.cli._live import add_foxglove_arg, open_foxglove
 from mentorguide.clock import LoopClock, RealClock, VirtualClock
-from mentorguide.errors import BackendUnavailable, MentorguideError
+from mentorguide.errors import BackendUnavailable, MentorguideError, RobotBusy, RobotLost
 from mentorguide.language import Scenario, parse
 from mentorguide.operator import OperatorCommand, parse_script_entry
 from mentorguide.player.live import LiveView
@@ -113,6 +120,7 @@ def add_run_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--zenoh-endpoint", default=None, help="Zenoh endpoint, e.g. tcp/127.0.0.1:7447"
     )
+    add_zenoh_security_args(parser)
     parser.add_argument("--wav", type=Path, default=None, help="write espeak-ng audio to FILE")
     parser.add_argument("--quiet", action="store_true", help="no live view, only the summary")
     add_same_instant_arg(parser)
@@ -199,7 +207,10 @@ async def open_people(
         from mentorguide.backends.zenoh import DEFAULT_ENDPOINT
 
         endpoint = getattr(args, "zenoh_endpoint", None) or DEFAULT_ENDPOINT
-        async with await ZenohPeople.open(endpoint, robot=robot_id(profile.name)) as source:
+        people = ZenohPeople.open(
+            endpoint, robot=robot_id(profile.name), **zenoh_security_options(args)
+        )
+        async with await people as source:
             yield source
         return
     if spec == "ros":
@@ -284,8 +295,16 @@ def _say(text: str) -> None:
 
 def _backend_options(args: argparse.Namespace) -> dict[str, Any]:
     options: dict[str, Any] = {}
-    if args.backend == "zenoh" and args.zenoh_endpoint:
-        options["endpoint"] = args.zenoh_endpoint
+    if args.backend == "zenoh":
+        from mentorguide.backends.zenoh import DEFAULT_ENDPOINT
+
+        endpoint = args.zenoh_endpoint or DEFAULT_ENDPOINT
+        options["endpoint"] = endpoint
+        options["controller_name"] = (
+            f"mentorguide {getattr(args, 'command', None) or 'play'} (pid {os.getpid()})"
+        )
+        options.update(zenoh_security_options(args))
+        warn_remote(args, endpoint)
     return options
 
 
@@ -298,7 +317,11 @@ def play_items(
     trace_path: Callable[[int, Item], Path | None],
     out: Callable[[str], None] = print,
 ) -> list[PlayResult]:
-    """Play scenarios one after another on one robot (real or virtual time)."""
+    """Play scenarios one after another on one robot (real or virtual time).
+
+    Raises :class:`~mentorguide.cli._common.Terminated` after SIGTERM (every trace
+    played so far written), :class:`~mentorguide.errors.RobotLost` when the robot went
+    away mid-run (its trace ends ``done`` reason ``robot_lost``)."""
     if args.fast and args.backend != "sim":
         # a virtual clock jumps past every deadline while a remote robot moves in real time
         raise BackendUnavailable(
@@ -306,7 +329,8 @@ def play_items(
             "moves in real time, so drop --fast (--quiet still hides the live view)"
         )
     clock: VirtualClock | RealClock = VirtualClock() if args.fast else RealClock()
-    return clock.run(_play_items(items, profile, tour, args, trace_path, out))
+    # SIGTERM is handled like Ctrl-C (SPEC §12): preempt, safe state, traces written
+    return clock.run(until_terminated(_play_items(items, profile, tour, args, trace_path, out)))
 
 
 async def _play_items(
@@ -528,6 +552,10 @@ def _play(args: argparse.Namespace) -> int:
         results = play_items(
             [item], profile=profile, tour=tour, args=args, trace_path=lambda i, it: args.trace
         )
+    except Terminated:
+        return fail_terminated("play", args.trace)
+    except (RobotLost, RobotBusy) as exc:
+        return fail_robot("play", exc, args.trace)
     except (MentorguideError, OSError) as exc:
         return fail(exc)
     result = results[0]

@@ -15,7 +15,14 @@ import sys
 from typing import Any
 
 from mentorguide.backends.sim import Fault, SimRobot
-from mentorguide.cli._common import add_profile_args, fail, load_profile_and_tour
+from mentorguide.cli._common import (
+    add_profile_args,
+    add_zenoh_security_args,
+    fail,
+    load_profile_and_tour,
+    warn_remote,
+    zenoh_security_options,
+)
 from mentorguide.errors import MentorguideError
 from mentorguide.protocols import SpeechEngine
 
@@ -40,12 +47,14 @@ def register(subparsers: Any) -> None:
         metavar="ENDPOINT",
         nargs="?",
         const=_DEFAULT_ZENOH,
-        help=f"listen on this zenoh endpoint (default {_DEFAULT_ZENOH}; loopback only)",
+        help=f"listen on this zenoh endpoint (default {_DEFAULT_ZENOH}); a non-loopback "
+        "one needs --allow-remote",
     )
     where.add_argument(
         "--ros", action="store_true", help="serve MENTOR-1's ROS 1 interfaces (ROS_MASTER_URI)"
     )
     add_profile_args(p)
+    add_zenoh_security_args(p)
     p.add_argument("--robot", default=None, help="robot id in key names (default: from profile)")
     p.add_argument(
         "--base-speed",
@@ -140,7 +149,14 @@ async def _serve(args: argparse.Namespace, robot: SimRobot) -> int:
     if args.zenoh is not None:
         from mentorguide.backends.zenoh_server import ZenohRobotServer
 
-        server = ZenohRobotServer(robot, speech, endpoint=args.zenoh, robot_id=args.robot)
+        warn_remote(args, args.zenoh)
+        server = ZenohRobotServer(
+            robot,
+            speech,
+            endpoint=args.zenoh,
+            robot_id=args.robot,
+            **zenoh_security_options(args),
+        )
         where = f"zenoh {args.zenoh} as {server.keys.root}"
     else:
         from mentorguide.backends.ros_server import RosRobotServer

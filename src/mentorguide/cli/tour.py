@@ -5,8 +5,9 @@ navigation to its stand (one retry), the exhibit's scenario on the forest, and o
 a short apology; then the outro. Operator commands (SPEC §11) come from the live view's
 keys, ``--operator "T COMMAND"`` and the Zenoh key ``mentorguide/<robot>/operator``;
 ``--fault`` injects navigation failures and robot losses. It ends with a summary per
-exhibit; exit 0 when the tour completed (skips are listed, not errors), 1 for
-``robot_lost``, 2 for bad input. Reference: docs/tour.md.
+exhibit; exit 0 when the tour completed (skips are listed, not errors), 3 for
+``robot_lost``, 2 for bad input, 4 when another controller owns the robot, 143 after
+SIGTERM (handled like Ctrl-C: the tour trace is written). Reference: docs/tour.md.
 """
 
 from __future__ import annotations
@@ -19,11 +20,29 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from mentorguide.cli._common import add_same_instant_arg, apply_same_instant, fail
+from mentorguide.cli._common import (
+    EXIT_ROBOT_LOST,
+    Terminated,
+    add_same_instant_arg,
+    add_zenoh_security_args,
+    apply_same_instant,
+    fail,
+    fail_robot,
+    fail_terminated,
+    until_terminated,
+    warn_remote,
+    zenoh_security_options,
+)
 from mentorguide.cli._live import add_foxglove_arg, open_foxglove
 from mentorguide.cli.play import add_people_arg, open_people, reader_gone
 from mentorguide.clock import LoopClock, RealClock, VirtualClock
-from mentorguide.errors import BackendUnavailable, MentorguideError, ProfileError
+from mentorguide.errors import (
+    BackendUnavailable,
+    MentorguideError,
+    ProfileError,
+    RobotBusy,
+    RobotLost,
+)
 from mentorguide.guide import ScenarioChooser, TourFaults, TourResult, TourRunner, parse_fault
 from mentorguide.guide.present import LLM_CHOICES
 from mentorguide.operator import OperatorCommand, parse_script_entry
@@ -42,9 +61,6 @@ __all__ = [
     "register",
     "run_tour",
 ]
-
-EXIT_ROBOT_LOST = 1
-"""Exit code of a tour that ended ``robot_lost`` (bad input is 2)."""
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -148,6 +164,7 @@ def add_tour_args(parser: argparse.ArgumentParser) -> None:
     )
     add_same_instant_arg(parser)
     add_foxglove_arg(parser)
+    add_zenoh_security_args(parser)
 
 
 def load_tour_corpus(source: str | None) -> Corpus:
@@ -176,6 +193,10 @@ def _run(args: argparse.Namespace) -> int:
         return run_tour(args, corpus, ids, title="mentorguide tour")
     except BrokenPipeError:
         return reader_gone()
+    except Terminated:
+        return fail_terminated("tour", args.trace)
+    except (RobotLost, RobotBusy) as exc:
+        return fail_robot("tour", exc, args.trace)
     except (MentorguideError, OSError) as exc:
         return fail(exc)
 
@@ -224,8 +245,13 @@ def run_tour(
         # generate first, in real time: a virtual clock would jump past the LLM's timeout
         RealClock().run(_with_client(args, chooser, lambda c: c.prefetch(list(ids))))
     clock: VirtualClock | RealClock = VirtualClock() if args.fast else RealClock()
+    # SIGTERM is handled like Ctrl-C (SPEC §12): preempt, safe state, the trace written
     result = clock.run(
-        _with_client(args, chooser, lambda c: _tour(args, corpus, profile, ids, c, faults, script))
+        until_terminated(
+            _with_client(
+                args, chooser, lambda c: _tour(args, corpus, profile, ids, c, faults, script)
+            )
+        )
     )
     print_summary(result, out)
     if args.trace is not None:
@@ -318,9 +344,16 @@ def _backend_options(
             base_turn_rate=tour.base_turn_rate,
         )
     elif args.backend == "zenoh":
-        if args.zenoh_endpoint:
-            options["endpoint"] = args.zenoh_endpoint
+        from mentorguide.backends.zenoh import DEFAULT_ENDPOINT
+
+        endpoint = args.zenoh_endpoint or DEFAULT_ENDPOINT
+        options["endpoint"] = endpoint
         options["robot"] = args.robot or "mentor_1"
+        options["controller_name"] = (
+            f"mentorguide {getattr(args, 'command', None) or 'tour'} (pid {os.getpid()})"
+        )
+        options.update(zenoh_security_options(args))
+        warn_remote(args, endpoint)
     elif args.backend == "ros" and args.robot:
         options["namespace"] = args.robot
     return options

@@ -13,8 +13,10 @@ import contextlib
 import json
 import signal
 import sys
+from pathlib import Path
 from typing import Any
 
+from mentorguide.cli._common import add_zenoh_security_args, warn_remote
 from mentorguide.errors import MentorguideError
 
 __all__ = ["register", "watch"]
@@ -33,10 +35,18 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--robot", default="mentor_1", help="robot id (default mentor_1)")
     p.add_argument("--until-done", action="store_true", help="exit after the 'done' event")
+    add_zenoh_security_args(p)
     p.set_defaults(func=_run)
 
 
-async def watch(endpoint: str, robot: str, *, until_done: bool = False) -> int:
+async def watch(
+    endpoint: str,
+    robot: str,
+    *,
+    until_done: bool = False,
+    config_file: str | Path | None = None,
+    allow_remote: bool = False,
+) -> int:
     """Print events until ``done`` (with ``until_done``) or SIGINT/SIGTERM; exit code."""
     from mentorguide.backends.zenoh import watch_trace
 
@@ -50,7 +60,10 @@ async def watch(endpoint: str, robot: str, *, until_done: bool = False) -> int:
         # aclosing: leaving the loop must close the generator (and its Zenoh session)
         # now; left to the garbage collector, 3.12+ keeps the session's non-daemon
         # thread, and so the process, alive after `done`.
-        async with contextlib.aclosing(watch_trace(endpoint, robot=robot)) as events:
+        events_of = watch_trace(
+            endpoint, robot=robot, config_file=config_file, allow_remote=allow_remote
+        )
+        async with contextlib.aclosing(events_of) as events:
             async for event in events:
                 print(json.dumps(event, ensure_ascii=False), flush=True)
                 if until_done and event.get("event") == "done":
@@ -71,7 +84,16 @@ async def watch(endpoint: str, robot: str, *, until_done: bool = False) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     try:
-        return asyncio.run(watch(args.zenoh_endpoint, args.robot, until_done=args.until_done))
+        warn_remote(args, args.zenoh_endpoint)
+        return asyncio.run(
+            watch(
+                args.zenoh_endpoint,
+                args.robot,
+                until_done=args.until_done,
+                config_file=args.zenoh_config,
+                allow_remote=args.allow_remote,
+            )
+        )
     except MentorguideError as exc:
         print(f"mentorguide: error: {exc}", file=sys.stderr)
         return 2

@@ -28,6 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, Protocol, runtime_checkable
 
+from mentorguide.errors import RobotLost
 from mentorguide.language import Action, Scenario
 from mentorguide.operator import CommandResult
 from mentorguide.player.speech.pauses import PAUSE_THRESHOLD, expected_end, pauses_from_onsets
@@ -39,6 +40,7 @@ from mentorguide.protocols import (
     BatchController,
     Clock,
     Controller,
+    RobotLiveness,
     SpeechEngine,
     SpeechEvent,
     SpeechListener,
@@ -86,7 +88,10 @@ class Player:
     ``settle_timeout`` bounds the wait for the agents to calm down after speech,
     ``safe_timeout`` the safe-pose move after a preemption. ``words`` records every
     spoken word in the trace (pauses are always recorded); without it a virtual-time
-    run is a little cheaper.
+    run is a little cheaper. ``robot`` (a :class:`~mentorguide.protocols.RobotLiveness`,
+    usually the backend) is watched during the run: if it is lost, speech stops, the
+    run is preempted, ``done`` gets reason ``robot_lost`` and :meth:`play` raises
+    :class:`~mentorguide.errors.RobotLost` (SPEC §12).
     """
 
     def __init__(
@@ -103,6 +108,7 @@ class Player:
         settle_timeout: float = 120.0,
         safe_timeout: float = 10.0,
         words: bool = True,
+        robot: RobotLiveness | None = None,
     ) -> None:
         if lead < 0:
             raise ValueError(f"Player: lead must be >= 0 seconds (got {lead})")
@@ -118,6 +124,7 @@ class Player:
         self.settle_timeout = settle_timeout
         self.safe_timeout = safe_timeout
         self.words = words
+        self.robot = robot
         self._task: asyncio.Task[Any] | None = None
         self._run: _Run | None = None
         self._preempt_requested = False
@@ -131,22 +138,44 @@ class Player:
         """Play one scenario to ``done`` (or until preempted) and return its result."""
         if self._task is not None:
             raise RuntimeError("Player.play: a scenario is already playing; preempt it first")
-        self._task = asyncio.current_task()
+        task = asyncio.current_task()
+        assert task is not None, "Player.play runs in a task"
+        self._task = task
         self._preempt_requested = False
         self._finished = asyncio.Event()
         run = _Run(self, scenario, scenario.utterance(language))
         self._run = run
+        watcher = (
+            asyncio.ensure_future(self._watch_robot(self.robot, run, task))
+            if self.robot is not None
+            else None
+        )
         try:
-            return await run.execute()
+            result = await run.execute()
         except asyncio.CancelledError:
-            if self._preempt_requested and self._task is not None:
+            if run.lost is None and not self._preempt_requested:
+                raise
+            if self._task is not None:
                 self._task.uncancel()
-                return run.result(preempted=True)
-            raise
+            if run.lost is not None:
+                raise run.lost from None
+            return run.result(preempted=True)
         finally:
             self._task = None
             self._run = None
+            if watcher is not None:
+                watcher.cancel()
             self._finished.set()
+        if run.lost is not None:  # lost while the run was already ending (safe-pose move)
+            raise run.lost
+        return result
+
+    async def _watch_robot(self, robot: RobotLiveness, run: _Run, task: asyncio.Task[Any]) -> None:
+        """Preempt ``run`` when the robot is lost (the error is raised by :meth:`play`)."""
+        lost = await robot.wait_lost()
+        if self._run is run and run.lost is None:
+            run.lost = lost
+            task.cancel()
 
     @property
     def paused(self) -> bool:
@@ -289,6 +318,7 @@ class _Run:
         self.live_offset: int | None = None  # last live word offset (engines without a plan)
         self.paused_event = asyncio.Event()  # set while speech is stopped for a pause
         self.interjections: set[asyncio.Future[float]] = set()  # answers spoken while paused
+        self.lost: RobotLost | None = None  # the robot went away during the run
 
     # ------------------------------------------------------------------ the run
 
@@ -336,8 +366,10 @@ class _Run:
                 reason = "settle_timeout"  # stop anyway: the safe pose still matters
             await p.controller.stop()
             finished = True
-        except Exception:
+        except Exception as exc:
             reason = "error"
+            if isinstance(exc, RobotLost):  # e.g. the robot's own speech service went away
+                self.lost = self.lost or exc
             raise
         finally:
             self.group = None
@@ -346,6 +378,8 @@ class _Run:
             if not finished:
                 await self._abort()
                 reason = reason or "preempt"
+            if self.lost is not None:
+                reason = "robot_lost"
             self.t_done = p.clock.now()
             p.trace.emit("done", t=self.t_done, reason=reason)
         return self.result(preempted=False)

@@ -188,6 +188,8 @@ async def play_on(
     controller = controller_factory(system)(
         profile, actuator, clock=clock, trace=trace, tour=tour, seed=seed, **extra
     )
+    from mentorguide.backends import robot_liveness
+
     player = Player(
         controller,
         engine,
@@ -196,6 +198,7 @@ async def play_on(
         lead=lead,
         is_long=is_long,
         on_speech=on_speech,
+        robot=robot_liveness(actuator),  # a lost robot ends the run 'robot_lost'
     )
     if player_ready is not None:
         player_ready(player)

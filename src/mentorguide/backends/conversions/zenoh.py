@@ -13,11 +13,15 @@ key               primitive   payload
 ``act/<agent>``   queryable   a :class:`~mentorguide.protocols.Command`; replies
                               are :class:`ActStatus` (accepted, progress…, then
                               one of complete / cancelled / failed)
-``cancel``        put/sub     ``{"action_id": …}``: stop that command now
+``cancel``        put/sub     ``{"action_id", "controller"}``: stop that command now
 ``state``         queryable   the simulated body and its command log (JSON)
 ``alive``         liveliness  present while the robot process runs
 ``controller/<id>`` liveliness  present while a controller runs; when it goes,
-                              the robot cancels that controller's commands
+                              the robot cancels that controller's commands and
+                              its claim ends
+``claim``         queryable   ``{"controller", "name"}``: one :class:`Claim` reply;
+                              the first live controller to claim owns the robot,
+                              any other is refused naming the owner (SPEC §12)
 ``speech/say``    queryable   ``{"id", "utterance"}``; replies are speech events
 ``speech/plan``   queryable   an utterance; one reply: the timed plan
 ``speech/cancel`` put/sub     ``{"id": …}``: stop speaking now
@@ -45,10 +49,13 @@ __all__ = [
     "NAVIGATE_AGENT",
     "WIRE_VERSION",
     "ActStatus",
+    "Claim",
     "ZenohKeys",
     "command_controller",
     "from_act_status",
     "from_cancel",
+    "from_claim",
+    "from_claim_reply",
     "from_command",
     "from_people",
     "from_speech_event",
@@ -56,11 +63,14 @@ __all__ = [
     "from_speech_request",
     "from_trace_event",
     "from_utterance",
+    "message_controller",
     "navigate_command",
     "navigate_goal",
     "robot_id",
     "to_act_status",
     "to_cancel",
+    "to_claim",
+    "to_claim_reply",
     "to_command",
     "to_people",
     "to_speech_event",
@@ -105,6 +115,10 @@ class ZenohKeys:
     @property
     def cancel(self) -> str:
         return f"{self.root}/cancel"
+
+    @property
+    def claim(self) -> str:
+        return f"{self.root}/claim"
 
     @property
     def state(self) -> str:
@@ -304,8 +318,9 @@ def from_act_status(data: bytes | str) -> ActStatus:
     )
 
 
-def to_cancel(action_id: str) -> bytes:
-    return _dump({"action_id": action_id})
+def to_cancel(action_id: str, controller: str | None = None) -> bytes:
+    """A cancel; ``controller`` names the sender (the robot ignores other owners')."""
+    return _dump({"action_id": action_id, "controller": controller})
 
 
 def from_cancel(data: bytes | str) -> str:
@@ -317,8 +332,54 @@ def from_cancel(data: bytes | str) -> str:
 
 def command_controller(data: bytes | str) -> str | None:
     """The controller id a command message names, if any."""
-    value = _load(data, "command").get("controller")
+    return message_controller(data, "command")
+
+
+def message_controller(data: bytes | str, what: str = "controller") -> str | None:
+    """The ``controller`` id any message (command, cancel, speech request) names, if any."""
+    value = _load(data, what).get("controller")
     return None if value is None else str(value)
+
+
+# --------------------------------------------------------------------------- ownership
+
+
+@dataclass(frozen=True, slots=True)
+class Claim:
+    """The robot's answer to a claim: who owns it now, and whether that is the asker.
+
+    ``owner`` is the owning controller's id (its zenoh session id), ``owner_name`` what
+    it said it is (command, pid, host), for the refusal message.
+    """
+
+    granted: bool
+    owner: str
+    owner_name: str = ""
+
+
+def to_claim(controller: str, name: str = "") -> bytes:
+    return _dump({"controller": controller, "name": name})
+
+
+def from_claim(data: bytes | str) -> tuple[str, str]:
+    """(controller id, name) of a claim message."""
+    obj = _load(data, "claim")
+    if not isinstance(obj.get("controller"), str) or not obj["controller"]:
+        raise BackendError(f"zenoh claim message: expected a controller id, got {obj!r:.80}")
+    return obj["controller"], str(obj.get("name", ""))
+
+
+def to_claim_reply(claim: Claim) -> bytes:
+    return _dump({"granted": claim.granted, "owner": claim.owner, "owner_name": claim.owner_name})
+
+
+def from_claim_reply(data: bytes | str) -> Claim:
+    obj = _load(data, "claim reply")
+    if not isinstance(obj.get("granted"), bool) or not isinstance(obj.get("owner"), str):
+        raise BackendError(
+            f"zenoh claim reply: expected granted (bool) and owner (str), got {obj!r:.80}"
+        )
+    return Claim(obj["granted"], obj["owner"], str(obj.get("owner_name", "")))
 
 
 # --------------------------------------------------------------------------- speech
@@ -356,8 +417,12 @@ def from_utterance(data: bytes | str) -> Utterance:
         ) from exc
 
 
-def to_speech_request(request_id: str, utterance: Utterance) -> bytes:
-    return _dump({"id": request_id, "utterance": _utterance_obj(utterance)})
+def to_speech_request(
+    request_id: str, utterance: Utterance, controller: str | None = None
+) -> bytes:
+    return _dump(
+        {"id": request_id, "utterance": _utterance_obj(utterance), "controller": controller}
+    )
 
 
 def from_speech_request(data: bytes | str) -> tuple[str, Utterance]:

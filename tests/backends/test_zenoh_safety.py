@@ -1,0 +1,287 @@
+"""Middleware safety over Zenoh, with real processes (SPEC §12): a robot that dies mid-run,
+one controller at a time, loopback unless told otherwise, a Zenoh configuration file.
+
+Every test uses its own loopback port and bounds its waits.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import select
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip(
+    "zenoh", reason="eclipse-zenoh is not installed (pip install 'mentorguide[zenoh]')"
+)
+
+from mentorguide.backends import open_backend
+from mentorguide.backends.zenoh import ZenohRobot, is_loopback, remote_warning, zenoh_config
+from mentorguide.errors import BackendUnavailable, RobotBusy, RobotLost
+from mentorguide.profile import Profile
+from mentorguide.tour import Corpus, bundled_corpus_path
+
+from .conftest import RobotProcess, command, free_port
+
+pytestmark = pytest.mark.zenoh
+
+StartRobot = Callable[..., RobotProcess]
+_MAIN = "import sys; from mentorguide.cli import main; sys.exit(main())"
+_SHORT = "Hello <facial:joy> there, <look:listener> and welcome."
+
+
+def _endpoint() -> str:
+    return f"tcp/127.0.0.1:{free_port()}"
+
+
+def _mentorguide(*args: str) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-c", _MAIN, *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+
+
+def _wait_for_line(proc: subprocess.Popen[str], prefix: str, timeout: float = 30.0) -> str:
+    assert proc.stdout is not None
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([proc.stdout], [], [], 0.2)
+        if ready:
+            line = proc.stdout.readline()
+            if line.startswith(prefix):
+                return line
+            if not line and proc.poll() is not None:
+                break
+    proc.kill()
+    _, err = proc.communicate()
+    raise AssertionError(f"never printed {prefix!r}; stderr:\n{err}")
+
+
+def _events(path: Path) -> list[dict[str, object]]:
+    return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
+
+
+# --------------------------------------------------------------------------- robot lost
+
+
+def test_killing_the_robot_mid_play_ends_robot_lost_at_once(
+    tmp_path: Path, sim_robot_process: StartRobot
+) -> None:
+    """Issue 10: the controller played on for 27 s, 30 actions failed, exit 0."""
+    ep = _endpoint()
+    robot = sim_robot_process("--zenoh", ep)
+    scenario = bundled_corpus_path() / "soft_gripper" / "scenario.txt"
+    out = tmp_path / "run.jsonl"
+    play = _mentorguide(
+        "play", str(scenario), "--backend", "zenoh", "--zenoh-endpoint", ep, "--quiet",
+        "--trace", str(out),
+    )  # fmt: skip
+    try:
+        _wait_for_line(play, "▶")
+        time.sleep(3.0)
+        robot.proc.kill()
+        t0 = time.monotonic()
+        _, err = play.communicate(timeout=20)
+        took = time.monotonic() - t0
+    finally:
+        if play.poll() is None:
+            play.kill()
+            play.communicate()
+    assert play.returncode == 3, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and "robot lost" in lines[0] and ep in lines[0], err
+    assert took < 4.0  # about a second, plus the interpreter's exit
+    events = _events(out)
+    done = events[-1]
+    assert done["event"] == "done" and done["reason"] == "robot_lost"
+    assert not [e for e in events if e["event"] == "speech_end"]  # speech was stopped
+    fails = [e for e in events if e["event"] == "fail"]
+    assert len(fails) < 12  # what was running, and the safe poses: not the whole scenario
+
+
+async def test_the_backend_says_when_its_robot_is_lost_and_back(
+    profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    """The library-level signal the tour builds on: wait_lost, then wait_alive."""
+    ep = _endpoint()
+    first = sim_robot_process("--zenoh", ep)
+    async with asyncio.timeout(60), open_backend("zenoh", profile, endpoint=ep) as robot:
+        assert isinstance(robot, ZenohRobot) and robot.alive
+        first.proc.kill()
+        t0 = time.perf_counter()
+        lost = await robot.wait_lost()
+        assert time.perf_counter() - t0 < 1.0
+        assert isinstance(lost, RobotLost) and "went away" in str(lost)
+        with pytest.raises(RobotLost):
+            await robot.perform(command("x"), lambda f: None)
+        assert not await robot.wait_alive(0.3)
+        first.proc.communicate()
+        sim_robot_process("--zenoh", ep)  # a new robot process on the same endpoint
+        assert await robot.wait_alive(20.0)
+        await robot.perform(command("y", duration=0.2), lambda f: None)  # claimed again
+
+
+# --------------------------------------------------------------------------- ownership
+
+
+def test_a_second_controller_is_refused_until_the_first_one_exits(
+    tmp_path: Path, profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    """Issue 10: two controllers both drove one robot ("duplicate action id"), both exit 0."""
+    ep = _endpoint()
+    sim_robot_process("--zenoh", ep)
+    text = tmp_path / "short.txt"
+    text.write_text(_SHORT, encoding="utf-8")
+    play = ("play", str(text), "--backend", "zenoh", "--zenoh-endpoint", ep, "--quiet")
+
+    async def first_owner() -> str:
+        async with asyncio.timeout(60), open_backend("zenoh", profile, endpoint=ep) as owner:
+            assert isinstance(owner, ZenohRobot)
+            with pytest.raises(RobotBusy, match=owner.controller_id) as refused:
+                async with open_backend("zenoh", profile, endpoint=ep):
+                    pass
+            assert refused.value.owner == owner.controller_id
+            second = await asyncio.to_thread(subprocess.run, [sys.executable, "-c", _MAIN, *play],
+                                             capture_output=True, text=True, timeout=60)  # fmt: skip
+            assert second.returncode == 4, second.stderr
+            assert "refused" in second.stderr and owner.controller_id in second.stderr
+            assert "one controller at a time" in second.stderr
+            return owner.controller_id
+
+    asyncio.run(first_owner())
+    # the first controller has closed its session: its claim ended, a new one is served
+    again = subprocess.run(
+        [sys.executable, "-c", _MAIN, *play], capture_output=True, text=True, timeout=60
+    )
+    assert again.returncode == 0, again.stderr
+    assert "summary" in again.stdout
+
+
+async def test_commands_from_a_controller_that_is_not_the_owner_are_refused(
+    profile: Profile, sim_robot_process: StartRobot
+) -> None:
+    """Even without claiming first, another controller's commands are refused by the robot."""
+    from mentorguide.errors import ActuatorFailed
+
+    ep = _endpoint()
+    sim_robot_process("--zenoh", ep)
+    async with (
+        asyncio.timeout(30),
+        open_backend("zenoh", profile, endpoint=ep) as owner,
+        open_backend("zenoh", profile, endpoint=ep, claim=False) as intruder,
+    ):
+        assert isinstance(owner, ZenohRobot) and isinstance(intruder, ZenohRobot)
+        with pytest.raises(ActuatorFailed, match=f"driven by controller {owner.controller_id}"):
+            await intruder.perform(command("a1"), lambda f: None)
+        await owner.perform(command("a1", duration=0.2), lambda f: None)  # same id, no clash
+
+
+# --------------------------------------------------------------------------- endpoints
+
+
+@pytest.mark.parametrize(
+    ("endpoint", "local"),
+    [
+        ("tcp/127.0.0.1:7447", True),
+        ("tcp/127.8.9.1:7447", True),
+        ("tcp/localhost:7447", True),
+        ("tcp/[::1]:7447", True),
+        ("udp/127.0.0.1:7447#iface=lo", True),
+        ("unixsock-stream//tmp/robot.sock", True),
+        ("tcp/0.0.0.0:17448", False),
+        ("tcp/[::]:7447", False),
+        ("tcp/192.168.1.20:7447", False),
+        ("tls/robot.lab.example:7447", False),
+    ],
+)
+def test_loopback_endpoints(endpoint: str, local: bool) -> None:
+    assert is_loopback(endpoint) is local
+    assert (remote_warning([endpoint]) is None) is local
+
+
+def test_a_non_loopback_endpoint_needs_allow_remote() -> None:
+    """Issue 10: `sim-robot --zenoh tcp/0.0.0.0:17448` listened on every interface."""
+    ep = f"tcp/0.0.0.0:{free_port()}"
+    proc = subprocess.run(
+        [sys.executable, "-c", _MAIN, "sim-robot", "--zenoh", ep],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert proc.returncode == 2 and "ready" not in proc.stdout
+    assert "not a loopback address" in proc.stderr and "--allow-remote" in proc.stderr
+    with pytest.raises(BackendUnavailable, match="allow_remote=True"):
+        zenoh_config(mode="peer", listen=[ep])
+    assert zenoh_config(mode="peer", listen=[ep], allow_remote=True) is not None
+
+
+def test_allow_remote_warns_that_commands_are_unauthenticated(tmp_path: Path) -> None:
+    """The controller side: the warning comes before connecting (0.0.0.0 reaches only this
+    machine, and nothing listens on that port: no packet leaves loopback)."""
+    text = tmp_path / "short.txt"
+    text.write_text(_SHORT, encoding="utf-8")
+    args = ["play", str(text), "--backend", "zenoh", "--quiet"]
+    ep = f"tcp/0.0.0.0:{free_port()}"
+    refused = subprocess.run(
+        [sys.executable, "-c", _MAIN, *args, "--zenoh-endpoint", ep],
+        capture_output=True, text=True, timeout=30,
+    )  # fmt: skip
+    assert refused.returncode == 2 and "--allow-remote" in refused.stderr
+    allowed = subprocess.run(
+        [sys.executable, "-c", _MAIN, *args, "--zenoh-endpoint", ep, "--allow-remote"],
+        capture_output=True, text=True, timeout=30,
+    )  # fmt: skip
+    assert allowed.returncode == 2  # nothing listens there
+    warning = allowed.stderr.splitlines()[0]
+    assert "warning" in warning and "not authenticated" in warning and "--zenoh-config" in warning
+
+
+# --------------------------------------------------------------------------- config file
+
+
+def test_a_zenoh_config_file_is_used_on_both_sides(
+    tmp_path: Path, profile: Profile, corpus: Corpus, sim_robot_process: StartRobot
+) -> None:
+    cfg = tmp_path / "zenoh.json5"
+    cfg.write_text(
+        "{\n  // a shorter lease: a dead link is noticed in 2 s\n"
+        "  transport: { link: { tx: { lease: 2000, keep_alive: 4 } } },\n}\n",
+        encoding="utf-8",
+    )
+    ep = _endpoint()
+    sim_robot_process("--zenoh", ep, "--zenoh-config", str(cfg))
+    config = zenoh_config(mode="client", connect=[ep], config_file=cfg)
+    assert json.loads(config.get_json("transport/link/tx/lease")) == 2000
+    assert json.loads(config.get_json("scouting/multicast/enabled")) is False
+
+    async def drive() -> None:
+        async with (
+            asyncio.timeout(30),
+            open_backend("zenoh", profile, endpoint=ep, config_file=cfg) as robot,
+        ):
+            await robot.perform(command("c1", duration=0.2), lambda f: None)
+
+    asyncio.run(drive())
+
+
+def test_a_bad_zenoh_config_is_named_without_quoting_its_lines(tmp_path: Path) -> None:
+    cfg = tmp_path / "bad.json5"
+    cfg.write_text('{ mode: "peer",\n  secret_looking: \n hunter2-private-key }\n', "utf-8")
+    proc = subprocess.run(
+        [sys.executable, "-c", _MAIN, "sim-robot", "--zenoh", _endpoint(), "--zenoh-config",
+         str(cfg)],
+        capture_output=True, text=True, timeout=30,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert f"--zenoh-config {cfg}: not a valid Zenoh configuration" in proc.stderr
+    assert "hunter2" not in proc.stderr

@@ -1,0 +1,98 @@
+"""SIGTERM to ``play`` and ``demo`` is handled like Ctrl-C (SPEC §12), with real processes:
+preempt, safe state, the trace flushed and closed, exit 143."""
+
+from __future__ import annotations
+
+import json
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from mentorguide.control import check_trace
+from mentorguide.profile import load_profile
+from mentorguide.tour import bundled_corpus_path
+
+_MAIN = "import sys; from mentorguide.cli import main; sys.exit(main())"
+
+
+def _start(*args: str, cwd: Path | None = None) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-c", _MAIN, *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=cwd,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+
+
+def _wait_for_line(proc: subprocess.Popen[str], prefix: str, timeout: float = 30.0) -> None:
+    assert proc.stdout is not None
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([proc.stdout], [], [], 0.2)
+        if ready:
+            line = proc.stdout.readline()
+            if line.startswith(prefix):
+                return
+            if not line and proc.poll() is not None:
+                break
+    proc.kill()
+    _, err = proc.communicate()
+    raise AssertionError(f"never printed {prefix!r}; stderr:\n{err}")
+
+
+def _terminate(proc: subprocess.Popen[str], after: float) -> tuple[str, float]:
+    time.sleep(after)
+    proc.send_signal(signal.SIGTERM)
+    t0 = time.monotonic()
+    try:
+        _, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    return err, time.monotonic() - t0
+
+
+def _events(path: Path) -> list[dict[str, object]]:
+    return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
+
+
+def test_sigterm_to_play_preempts_to_the_safe_state_and_writes_the_trace(tmp_path: Path) -> None:
+    """Issue 10: SIGTERM exited at once, with no trace and no safe pose."""
+    scenario = bundled_corpus_path() / "soft_gripper" / "scenario.txt"
+    out = tmp_path / "run.jsonl"
+    proc = _start("play", str(scenario), "--quiet", "--trace", str(out))
+    _wait_for_line(proc, "▶")
+    err, took = _terminate(proc, after=3.0)
+    assert proc.returncode == 143, err
+    assert "terminated (SIGTERM)" in err and str(out) in err
+    assert took < 10.0
+    events = _events(out)
+    assert events[-1]["event"] == "done" and events[-1]["reason"] == "preempt"
+    assert 2.0 < float(events[-1]["t"]) < 15.0  # cut short, not played to its end (~60 s)
+    stops = {e["action"] for e in events if e.get("source") == "stop" and e["event"] == "start"}
+    assert "pose:right_arm;neutral" in stops and "pose:left_arm;neutral" in stops
+    assert check_trace(events, load_profile("mentor1")) == []  # I6: every limb sent safe
+
+
+def test_a_demo_terminated_mid_run_keeps_the_trace_of_what_it_played(tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    proc = _start("demo", "--quiet", "--out", str(out))
+    _wait_for_line(proc, "mentorguide demo:")
+    err, took = _terminate(proc, after=6.0)
+    assert proc.returncode == 143, err
+    assert "terminated (SIGTERM)" in err and "tour.jsonl" in err
+    assert took < 10.0
+    events = _events(out / "tour.jsonl")
+    assert any(e["event"] == "speech_start" for e in events)  # what it played is kept
+    cut = [e for e in events if e["event"] == "done"][-1]
+    assert cut["reason"] == "preempt"
+    stops = [e for e in events if e.get("source") == "stop" and e["event"] == "complete"]
+    assert stops and all(float(e["t"]) <= float(cut["t"]) for e in stops)
+    assert events[-1]["event"] == "tour_done"
