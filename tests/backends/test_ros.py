@@ -199,7 +199,11 @@ async def test_a_dead_controllers_goals_are_stopped_on_the_robot(
     try:
         assert controller.stdout is not None
         assert controller.stdout.readline().strip() == "sending"
-        async with asyncio.timeout(30), open_backend("ros", profile, namespace=ns) as robot:
+        # an observer: the dying controller owns the robot
+        async with (
+            asyncio.timeout(30),
+            open_backend("ros", profile, namespace=ns, claim=False) as robot,
+        ):
             await asyncio.sleep(0.8)
             controller.kill()
             controller.wait(5)
@@ -249,3 +253,78 @@ async def test_move_base_navigates_the_base_and_cancels(
         await asyncio.sleep(0.5)
         y = (await robot.state())["state"]["base"][1]  # type: ignore[attr-defined]
         assert 1.5 < y < 6.0  # halted on the way
+
+
+def test_one_controller_node_at_a_time(sim_robot_process: StartRobot, tmp_path: object) -> None:
+    """SPEC §12 on ROS: a second controller is refused naming the owner node (at connect,
+    and its goals); after the owner exits, a new controller is served."""
+    import subprocess
+    import sys
+
+    ns = _ns()
+    sim_robot_process("--ros", "--robot", ns, env=_ENV)
+    owner_code = (
+        "import asyncio, sys\n"
+        "from mentorguide.backends import open_backend\n"
+        "from mentorguide.backends.ros import ensure_node\n"
+        "from mentorguide.profile import load_profile\n"
+        "from mentorguide.protocols import Command\n"
+        "async def main():\n"
+        f"    async with open_backend('ros', load_profile('mentor1'), namespace={ns!r}) as r:\n"
+        "        await r.perform(Command('a1', 'head', 'anim', 'nodding', duration=0.8,"
+        " resources=('head',)), lambda f: None)\n"
+        "        print('owner', ensure_node('x'), flush=True)\n"
+        "        sys.stdin.readline()\n"
+        "asyncio.run(main())\n"
+    )
+    second_code = (
+        "import asyncio, sys\n"
+        "from mentorguide.backends import open_backend\n"
+        "from mentorguide.errors import RobotBusy\n"
+        "from mentorguide.profile import load_profile\n"
+        "from mentorguide.protocols import Command\n"
+        "async def main():\n"
+        "    try:\n"
+        f"        async with open_backend('ros', load_profile('mentor1'), namespace={ns!r}) as r:\n"
+        "            await r.perform(Command('a1', 'head', 'anim', 'nodding', duration=0.8,"
+        " resources=('head',)), lambda f: None)\n"
+        "    except RobotBusy as exc:\n"
+        "        print('refused:', exc.owner, exc, flush=True)\n"
+        "        sys.exit(4)\n"
+        "    print('served', flush=True)\n"
+        "asyncio.run(main())\n"
+    )
+    env = {**os.environ, **_ENV}
+    owner = subprocess.Popen(
+        [sys.executable, "-c", owner_code],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        assert owner.stdout is not None
+        line = owner.stdout.readline().split()
+        assert line[:1] == ["owner"], line
+        owner_node = line[1]
+        second = subprocess.run(
+            [sys.executable, "-c", second_code], capture_output=True, text=True, env=env, timeout=60
+        )
+        assert second.returncode == 4, second.stdout + second.stderr
+        assert (
+            f"refused: {owner_node}" in second.stdout
+            and "one controller at a time" in second.stdout
+        )
+        assert owner.stdin is not None
+        owner.stdin.write("\n")
+        owner.stdin.flush()
+        owner.wait(20)
+    finally:
+        if owner.poll() is None:
+            owner.kill()
+            owner.wait()
+    time.sleep(1.5)  # the robot pings the owner every 0.5 s
+    again = subprocess.run(
+        [sys.executable, "-c", second_code], capture_output=True, text=True, env=env, timeout=60
+    )
+    assert again.returncode == 0 and "served" in again.stdout, again.stdout + again.stderr

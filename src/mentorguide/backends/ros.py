@@ -40,7 +40,13 @@ from mentorguide.backends.conversions.ros import (
     to_sol_text,
 )
 from mentorguide.backends.ros_msgs import action_types
-from mentorguide.errors import ActuatorFailed, BackendUnavailable, NavigationFailed, SpeechError
+from mentorguide.errors import (
+    ActuatorFailed,
+    BackendUnavailable,
+    NavigationFailed,
+    RobotBusy,
+    SpeechError,
+)
 from mentorguide.profile import Profile
 from mentorguide.protocols import (
     Clock,
@@ -214,8 +220,14 @@ class RosRobot:
         timeout: float = 5.0,
         cancel_timeout: float = 1.0,
         dead_after: float = 2.0,
+        claim: bool = True,
     ) -> RosRobot:
-        """Find the master and the robot's action servers, or ``BackendUnavailable``."""
+        """Find the master and the robot's action servers, or ``BackendUnavailable``.
+
+        With ``claim`` (the default) a robot another live controller node owns raises
+        :class:`RobotBusy` (its first goal then makes this node the owner); without it
+        this is an observer (``state()``), whose goals the robot would refuse.
+        """
         rospy = import_rospy()
         import actionlib
 
@@ -238,9 +250,30 @@ class RosRobot:
         self = cls(
             profile, clients, namespace=ns, cancel_timeout=cancel_timeout, dead_after=dead_after
         )
+        if claim:
+            await self._check_owner(min(timeout, 3.0))
         self.move_base = await _move_base_client(ns, min(timeout, 2.0))
         self._watch_status()
         return self
+
+    async def _check_owner(self, timeout: float) -> None:
+        """One controller at a time (SPEC §12): :class:`RobotBusy` when another live
+        controller node owns the robot (the robot's latched state names it)."""
+        try:
+            owner = (await self.state(timeout)).get("owner")
+        except BackendUnavailable:
+            return  # a robot without a state topic: its goals are judged one by one
+        me = ensure_node("mentorguide_controller")
+        if not isinstance(owner, str) or owner == me:
+            return
+        if owner in await asyncio.to_thread(dead_nodes, {owner}):
+            return  # it died; the robot ends its claim at its next ping
+        raise RobotBusy(
+            f"ROS robot {self.namespace or '/'} at {master_uri()} is driven by another "
+            f"controller: node {owner}; one controller at a time (SPEC §12): stop that "
+            "controller first (its claim ends when its node exits), or drive another robot",
+            owner=owner,
+        )
 
     def _watch_status(self) -> None:
         rospy = import_rospy()
@@ -544,6 +577,7 @@ async def open_actuator(
     timeout: float = 5.0,
     cancel_timeout: float = 1.0,
     dead_after: float = 2.0,
+    claim: bool = True,
 ) -> RosRobot:
     """The entry point of :func:`mentorguide.backends.open_backend` for ``ros``."""
     return await RosRobot.connect(
@@ -552,4 +586,5 @@ async def open_actuator(
         timeout=timeout,
         cancel_timeout=cancel_timeout,
         dead_after=dead_after,
+        claim=claim,
     )

@@ -47,7 +47,14 @@ __all__ = ["RosRobotServer"]
 
 
 class RosRobotServer:
-    """Serves ``robot`` (and ``speech`` on ``/sol``) as ROS actions until closed."""
+    """Serves ``robot`` (and ``speech`` on ``/sol``) as ROS actions until closed.
+
+    One owner at a time (SPEC §12): the node of the first goal owns the robot (actionlib
+    goal ids name their node); goals from any other node are rejected with a text naming
+    the owner. The owner is published in the latched state (``"owner"``), so a new
+    controller is refused at connect; the claim ends when the owner node stops answering
+    its pings (every 0.5 s, it exited or died).
+    """
 
     def __init__(
         self, robot: SimRobot, speech: SpeechEngine | None = None, *, namespace: str | None = None
@@ -61,6 +68,8 @@ class RosRobotServer:
         self._bridge: LoopBridge | None = None
         self._state_pub: Any = None
         self._watchdog: asyncio.Task[None] | None = None
+        self.owner: str | None = None
+        """The controller node that owns the robot now (None: free)."""
         pose = robot.profile.tags.get("pose")
         self._nominal_pose = float(pose.duration) if pose is not None and pose.duration else 1.0
 
@@ -91,16 +100,37 @@ class RosRobotServer:
         self._watchdog = asyncio.create_task(self._watch_controllers(), name="controller watchdog")
 
     async def _watch_controllers(self, period: float = 0.5) -> None:
-        """Safety: cancel the goals of a controller node that died (goal ids name it)."""
+        """Safety: cancel the goals of a controller node that died (goal ids name it), and
+        end the claim of an owner that no longer answers."""
         while True:
             await asyncio.sleep(period)
-            owners = {gid: gid.rsplit("-", 2)[0] for gid in self._tasks if gid.count("-") >= 2}
-            if not owners:
+            owners = {gid: node for gid in self._tasks if (node := _goal_node(gid)) is not None}
+            nodes = set(owners.values()) | ({self.owner} if self.owner is not None else set())
+            if not nodes:
                 continue
-            dead = await asyncio.to_thread(dead_nodes, set(owners.values()))
+            dead = await asyncio.to_thread(dead_nodes, nodes)
             for gid, node in owners.items():
                 if node in dead:
                     self._on_cancel(gid)
+            if self.owner is not None and self.owner in dead:
+                self.owner = None
+                self._publish_state()
+
+    def refusal(self, goal_id: str) -> str | None:
+        """Why a goal is refused (None: its node owns the robot, or takes it now)."""
+        node = _goal_node(goal_id)
+        if node is None:
+            return None  # a goal id that names no node (not actionlib's): not ours to judge
+        if self.owner is None:
+            self.owner = node
+            self._publish_state()
+            return None
+        if node == self.owner:
+            return None
+        return (
+            f"robot {self.namespace or '/'} is driven by controller node {self.owner}; one "
+            f"controller at a time (SPEC §12): {node} is refused until that node exits"
+        )
 
     async def aclose(self) -> None:
         if self._watchdog is not None:
@@ -137,6 +167,12 @@ class RosRobotServer:
 
     def _on_goal(self, action: str, gh: Any) -> None:
         goal_id = str(gh.get_goal_id().id)
+        refused = self.refusal(goal_id)
+        if refused is not None:
+            types = action_types(ACTION_TYPES[action])
+            with contextlib.suppress(Exception):
+                gh.set_rejected(types.result(success=False, message=refused), text=refused[:200])
+            return
         gh.set_accepted()
         runner = self._run_speech(gh) if action == "sol" else self._run_goal(action, gh, goal_id)
         task = asyncio.create_task(runner, name=f"{action} {goal_id}")
@@ -173,6 +209,13 @@ class RosRobotServer:
 
     def _on_move_base(self, gh: Any) -> None:
         goal_id = str(gh.get_goal_id().id)
+        refused = self.refusal(goal_id)
+        if refused is not None:
+            from move_base_msgs.msg import MoveBaseResult
+
+            with contextlib.suppress(Exception):
+                gh.set_rejected(MoveBaseResult(), text=refused[:200])
+            return
         gh.set_accepted()
         task = asyncio.create_task(self._run_move_base(gh, goal_id), name=f"move_base {goal_id}")
 
@@ -293,6 +336,7 @@ class RosRobotServer:
         from std_msgs.msg import String
 
         body = {
+            "owner": self.owner,
             "state": self.robot.state.to_dict(),
             "log": [
                 {
@@ -308,3 +352,8 @@ class RosRobotServer:
         }
         with contextlib.suppress(Exception):
             self._state_pub.publish(String(data=json.dumps(body)))
+
+
+def _goal_node(goal_id: str) -> str | None:
+    """The node an actionlib goal id names (``/node-3-1712.345`` → ``/node``)."""
+    return goal_id.rsplit("-", 2)[0] if goal_id.count("-") >= 2 else None
