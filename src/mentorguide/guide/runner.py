@@ -262,6 +262,7 @@ class TourRunner:
         self.player: Player | None = None
         self.nav_task: asyncio.Task[tuple[float, float, float]] | None = None
         self.current_leaf = ""
+        self.nav_fraction: float | None = None
         self.root: py_trees.behaviour.Behaviour = build_tree(self)
         self._wake = asyncio.Event()
         self._unpaused = asyncio.Event()
@@ -395,7 +396,10 @@ class TourRunner:
             if self.paused or self.nav_paused or (self.player is not None and self.player.paused)
             else ""
         )
-        return f"tour: {where} · {self.current_leaf}{state}"
+        leaf = self.current_leaf
+        if self.nav_fraction is not None and self.phase == "exhibits":
+            leaf = f"navigating {self.nav_fraction:.0%}"
+        return f"tour: {where} · {leaf}{state}"
 
     # ------------------------------------------------------------------ exhibit bookkeeping
 
@@ -571,6 +575,7 @@ class TourRunner:
         quarter = [0]
 
         def progress(fraction: float) -> None:
+            self.nav_fraction = fraction
             step = math.floor(fraction * 4 + 1e-9)
             if 0 < step < 4 and step > quarter[0]:
                 quarter[0] = step
@@ -613,6 +618,7 @@ class TourRunner:
                 return False
             finally:
                 self.nav_task = None
+                self.nav_fraction = None
             self.pose = RobotPose(x=x, y=y, heading=heading)
             self.failure = None  # a retry that got there
             seconds = self.tour_time() - t0
