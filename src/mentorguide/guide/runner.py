@@ -29,8 +29,9 @@ from typing import Any, Literal
 import py_trees
 
 from mentorguide.audience.scripted import ShiftedPeople
+from mentorguide.backends import robot_liveness
 from mentorguide.clock import LoopClock
-from mentorguide.errors import BackendUnavailable, NavigationFailed, ScenarioError
+from mentorguide.errors import BackendUnavailable, NavigationFailed, RobotLost, ScenarioError
 from mentorguide.guide.present import ScenarioChooser
 from mentorguide.guide.tree import build_tree, render_tree
 from mentorguide.language import Scenario, parse
@@ -198,7 +199,6 @@ class TourRunner:
         header: dict[str, Any] | None = None,
         script: Sequence[OperatorCommand] = (),
         losses: Sequence[tuple[float, float]] = (),
-        watch_period: float = 0.5,
         people: PeopleSource | None = None,
         answer_client: ChatClient | None = None,
         answer_timeout: float = DEFAULT_TIMEOUT,
@@ -233,12 +233,12 @@ class TourRunner:
         self.backend = backend
         self.header = header
         self.script = list(script)
-        self.watch_period = watch_period
         self.losses = list(losses)
         self.people = people
         self.answer_client = answer_client
         self.answer_timeout = answer_timeout
         self._questions: QuestionFlow | None = None
+        self.liveness = robot_liveness(actuator)
         nav = (
             actuator
             if isinstance(actuator, Navigator) and getattr(actuator, "can_navigate", True)
@@ -485,7 +485,7 @@ class TourRunner:
 
     async def _play(
         self, scenario: Scenario, exhibit: str, language: str | None, at: Exhibit | None
-    ) -> PlayResult:
+    ) -> PlayResult | None:
         self._parts += 1
         sub = ExhibitTrace(self.trace, exhibit, self._parts)
         view = self.tour.seen_from(self.pose, at)
@@ -510,15 +510,20 @@ class TourRunner:
             on_speech=self.on_speech,
             restart_clock=False,
             words=self.words,
+            robot=self.liveness,  # SPEC §12: a lost robot stops speech, done robot_lost
         )
         self.player = player
         self._questions = None
         self._speaking = (exhibit, language or detect_language(scenario.text), scenario.text)
         self.body_safe = False
         try:
-            result = await player.play(
+            result: PlayResult | None = await player.play(
                 scenario, language=language or detect_language(scenario.text)
             )
+        except RobotLost:  # the player recorded done robot_lost; the tree recovers
+            self.lost = True
+            self.body_safe = False  # the safe-pose moves could not reach the robot
+            return None
         finally:
             self.player = None
             self._questions = None
@@ -660,31 +665,21 @@ class TourRunner:
         chosen = await self.chooser.choose(ex.id)
         if self.current is not None:
             self.current.source = chosen.source
-        watchdog = self.spawn(self._watch_robot())
-        try:
-            await self._play(chosen.scenario, ex.id, ex.language, ex)
-        finally:
-            watchdog.cancel()
+        await self._play(chosen.scenario, ex.id, ex.language, ex)
         if self.lost:
             self.failure = "robot_lost"
             self.body_safe = False  # the safe-pose moves could not reach the robot
             return False
         return True
 
-    async def _watch_robot(self) -> None:
-        """While presenting: a lost robot ends the exhibit (speech stops, actions go)."""
-        while True:
-            await self.clock.sleep(self.watch_period)
-            if not robot_available(self.actuator):
-                self.lost = True
-                player = self.player
-                if player is not None:
-                    await player.preempt()
-                return
-
     async def wait_for_robot(self) -> bool:
         if not self.lost:
             return True
+        if self.liveness is not None:  # the backend tells when its robot is back
+            if await self.liveness.wait_alive(self.recover_timeout):
+                return True
+            self.lost_for_good = True
+            return False
         deadline = self.clock.now() + self.recover_timeout
         while self.clock.now() < deadline - 1e-9:
             if robot_available(self.actuator):
