@@ -11,6 +11,7 @@ import os
 import time
 import uuid
 from collections.abc import Callable
+from pathlib import Path
 
 import pytest
 
@@ -328,3 +329,47 @@ def test_one_controller_node_at_a_time(sim_robot_process: StartRobot, tmp_path: 
         [sys.executable, "-c", second_code], capture_output=True, text=True, env=env, timeout=60
     )
     assert again.returncode == 0 and "served" in again.stdout, again.stdout + again.stderr
+
+
+def test_killing_the_robot_mid_play_ends_robot_lost(
+    sim_robot_process: StartRobot, tmp_path: Path
+) -> None:
+    """SPEC §12 on ROS: no action status for dead_after (2 s) → the run ends robot_lost."""
+    import json
+    import select
+    import subprocess
+    import sys
+
+    from mentorguide.tour import bundled_corpus_path
+
+    ns = _ns()
+    robot = sim_robot_process("--ros", "--robot", ns, env=_ENV)
+    out = tmp_path / "run.jsonl"
+    play = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from mentorguide.cli import main; sys.exit(main())",
+         "play", str(bundled_corpus_path() / "soft_gripper" / "scenario.txt"), "--backend",
+         "ros", "--robot", ns, "--quiet", "--trace", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, **_ENV, "PYTHONUNBUFFERED": "1"},
+    )  # fmt: skip
+    try:
+        assert play.stdout is not None
+        deadline = time.monotonic() + 40
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([play.stdout], [], [], 0.2)
+            if ready and play.stdout.readline().startswith("▶"):
+                break
+        time.sleep(3.0)
+        robot.proc.kill()
+        t0 = time.monotonic()
+        _, err = play.communicate(timeout=30)
+        took = time.monotonic() - t0
+    finally:
+        if play.poll() is None:
+            play.kill()
+            play.communicate()
+    assert play.returncode == 3, err
+    assert "robot lost" in err and ns in err
+    assert took < 8.0  # dead_after (2 s) + the safe-pose attempt + the interpreter's exit
+    events = [json.loads(line) for line in out.read_text(encoding="utf-8").splitlines()]
+    assert events[-1]["event"] == "done" and events[-1]["reason"] == "robot_lost"

@@ -14,7 +14,10 @@ loop with ``call_soon_threadsafe``; blocking calls (``wait_for_server``) run in 
 thread. No master at ``ROS_MASTER_URI`` or no robot serving the actions raises
 :class:`~mentorguide.errors.BackendUnavailable` with what to start. A robot that dies
 stops publishing its action status; a pending ``perform`` notices within
-``dead_after`` seconds and fails with :class:`~mentorguide.errors.ActuatorFailed`.
+``dead_after`` seconds and fails with :class:`~mentorguide.errors.ActuatorFailed`, and
+:class:`RosRobot` (a :class:`~mentorguide.protocols.RobotLiveness`) reports the robot
+lost, so a playing scenario ends ``robot_lost``; when the robot's status comes back
+(a restarted ``sim-robot --ros``), it is alive again.
 """
 
 from __future__ import annotations
@@ -45,6 +48,7 @@ from mentorguide.errors import (
     BackendUnavailable,
     NavigationFailed,
     RobotBusy,
+    RobotLost,
     SpeechError,
 )
 from mentorguide.profile import Profile
@@ -466,6 +470,36 @@ class RosRobot:
             raise BackendUnavailable(f"ROS: no state on {topic} within {timeout:g} s") from exc
         return dict(json.loads(msg.data))
 
+    # ------------------------------------------------------------------ RobotLiveness
+
+    @property
+    def alive(self) -> bool:
+        """Some action status arrived within ``dead_after`` (servers publish it at 5 Hz)."""
+        if self._closed or not self._last_status:
+            return False
+        return self._bridge.loop.time() - max(self._last_status.values()) <= self.dead_after
+
+    def lost_error(self) -> RobotLost:
+        return RobotLost(
+            f"ROS robot {self.namespace} at {master_uri()} went away (no action status for "
+            f"{self.dead_after:g} s); check the robot, or restart it (mentorguide sim-robot "
+            f"--ros --robot {self.namespace.strip('/') or 'NS'})"
+        )
+
+    async def wait_lost(self) -> RobotLost:
+        """Return when no action status has come for ``dead_after`` seconds."""
+        while self.alive:
+            await asyncio.sleep(self.dead_after / 4)
+        return self.lost_error()
+
+    async def wait_alive(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` s for the robot's action status to come back."""
+        loop = self._bridge.loop
+        deadline = loop.time() + timeout
+        while not self.alive and not self._closed and loop.time() < deadline:
+            await asyncio.sleep(min(0.1, max(0.0, deadline - loop.time())))
+        return self.alive
+
     def speech(self, clock: Clock) -> RosSpeech:
         """The robot's ``/sol`` speech action as a SpeechEngine on ``clock``."""
         return RosSpeech(self, clock)
@@ -519,9 +553,7 @@ class RosSpeech:
                     what, data = await _get(queue, r.dead_after / 2)
                 except TimeoutError:
                     if loop.time() - r._last_status["sol"] > r.dead_after:
-                        raise SpeechError(
-                            f"ROS {r.namespace}sol: the robot went away while speaking"
-                        ) from None
+                        raise r.lost_error() from None  # went away while speaking
                     continue
                 if what == "feedback":
                     ev = from_sol_feedback(data)

@@ -120,6 +120,13 @@ def add_run_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--zenoh-endpoint", default=None, help="Zenoh endpoint, e.g. tcp/127.0.0.1:7447"
     )
+    parser.add_argument(
+        "--robot",
+        default=None,
+        metavar="ID",
+        help="robot id: its Zenoh key prefix mentorguide/ID, or its ROS namespace "
+        "(default: from the profile on Zenoh, the root namespace on ROS)",
+    )
     add_zenoh_security_args(parser)
     parser.add_argument("--wav", type=Path, default=None, help="write espeak-ng audio to FILE")
     parser.add_argument("--quiet", action="store_true", help="no live view, only the summary")
@@ -305,6 +312,10 @@ def _backend_options(args: argparse.Namespace) -> dict[str, Any]:
         )
         options.update(zenoh_security_options(args))
         warn_remote(args, endpoint)
+        if getattr(args, "robot", None):
+            options["robot"] = args.robot
+    elif args.backend == "ros" and getattr(args, "robot", None):
+        options["namespace"] = args.robot
     return options
 
 
