@@ -141,3 +141,10 @@ async def test_a_long_llm_answer_is_cut_at_a_sentence_end(profile: Profile, tour
         async with OpenAIChatClient(server.base_url, "m", max_retries=0) as client:
             answer = await answer_question("Tell me", _ctx(profile, tour), client=client, timeout=5)
     assert len(answer.text) <= MAX_ANSWER_CHARS and answer.spoken.endswith("gripper.")
+
+
+def test_an_offline_answer_keeps_the_gaze_on_the_listener(profile: Profile, tour: Tour) -> None:
+    text = "Here you see the soft gripper. It weighs two hundred grams."
+    answer = offline_answer("Here, the soft gripper?", _ctx(profile, tour, text=text))
+    assert answer.spoken == "Here you see the soft gripper."
+    assert not [t for t in answer.scenario.tags if t.action.type in ("exh", "look", "turn")]

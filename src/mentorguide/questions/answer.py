@@ -17,7 +17,8 @@ BM25 sum over the question's words (k1 = 1.2, b = 0.75, idf over the description
 sentences). A sentence that shares no word with the question scores 0; with no sentence
 above 0 the robot defers politely in the tour's language (the words file's
 ``deferral``). The sentence is tagged by the offline tagging rules, after the words
-file's ``lead_in`` (an interested face).
+file's ``lead_in`` (an interested face), without the tags that would take the gaze away
+from the listener who asked (``exh``, ``look``, ``turn``).
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ from mentorguide.generation.prompts import (
     parse_words,
 )
 from mentorguide.generation.text import normalise, sanitise_narrative, split_sentences
-from mentorguide.language import Scenario, parse
+from mentorguide.language import Exh, Look, Scenario, Turn, parse
 from mentorguide.profile import Profile
 from mentorguide.protocols import ChatClient, ChatMessage
 from mentorguide.tour import Exhibit, Tour
@@ -210,11 +211,25 @@ def offline_answer(question: str, ctx: AnswerContext) -> Answer:
             exhibit_ids=tour.exhibit_ids,
             language=ctx.language if ctx.language in LANGUAGES else "en",
         )
-        text, note = f"{words.lead_in} {tagged}", ""
+        text, note = f"{words.lead_in} {_without_gaze(tagged, ctx, tour)}", ""
     else:
         text, note = words.deferral, "no sentence of the description matches the question"
     scenario = parse(parse(text, ctx.profile, tour).render(), ctx.profile, tour)
     return Answer(scenario, "offline", note, time.perf_counter() - started)
+
+
+def _without_gaze(tagged: str, ctx: AnswerContext, tour: Tour) -> str:
+    """The offline tags minus those that take the head away from the listener who asked
+    (``exh``, ``look``, ``turn``): an answer is given looking at that person."""
+    scenario = parse(tagged, ctx.profile, tour)
+    out, prev = [], 0
+    for tag in scenario.tags:
+        out.append(scenario.text[prev : tag.offset])
+        if not isinstance(tag.action, Exh | Look | Turn):
+            out.append(tag.action.render())
+        prev = tag.offset
+    out.append(scenario.text[prev:])
+    return "".join(out)
 
 
 def _cut(text: str, limit: int = MAX_ANSWER_CHARS) -> str:

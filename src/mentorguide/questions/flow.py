@@ -14,8 +14,8 @@ playing :class:`~mentorguide.player.Player`:
    (a thinking pose and a questioning face) as a filler (source ``background``) that
    the answer's own tags pre-empt at once. While the question lasts, eye contact stays
    on the person.
-4. When the answer is ready, the arm drops back (a low-priority neutral pose that the
-   answer's own gestures pre-empt) and the answer is spoken as a short scenario whose
+4. When the answer is ready, the arm goes back to neutral (unless the answer's first
+   tags use that arm themselves) and the answer is spoken as a short scenario whose
    tags fire on its words; ``answer`` is traced at its first word (text, source,
    latency from the question).
 5. Speech resumes with the next sentence, unless the operator had paused it before.
