@@ -784,8 +784,10 @@ class TourRunner:
                 client=self._answer_llm(),
                 timeout=self.answer_timeout,
             )
-        self.spawn(self._questions.ask(command))
-        return CommandResult.accepted("answering at the end of the sentence")
+        result = self._questions.can_answer()
+        if result.ok:
+            self.spawn(self._questions.ask(command))
+        return result
 
     def _answer_llm(self) -> ChatClient | None:
         if self.answer_client is not None:

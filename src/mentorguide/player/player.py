@@ -205,6 +205,12 @@ class Player:
             return CommandResult("not_applicable", "nothing is playing")
         return run.request_resume()
 
+    @property
+    def can_pause(self) -> bool:
+        """Speech is still going on (a pause, or a question, can still take effect)."""
+        run = self._run
+        return run is not None and not run.speech_over
+
     async def until_paused(self) -> bool:
         """Wait until speech has stopped for a pause; ``False`` if the run ended first
         (or nothing is playing, or no pause was asked for)."""

@@ -77,6 +77,15 @@ class QuestionFlow:
         self._lock = asyncio.Lock()
         self.answers: list[Answer] = []
 
+    def can_answer(self) -> CommandResult:
+        """Whether a question can be answered now: while the scenario still speaks."""
+        if not self.player.can_pause:
+            return CommandResult(
+                "not_applicable",
+                "questions are answered while the robot speaks; this speech has ended",
+            )
+        return CommandResult.accepted("answering at the end of the sentence")
+
     async def ask(self, command: OperatorCommand) -> CommandResult:
         """Handle one question command to its end (answer spoken, speech resumed)."""
         if command.verb != "question" or not command.text:
@@ -105,10 +114,8 @@ class QuestionFlow:
         pause = player.pause()
         operator_paused = pause.code == "already_paused"  # (questions come one at a time)
         if not pause.ok and pause.code != "already_paused":
-            self.trace.emit("answer", text="", source="none", reason=pause.code)
-            return pause
+            return pause  # (the speech ended meanwhile: no answer, the question stays traced)
         if not await player.until_paused():
-            self.trace.emit("answer", text="", source="none", reason="the scenario ended")
             return CommandResult("not_applicable", "the scenario ended before the pause")
         builder = _builder(player)
         if builder is not None:
@@ -236,25 +243,22 @@ async def apply_commands(
             if not player.playing:
                 trace.emit("operator", **command.trace_fields(), result="no_tour")
                 continue
-            result: CommandResult | None
+            result: CommandResult
             if command.verb == "pause":
                 result = player.pause()
             elif command.verb == "resume":
                 result = player.resume()
             elif command.verb == "question":
-                result = None
-                task = asyncio.ensure_future(flow.ask(command))
-                questions.add(task)
-                task.add_done_callback(questions.discard)
+                result = flow.can_answer()
+                if result.ok:
+                    task = asyncio.ensure_future(flow.ask(command))
+                    questions.add(task)
+                    task.add_done_callback(questions.discard)
             elif command.verb in ("stop", "preempt", "skip"):
                 result = CommandResult.accepted("scenario preempted")
             else:
                 result = CommandResult("no_tour", f"'{command.verb}' needs a tour")
-            trace.emit(
-                "operator",
-                **command.trace_fields(),
-                result=result.code if result is not None else "accepted",
-            )
+            trace.emit("operator", **command.trace_fields(), result=result.code)
             if command.verb in ("stop", "preempt", "skip"):
                 await player.preempt()
         if questions:
