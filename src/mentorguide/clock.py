@@ -18,6 +18,7 @@ pending it jumps. Use :class:`RealClock` for anything that waits on real peers.
 from __future__ import annotations
 
 import asyncio
+import heapq
 import selectors
 from collections.abc import Awaitable, Callable, Coroutine
 from typing import Any, TypeVar
@@ -62,11 +63,35 @@ def _on_grid(t: float) -> float:
     return round(t / TICK) * TICK
 
 
+class _FifoTimerHandle(asyncio.TimerHandle):
+    """A timer ordered by (due time, order of scheduling)."""
+
+    __slots__ = ("_seq",)
+
+    def __init__(
+        self,
+        when: float,
+        seq: int,
+        callback: Callable[..., object],
+        args: tuple[Any, ...],
+        loop: asyncio.AbstractEventLoop,
+        context: Any = None,
+    ) -> None:
+        super().__init__(when, callback, args, loop, context)
+        self._seq = seq
+
+    def __lt__(self, other: object) -> bool:
+        if isinstance(other, _FifoTimerHandle):
+            return (self._when, self._seq) < (other._when, other._seq)  # type: ignore[attr-defined]
+        return super().__lt__(other)  # type: ignore[operator]
+
+
 class VirtualEventLoop(asyncio.SelectorEventLoop):
     """An asyncio loop whose ``time()`` is virtual and jumps to the next timer."""
 
     def __init__(self, start: float = 0.0) -> None:
         self._virtual_now = _on_grid(start)
+        self._timer_count = 0
         super().__init__(_JumpingSelector(self._advance))
 
     def _advance(self, seconds: float) -> None:
@@ -78,9 +103,27 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
     def call_at(  # type: ignore[override]
         self, when: float, callback: Callable[..., object], *args: Any, context: Any = None
     ) -> asyncio.TimerHandle:
-        # The nearest grid point: at most half a tick early, as asyncio itself fires timers
-        # up to one clock resolution early.
-        return super().call_at(_on_grid(when), callback, *args, context=context)
+        """``BaseEventLoop.call_at`` on the grid, with ties in the order of scheduling.
+
+        The nearest grid point: at most half a tick early, as asyncio itself fires timers
+        up to one clock resolution early. On the grid, timers due at the same instant
+        are real ties (two agents' defaults, say); asyncio's heap would order them by
+        its shape, which every unrelated timer changes, so they run first-scheduled
+        first, and a trace does not depend on how many other timers exist.
+        """
+        if when is None:
+            raise TypeError("when cannot be None")
+        self._check_closed()  # type: ignore[attr-defined]
+        if self.get_debug():
+            self._check_thread()  # type: ignore[attr-defined]
+            self._check_callback(callback, "call_at")  # type: ignore[attr-defined]
+        self._timer_count += 1
+        timer = _FifoTimerHandle(_on_grid(when), self._timer_count, callback, args, self, context)
+        if timer._source_traceback:  # type: ignore[attr-defined]
+            del timer._source_traceback[-1]  # type: ignore[attr-defined]
+        heapq.heappush(self._scheduled, timer)  # type: ignore[attr-defined]
+        timer._scheduled = True  # type: ignore[attr-defined]
+        return timer
 
 
 class VirtualEventLoopPolicy(asyncio.DefaultEventLoopPolicy):
@@ -98,13 +141,19 @@ class LoopClock:
 
     def __init__(self) -> None:
         self._origin: float | None = None
+        self._time: Callable[[], float] | None = None  # the started loop's time()
 
     def _loop_time(self) -> float:
         return asyncio.get_running_loop().time()
 
     def start(self) -> None:
-        """Set t = 0 to the loop's present moment (called at scenario start)."""
-        self._origin = self._loop_time()
+        """Set t = 0 to the loop's present moment (called at scenario start).
+
+        The clock keeps the running loop's ``time`` from here on: ``now()`` is read for
+        every trace event and decision, and one bound-method call is what it costs.
+        """
+        self._time = asyncio.get_running_loop().time
+        self._origin = self._time()
 
     @property
     def is_virtual(self) -> bool:
@@ -112,10 +161,12 @@ class LoopClock:
 
     def now(self) -> float:
         """Seconds since :meth:`start` (starts itself on first use)."""
-        if self._origin is None:
+        time = self._time
+        if time is None:
             self.start()
-        assert self._origin is not None
-        return self._loop_time() - self._origin
+            time = self._time
+            assert time is not None
+        return time() - self._origin  # type: ignore[operator]
 
     def to_loop_time(self, t: float) -> float:
         if self._origin is None:
@@ -144,7 +195,7 @@ class RealClock(LoopClock):
     virtual = False
 
     def run(self, main: Coroutine[Any, Any, T] | Callable[[], Awaitable[T]]) -> T:
-        return asyncio.run(_as_coro(main))
+        return asyncio.run(_as_coro(main, self))
 
 
 class VirtualClock(LoopClock):
@@ -158,10 +209,16 @@ class VirtualClock(LoopClock):
 
     def run(self, main: Coroutine[Any, Any, T] | Callable[[], Awaitable[T]]) -> T:
         with asyncio.Runner(loop_factory=VirtualEventLoop) as runner:
-            return runner.run(_as_coro(main))
+            return runner.run(_as_coro(main, self))
 
 
-async def _as_coro(main: Coroutine[Any, Any, T] | Callable[[], Awaitable[T]]) -> T:
+async def _as_coro(
+    main: Coroutine[Any, Any, T] | Callable[[], Awaitable[T]], clock: LoopClock | None = None
+) -> T:
+    if clock is not None and clock._time is not None:
+        # A clock started in an earlier run reads this run's loop from now on (its
+        # origin stays: times go on from where that run left them).
+        clock._time = asyncio.get_running_loop().time
     if callable(main):
         return await main()
     return await main

@@ -215,6 +215,25 @@ class Trace:
             sink(record)
         return record
 
+    def append(self, record: TraceEvent) -> TraceEvent:
+        """Record an event built by the caller: ``{"t": ..., "event": ..., ...}`` with no
+        ``None`` values, keys in the order they are to be written.
+
+        The forest's hot path builds its records directly (a kwargs dict and a filtered
+        copy per event were half the cost of a decision); ``t`` is kept non-decreasing
+        here exactly as :meth:`emit` keeps it.
+        """
+        stamp = round(record["t"], 6)
+        if stamp < self._last_t:
+            stamp = self._last_t
+        else:
+            self._last_t = stamp
+        record["t"] = stamp
+        self.events.append(record)
+        for sink in self._sinks:
+            sink(record)
+        return record
+
     def of(self, *events: str) -> list[TraceEvent]:
         """The events of the given kinds, in order (the header only if ``"header"`` is
         asked for)."""

@@ -49,7 +49,8 @@ class Run(Entry):
     from_parent: bool = False
     command: Command | None = None
     task: asyncio.Task[None] | None = None
-    backstop: asyncio.TimerHandle | None = None
+    deadline: asyncio.TimerHandle | None = None  # the one timer of its deadline
+    timed_out: bool = False
     plan: ExhibitPlan | None = None
     parts: list[Run] = field(default_factory=list)
     open_parts: int = 0

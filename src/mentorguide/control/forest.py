@@ -40,7 +40,7 @@ from mentorguide.language.actions import (
 from mentorguide.profile.model import Profile
 from mentorguide.protocols import Actuator, Ask, Clock, Command, PeopleSource
 from mentorguide.tour import Tour
-from mentorguide.trace import Trace
+from mentorguide.trace import Trace, TraceEvent
 
 __all__ = ["AgentForest", "ForestListener", "SameInstant"]
 
@@ -493,12 +493,10 @@ class AgentForest:
         run.task = task
         self._tasks.add(task)
         task.add_done_callback(self._tasks.discard)
-        # Backstop for a backend that swallows the deadline's cancellation: the action
-        # fails a little after its deadline whatever the actuator does.
+        # One timer per action: at the deadline the task is cancelled (a timeout), and
+        # only then is the backstop armed, for a backend that swallows the cancellation.
         deadline = run.duration * self.timeout_factor + self.timeout_margin
-        run.backstop = loop.call_later(
-            deadline + max(0.1, self.timeout_margin), self._backstop, run, deadline
-        )
+        run.deadline = loop.call_later(deadline, self._deadline_passed, run, deadline)
 
     def _plan_duration(self, plan: ExhibitPlan) -> float:
         longest = 0.0
@@ -509,21 +507,25 @@ class AgentForest:
     async def _perform(self, run: Run) -> None:
         command = run.command
         assert command is not None
-        deadline = run.duration * self.timeout_factor + self.timeout_margin
         try:
-            async with asyncio.timeout(deadline):
-                await self.actuator.perform(command, lambda f: self._progress(run, f))
+            await self.actuator.perform(command, lambda f: self._progress(run, f))
         except asyncio.CancelledError:
+            if run.timed_out and not run.ended:  # our deadline cancelled it: a timeout
+                task = asyncio.current_task()
+                if task is not None:
+                    task.uncancel()
+                deadline = run.duration * self.timeout_factor + self.timeout_margin
+                self._finish(
+                    run,
+                    Outcome.FAIL,
+                    reason=f"timeout: the actuator did not answer within {deadline:.2f} s",
+                )
+                self._drain()
+                return
             if not run.ended:  # cancelled from outside the forest (loop shutdown)
                 self._finish(run, Outcome.FAIL, reason="cancelled outside the forest")
                 raise
             return
-        except TimeoutError:  # asyncio.timeout's deadline passed
-            self._finish(
-                run,
-                Outcome.FAIL,
-                reason=f"timeout: the actuator did not answer within {deadline:.2f} s",
-            )
         except ActuatorFailed as exc:
             self._finish(run, Outcome.FAIL, reason=f"actuator failed: {exc}")
         except Exception as exc:  # a broken backend fails its action, not the forest
@@ -531,6 +533,15 @@ class AgentForest:
         else:
             self._finish(run, Outcome.COMPLETE)
         self._drain()
+
+    def _deadline_passed(self, run: Run, deadline: float) -> None:
+        if run.ended or run.task is None:
+            return
+        run.timed_out = True
+        run.task.cancel()
+        run.deadline = asyncio.get_running_loop().call_later(
+            max(0.1, self.timeout_margin), self._backstop, run, deadline
+        )
 
     def _backstop(self, run: Run, deadline: float) -> None:
         if run.ended:
@@ -560,8 +571,8 @@ class AgentForest:
         if now is None:
             now = self.clock.now()
         run.ended = True  # first, so that ending parts does not end the composite again
-        if run.backstop is not None:
-            run.backstop.cancel()
+        if run.deadline is not None:
+            run.deadline.cancel()
         self._release(run)
         self._emit(outcome.value, run, now, reason=reason)
         for part in run.parts:
@@ -584,8 +595,8 @@ class AgentForest:
             self._ended(run, "cancel")
             return
         run.ended = True  # first, so that cancelling parts does not finish the composite
-        if run.backstop is not None:
-            run.backstop.cancel()
+        if run.deadline is not None:
+            run.deadline.cancel()
         self._release(run)
         self._emit("cancel", run, now, by=by)
         for part in run.parts:  # a cancel runs down the composite's parts
@@ -674,18 +685,24 @@ class AgentForest:
     # ------------------------------------------------------------------ helpers
 
     def _emit(self, event: str, run: Run, t: float | None = None, **extra: Any) -> None:
-        self.trace.emit(
-            event,
-            t=self.clock.now() if t is None else t,
-            agent=run.agent,
-            action_id=run.action_id,
-            action=run.tag,
-            priority=run.priority if self.uniform_priority is None else None,
-            resources=run.trace_resources,
-            source=run.source,
-            parent=run.parent,
-            **extra,
-        )
+        # Built in place, in the trace's key order (the hot path of every decision).
+        record: TraceEvent = {
+            "t": self.clock.now() if t is None else t,
+            "event": event,
+            "agent": run.agent,
+            "action_id": run.action_id,
+            "action": run.tag,
+        }
+        if self.uniform_priority is None:
+            record["priority"] = run.priority
+        record["resources"] = run.trace_resources
+        record["source"] = run.source
+        if run.parent is not None:
+            record["parent"] = run.parent
+        for key, value in extra.items():
+            if value is not None:
+                record[key] = value
+        self.trace.append(record)
 
     def _priority(self, action: Action, source: str) -> int:
         p = self.priorities
