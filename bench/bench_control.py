@@ -180,6 +180,61 @@ def _bench_forest(profile: Profile, n_requests: int, seed: int = 0) -> dict[str,
     }
 
 
+def _bench_ratios(rounds: int) -> dict[str, float]:
+    """Issue 15's targets on MENTOR-1, in one virtual loop: the median of a request that
+    starts an action (five agents, each free: decision, command, task, timer, two trace
+    events) and of one that is ignored (the same request again at once), each against
+    a bare ``loop.call_soon`` round trip (future, callback, await) measured in the same
+    loop and run."""
+    profile = load_profile("mentor1")
+    from mentorguide.language import parse_action
+
+    actions = [
+        parse_action(t, profile)
+        for t in (
+            "anim:right_arm;wave;1",
+            "anim:left_arm;wave;1",
+            "anim:head;nodding;1",
+            "facial:joy",
+            "turn:30",
+        )
+    ]
+    started: list[float] = []
+    ignored: list[float] = []
+    reference: list[float] = []
+
+    async def body() -> None:
+        clock = LoopClock()
+        clock.start()
+        d = Dispatcher(profile, _WaitingActuator(), clock=clock, trace=Trace(), seed=0)
+        d.activate()
+        loop = asyncio.get_running_loop()
+        perf = time.perf_counter
+        for _ in range(rounds):
+            for action in actions:
+                t0 = perf()
+                d.request(action)
+                started.append(perf() - t0)
+                t0 = perf()
+                d.request(action)
+                ignored.append(perf() - t0)
+            await asyncio.sleep(5.0)
+            for _ in range(len(actions)):
+                t0 = perf()
+                fut = loop.create_future()
+                loop.call_soon(fut.set_result, None)
+                await fut
+                reference.append(perf() - t0)
+        await d.stop()
+
+    VirtualClock().run(body)
+    return {
+        "started_us": statistics.median(started) * 1e6,
+        "ignored_us": statistics.median(ignored) * 1e6,
+        "call_soon_us": statistics.median(reference) * 1e6,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("--quick", action="store_true", help="fewer requests (a smoke run)")
@@ -223,6 +278,14 @@ def main(argv: list[str] | None = None) -> int:
     print("(the decision alone, without the mix of first-time actions and task start-ups).")
     print("lat/ref: p50 latency relative to MENTOR-1 (same process); ×scan: indexed policy")
     print("vs. the reference that scans every live action for the conflicting set.")
+    ratios = _bench_ratios(600 if args.quick else 3000)
+    ref_us = ratios["call_soon_us"]
+    print(f"\nMENTOR-1 request p50 against a bare loop.call_soon round trip ({ref_us:.2f} µs):")
+    print(f"{'request':<10}{'p50 µs':>9}{'ratio':>8}{'target':>8}  verdict")
+    for kind in ("started", "ignored"):
+        us = ratios[f"{kind}_us"]
+        ok = "meets" if us / ref_us <= 4.0 else "MISSES"
+        print(f"{kind:<10}{us:>9.2f}{us / ref_us:>7.1f}×{'≤ 4×':>8}  {ok}")
     return 0
 
 
