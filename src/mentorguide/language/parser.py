@@ -64,6 +64,9 @@ _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*:[^;<>\s\\]+(?:;[^;<>\s\\]+)*")
 
 _SPACE = re.compile(r"\s")
 _NEWLINE = re.compile("\n")
+_CHUNK = 512
+"""Spoken pieces joined into one string every this many (bounds the pieces' overhead)."""
+
 _WRAPPER_LAST_CHARS = frozenset(opening[-1] for opening, _, _ in WRAPPERS)
 
 
@@ -268,6 +271,7 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
     diagnostics: list[Diagnostic] = []
     spans: list[tuple[int, int]] = []
     line_starts: list[int] | None = None
+    raws: dict[str, str] = {}
     prev = 0
     out_len = 0
     for m in _CANDIDATE.finditer(scan):
@@ -282,6 +286,8 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
             piece = cleaned[prev:span_start]
             pieces.append(piece)
             out_len += len(piece)
+            if len(pieces) >= _CHUNK:  # join as we go: a 1 MB scenario has 10 000s of pieces
+                pieces[:] = ["".join(pieces)]
         prev = span_end
         src_start, src_end, src_tag = to_src(span_start), to_src_end(span_end), to_src(start)
         spans.append((src_start, src_end))
@@ -295,6 +301,7 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
         col = src_start - line_start + 1
         tag_col = src_tag - line_start + 1
         raw = source[src_start:src_end]
+        raw = raws.setdefault(raw, raw)  # one string per distinct tag text (a few dozen)
         if start in looked:
             read_as = scan[start:end]
             diagnostics.append(
