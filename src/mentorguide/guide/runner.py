@@ -125,6 +125,13 @@ class ExhibitTrace(Trace):
             sink(record)
         return record
 
+    def append(self, record: TraceEvent) -> TraceEvent:
+        """A record built by the forest goes the way of :meth:`emit` (ids prefixed)."""
+        fields = dict(record)
+        t = fields.pop("t")
+        event = fields.pop("event")
+        return self.emit(event, t, **fields)
+
 
 @dataclass
 class ExhibitRecord:
