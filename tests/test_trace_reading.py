@@ -18,11 +18,12 @@ from mentorguide.trace import read_trace
 
 @pytest.fixture(scope="module")
 def good_lines() -> list[str]:
-    """A real trace of a short scenario, one JSON text per line."""
+    """A real trace of a short scenario, one JSON text per line (its header left out:
+    the tests place a header themselves)."""
     profile = load_profile("mentor1")
     text = "Hello <anim:right_arm;wave;1> there <facial:joy> friends. <look:audience> Look."
     result = VirtualClock().run(play_text(text, profile=profile))
-    return [json.dumps(e) for e in result.trace.events]
+    return [json.dumps(e) for e in result.trace.events if e.get("event") != "header"]
 
 
 def _write(tmp_path: Path, lines: list[str]) -> Path:
