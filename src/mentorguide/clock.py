@@ -36,17 +36,31 @@ T = TypeVar("T")
 
 
 class _JumpingSelector(selectors.DefaultSelector):
-    """A selector that never blocks on a timeout: it advances the loop's clock instead."""
+    """A selector that never blocks on a timeout: it advances the loop's clock instead.
+
+    With nothing registered but the loop's own wake-up pipe, it polls that pipe only
+    every ``_POLL_EVERY``-th pass: callbacks from threads are queued without it, and a
+    poll per timer was a tenth of a virtual-time run. Real file descriptors (a socket,
+    a subprocess pipe) are polled on every pass.
+    """
+
+    _POLL_EVERY = 64
 
     def __init__(self, loop_time: Callable[[float], None]) -> None:
         super().__init__()
         self._advance = loop_time
+        self._skipped = 0
 
     def select(self, timeout: float | None = None) -> list[tuple[selectors.SelectorKey, int]]:
         if timeout is None:
             # Nothing scheduled: only I/O (e.g. another thread) can wake us. Block for real.
             return super().select(None)
-        ready = super().select(0)
+        if len(self._fd_to_key) <= 1 and self._skipped < self._POLL_EVERY:  # type: ignore[attr-defined]
+            self._skipped += 1
+            ready: list[tuple[selectors.SelectorKey, int]] = []
+        else:
+            self._skipped = 0
+            ready = super().select(0)
         if not ready and timeout > 0:
             self._advance(timeout)
         return ready

@@ -75,6 +75,7 @@ class Defaults:
             for r in sorted(state.resources):
                 by_resource[r].append(state)
         self._by_resource = {r: tuple(s) for r, s in by_resource.items()}
+        self._affected_by: dict[tuple[str, ...], tuple[_AgentDefaults, ...]] = {}
         forest.listeners.append(self)
 
     # ------------------------------------------------------------------ control
@@ -122,16 +123,19 @@ class Defaults:
 
     # ------------------------------------------------------------------ timers
 
-    def _affected(self, run: Run) -> list[_AgentDefaults]:
-        resources = run.trace_resources  # sorted: timers are set in a fixed order
-        if len(resources) == 1:
-            return list(self._by_resource.get(resources[0], ()))
-        seen: list[_AgentDefaults] = []
-        for r in resources:
-            for s in self._by_resource.get(r, ()):
-                if s not in seen:
-                    seen.append(s)
-        return seen
+    def _affected(self, run: Run) -> tuple[_AgentDefaults, ...]:
+        """The agents whose quiet period ``run`` touches, in the order of its sorted
+        resources (timers are set in a fixed order); worked out once per resource set
+        (every start and end asks)."""
+        resources = tuple(run.trace_resources)
+        found = self._affected_by.get(resources)
+        if found is None:
+            seen: dict[int, _AgentDefaults] = {}
+            for r in resources:
+                for s in self._by_resource.get(r, ()):
+                    seen.setdefault(id(s), s)
+            found = self._affected_by[resources] = tuple(seen.values())
+        return found
 
     def _fire_default(self, state: _AgentDefaults) -> None:
         state.default_timer = None

@@ -303,7 +303,7 @@ class _Run:
         self.t_done: float | None = None
         self.group: asyncio.TaskGroup | None = None
         self.plan: SpeechPlan | None = None
-        self.recorder: asyncio.Task[None] | None = None
+        self.recorder: _Recorder | None = None
         self.last_word: tuple[float, str] | None = None  # live words (no plan)
         # segments and pause state
         self.words: tuple[Word, ...] = split_words(utterance.text)
@@ -353,6 +353,9 @@ class _Run:
                     finally:
                         self.group = None
                         self.speak_task = None
+                        if self.recorder is not None:  # the speech task failed or was cut
+                            self.recorder.cancel()
+                            self.recorder = None
                 if not self.pausing:
                     break
                 if not self.paused:  # speech ended before the sentence end it waited for
@@ -665,7 +668,7 @@ class _Run:
                 if self.plan is not None:
                     items = self._speech_items(self.plan)
                     if items:
-                        self.recorder = self.group.create_task(self._record(items, event.t))
+                        self.recorder = _Recorder(self, items, event.t)
         elif event.kind == "mark":
             name = event.name or ""
             p.trace.emit("speech_mark", mark=name, offset=event.offset, planned_t=round(event.t, 6))
@@ -718,16 +721,6 @@ class _Run:
             ]
             items.sort(key=lambda item: item[0])  # stable: a pause before a word at one time
         return items
-
-    async def _record(self, items: list[tuple[float, dict[str, Any]]], t0: float) -> None:
-        """Emit each item at its speech time (one timer per item, on the clock)."""
-        clock, trace = self.p.clock, self.p.trace
-        for at, fields in items:
-            t = t0 + at
-            await clock.sleep_until(t)
-            if self.stop_at is not None and t >= self.stop_at - 1e-9:
-                return  # the pause point: the rest is recorded after resume
-            trace.emit("speech_mark", t=t, **fields)
 
     def _live_word(self, event: SpeechEvent) -> None:
         """A live word (engine without a plan): record it, and the pause before it."""
@@ -800,6 +793,53 @@ class _Run:
         t0 = self.seg_t0 if self.seg_t0 is not None else now
         unsent = [c for c in self.timeline if c.mark not in self.sent]
         self._request([(c, t0 + c.planned if c.planned is not None else now) for c in unsent])
+
+
+class _Recorder:
+    """Emits each speech item (pause, word) at its speech time, one timer per item.
+
+    Callbacks on the loop rather than a task: what a task sleeping from item to item
+    did (a step queued at start, a timer to each item's time, a step queued when it
+    fires), in the same order, without a future and a coroutine resumption per word.
+    """
+
+    __slots__ = ("_handle", "_i", "_items", "_loop", "_run", "_t0", "_woken")
+
+    def __init__(self, run: _Run, items: list[tuple[float, dict[str, Any]]], t0: float) -> None:
+        self._run = run
+        self._items = items
+        self._t0 = t0
+        self._i = 0
+        self._woken = False
+        self._loop = asyncio.get_running_loop()
+        self._handle: asyncio.Handle | None = self._loop.call_soon(self._step)
+
+    def cancel(self) -> None:
+        if self._handle is not None:
+            self._handle.cancel()
+            self._handle = None
+
+    def _wake(self) -> None:
+        self._woken = True
+        self._handle = self._loop.call_soon(self._step)
+
+    def _step(self) -> None:
+        self._handle = None
+        run, items = self._run, self._items
+        clock, trace = run.p.clock, run.p.trace
+        while self._i < len(items):
+            at, fields = items[self._i]
+            t = self._t0 + at
+            if not self._woken:
+                delay = t - clock.now()
+                if delay > 0:
+                    self._handle = self._loop.call_later(delay, self._wake)
+                    return
+            self._woken = False
+            if run.stop_at is not None and t >= run.stop_at - 1e-9:
+                return  # the pause point: the rest is recorded after resume
+            trace.emit("speech_mark", t=t, **fields)
+            self._i += 1
 
 
 def _word_text(text: str, event: SpeechEvent) -> str:
