@@ -20,6 +20,7 @@ from __future__ import annotations
 import asyncio
 import heapq
 import selectors
+import time
 from collections.abc import Awaitable, Callable, Coroutine
 from typing import Any, TypeVar
 
@@ -181,6 +182,16 @@ class LoopClock:
             time = self._time
             assert time is not None
         return time() - self._origin  # type: ignore[operator]
+
+    def wall_origin(self) -> float | None:
+        """Unix time at which :meth:`now` was 0 on a real loop (``None`` in virtual time).
+
+        A label for recordings (a trace header's ``started``, so an export lines up with
+        a camera's video), never a time to act on.
+        """
+        if self.is_virtual:
+            return None
+        return time.time() - self.now()
 
     def to_loop_time(self, t: float) -> float:
         if self._origin is None:

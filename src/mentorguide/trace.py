@@ -39,6 +39,7 @@ __all__ = [
     "make_header",
     "read_trace",
     "timed",
+    "wall_start",
     "write_trace",
 ]
 
@@ -120,6 +121,17 @@ def make_header(
             raise ValueError(f"make_header: '{key}' is a header key of its own; pass it by name")
         record[key] = value
     return record
+
+
+def wall_start(origin: float | None) -> dict[str, str]:
+    """The header's optional ``started``: the wall-clock time of ``t`` = 0 (ISO 8601, UTC,
+    ms) for a real-clock run, from :meth:`mentorguide.clock.LoopClock.wall_origin`; empty
+    in virtual time. Exports use it to line a recording up with video."""
+    if origin is None:
+        return {}
+    from datetime import UTC, datetime
+
+    return {"started": datetime.fromtimestamp(origin, UTC).isoformat(timespec="milliseconds")}
 
 
 def header(events: Iterable[TraceEvent]) -> TraceEvent | None:

@@ -51,7 +51,7 @@ from mentorguide.protocols import (
 from mentorguide.questions import DEFAULT_TIMEOUT, AnswerContext
 from mentorguide.questions.flow import QuestionFlow
 from mentorguide.tour import Corpus, Exhibit, RobotPose
-from mentorguide.trace import HEADER, Trace, TraceEvent
+from mentorguide.trace import HEADER, Trace, TraceEvent, wall_start
 
 __all__ = [
     "EXHIBIT_OUTCOMES",
@@ -292,6 +292,8 @@ class TourRunner:
         self._t0 = self.clock.now()
         if self.header is not None:  # the first record, without ``t`` (SPEC §7)
             fields = {k: v for k, v in self.header.items() if k not in ("t", "event")}
+            if fields.get("clock") == "real" and "started" not in fields:
+                fields.update(wall_start(self.clock.wall_origin()))  # exports align video
             trace.set_header({"event": HEADER, **fields})
         trace.emit(
             "tour_start",

@@ -29,7 +29,7 @@ from mentorguide.protocols import (
     SpeechListener,
 )
 from mentorguide.tour import Tour, bundled_corpus_path, load_tour
-from mentorguide.trace import Trace, TraceEvent, make_header
+from mentorguide.trace import Trace, TraceEvent, make_header, wall_start
 
 __all__ = [
     "SYSTEMS",
@@ -178,6 +178,7 @@ async def play_on(
                 tour=tour,
                 backend=backend_name(actuator),
                 virtual=clock.is_virtual,
+                **wall_start(clock.wall_origin()),
             )
         )
     if isinstance(speech, str):
