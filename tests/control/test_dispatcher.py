@@ -42,7 +42,15 @@ def test_stop_sends_limbs_to_safe_pose_and_stops_agents(make: Any, run: Any) -> 
         await h.dispatcher.stop()
         assert h.outcome(anim)["by"] == "stop"
         safe = {e["action"] for e in h.events("complete", source="stop")}
-        assert safe == {"pose:right_arm;neutral", "pose:left_arm;neutral", "pose:head;neutral"}
+        assert safe == {
+            "pose:right_arm;neutral",
+            "pose:left_arm;neutral",
+            "pose:head;neutral",
+            "turn:audience",
+            "facial:neutral",
+            "brows:neutral",
+            "eyes:neutral",
+        }
         assert all(e["priority"] == 100 for e in h.events("start", source="stop"))
         assert h.robot.state.poses["right_arm"] == "neutral"
         late = h.req("facial:joy")
@@ -185,9 +193,7 @@ def test_stop_is_bounded_by_a_backend_that_ignores_cancel(make: Any, run: Any) -
         assert stopper.done()
         assert h.events("cancel", by="stop")
         assert {e["action"] for e in h.events("fail", source="stop")} == {
-            "pose:right_arm;neutral",
-            "pose:left_arm;neutral",
-            "pose:head;neutral",
+            a.safe_action for a in h.profile.agents if a.safe_action is not None
         }
         for task in list(h.dispatcher.forest._tasks):
             task.cancel()

@@ -31,17 +31,34 @@ WAVE = ("anim:right_arm;wave;1", 3, ["right_arm"])
 POSE = ("pose:right_arm;raised", 2, ["right_arm"])
 
 
+_SAFE_WAVES = (
+    (
+        ("head", "pose:head;neutral", ["head"]),
+        ("right_arm", "pose:right_arm;neutral", ["right_arm"]),
+        ("left_arm", "pose:left_arm;neutral", ["left_arm"]),
+        ("carriage", "turn:audience", ["carriage"]),
+        ("emotion", "facial:neutral", ["brows", "eyes"]),
+    ),
+    (("brows", "brows:neutral", ["brows"]), ("eyes", "eyes:neutral", ["eyes"])),
+)
+"""MENTOR-1's safe states: the face first, then its brows and eyes (they share it)."""
+
+
 def _safe_stop(t: float, n: int = 10) -> list[dict[str, Any]]:
-    out, ends = [], []
-    for i, agent in enumerate(("head", "right_arm", "left_arm")):
-        aid = f"s{n + i}"
-        args = (f"pose:{agent};neutral", 100, [agent])
-        out += [
-            _ev(t, "request", aid, *args, source="stop", agent=agent),
-            _ev(t, "start", aid, *args, source="stop", agent=agent, duration=1.0),
-        ]
-        ends.append(_ev(t + 1, "complete", aid, *args, source="stop", agent=agent))
-    return out + ends  # written in time order (O1)
+    out: list[dict[str, Any]] = []
+    for w, wave in enumerate(_SAFE_WAVES):
+        t0 = t + 0.5 * w
+        ends = []
+        for i, (agent, action, resources) in enumerate(wave):
+            aid = f"s{n + 10 * w + i}"
+            args = (action, 100, resources)
+            out += [
+                _ev(t0, "request", aid, *args, source="stop", agent=agent),
+                _ev(t0, "start", aid, *args, source="stop", agent=agent, duration=0.5),
+            ]
+            ends.append(_ev(t0 + 0.5, "complete", aid, *args, source="stop", agent=agent))
+        out += ends  # written in time order (O1)
+    return out
 
 
 def _problems(profile: Profile, events: list[dict[str, Any]]) -> str:

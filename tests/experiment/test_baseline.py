@@ -180,7 +180,8 @@ def test_stop_sends_limbs_to_their_safe_poses(profile: Profile, corpus: Corpus) 
     events, robot = _play(profile, corpus.tour, script)
     assert {e["action_id"]: e["by"] for e in _of(events, "cancel")} == {"a1": "stop", "a2": "stop"}
     safe = {e["action"] for e in _of(events, "complete", source="stop")}
-    assert safe == {"pose:head;neutral", "pose:right_arm;neutral", "pose:left_arm;neutral"}
+    assert safe == {a.safe_action for a in profile.agents if a.safe_action is not None}
+    assert {"pose:head;neutral", "turn:audience", "facial:neutral"} <= safe
     assert robot.state.poses["right_arm"] == "neutral"
     assert _of(events, "ignore")[-1]["reason"] == "stopped"
     assert _ok(events, profile) == []

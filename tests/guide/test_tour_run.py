@@ -114,7 +114,8 @@ def test_navigation_durations_are_distance_over_speed_plus_turns(
         )
         assert d["duration"] == pytest.approx(expect, abs=1e-3)
         assert d["pose"] == pytest.approx(s["goal"])
-        assert d["t"] - s["t"] == pytest.approx(d["duration"], abs=1e-6)
+        # three values each rounded to 1 µs: their difference is off by up to 1.5 µs
+        assert d["t"] - s["t"] == pytest.approx(d["duration"], abs=2e-6)
         progress = ev(result, "nav_progress", exhibit=s["exhibit"])
         assert [round(p["progress"] * 4) for p in progress] == [1, 2, 3]
 

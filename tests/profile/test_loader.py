@@ -139,6 +139,18 @@ def _agent(data: dict[str, Any], name: str) -> dict[str, Any]:
             r"only leaf agents own resources",
         ),
         (lambda d: d.pop("agent"), r"no \[\[agent\]\] entries"),
+        (
+            lambda d: _agent(d, "carriage").update(safe_state="facial:neutral"),
+            r"agent 'carriage', key 'safe_state': 'facial:neutral' acts on 'emotion'",
+        ),
+        (
+            lambda d: _agent(d, "head").update(safe_state="pose:head;neutral"),
+            r"agent 'head', key 'safe_state': give 'safe_pose' or 'safe_state', not both",
+        ),
+        (
+            lambda d: _agent(d, "emotion").update(safe_state="facial:calm"),
+            r"agent 'emotion', key 'safe_state': 'facial:calm': expected one of",
+        ),
     ],
     ids=[
         "unknown-parent",
@@ -151,6 +163,9 @@ def _agent(data: dict[str, Any], name: str) -> dict[str, Any]:
         "shared-resource",
         "resource-on-inner-node",
         "no-agents",
+        "safe-state-of-another-agent",
+        "safe-pose-and-safe-state",
+        "safe-state-value",
     ],
 )
 def test_broken_profile_names_file_key_and_fix(mutate: Any, expected: str) -> None:
@@ -167,3 +182,17 @@ def test_missing_and_invalid_files(tmp_path: Path) -> None:
     with pytest.raises(ProfileError, match="not valid TOML"):
         load_profile(bad)
     assert issubclass(ProfileError, ValueError)
+
+
+def test_mentor1_safe_states_are_the_spec_ones(profile: Profile) -> None:
+    """SPEC §5: head and limbs neutral, emotion neutral, carriage facing the audience."""
+    safe = {a.name: a.safe_action for a in profile.agents if a.safe_action is not None}
+    assert safe == {
+        "carriage": "turn:audience",
+        "head": "pose:head;neutral",
+        "right_arm": "pose:right_arm;neutral",
+        "left_arm": "pose:left_arm;neutral",
+        "emotion": "facial:neutral",
+        "brows": "brows:neutral",
+        "eyes": "eyes:neutral",
+    }

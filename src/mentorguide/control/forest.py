@@ -24,6 +24,7 @@ from mentorguide.control.android import AndroidAgent, ExhibitPlan
 from mentorguide.control.commands import CommandBuilder, action_agent, action_tag
 from mentorguide.control.policy import Policy, Request, resolve
 from mentorguide.errors import ActuatorFailed, ScenarioError
+from mentorguide.language import parse_action
 from mentorguide.language.actions import (
     Action,
     Anim,
@@ -209,15 +210,35 @@ class AgentForest:
 
     async def halt(self, by: str) -> None:
         """Stop every agent, cancel everything (naming ``by``), then send each agent with
-        a ``safe_pose`` there (source ``stop``) and wait for the moves (SPEC §5)."""
+        a safe state there (source ``stop``) and wait for the moves (SPEC §5).
+
+        Safe states that share a resource (the face, then its brows and eyes) go in
+        waves, in profile order, each wave once the one before has ended, so that none
+        pre-empts or blocks another."""
         self.set_stopped(True)
         self.cancel_all(by)
         await self.join()
-        for spec in self.profile.agents:
-            if spec.safe_pose is not None:
-                self.request(Pose(agent=spec.name, name=spec.safe_pose), source="stop")
-        await self.wait_until(lambda: not self.alive)
+        for wave in self._safe_waves():
+            for action in wave:
+                self.request(action, source="stop")
+            await self.wait_until(lambda: not self.alive)
         await self.join()
+
+    def _safe_waves(self) -> list[list[Action]]:
+        waves: list[tuple[set[str], list[Action]]] = []
+        for spec in self.profile.agents:
+            text = spec.safe_action
+            if text is None:
+                continue
+            action = parse_action(text, self.profile)
+            held = set(self.profile.subtree_resources[action_agent(action, self.profile)])
+            later = [i for i, (used, _) in enumerate(waves) if used & held]
+            index = later[-1] + 1 if later else 0
+            if index == len(waves):
+                waves.append((set(), []))
+            waves[index][0].update(held)
+            waves[index][1].append(action)
+        return [actions for _, actions in waves]
 
     def busy(self, resources: frozenset[str], above: int | None = None) -> bool:
         """Whether an action (of priority > ``above``, if given) holds one of ``resources``."""

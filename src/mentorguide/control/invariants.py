@@ -15,8 +15,8 @@ every run of the system can be held against the same rules. It reads only the ev
 - I4 exactly one terminal event (ignore, complete, cancel, fail) per request;
 - I5 no action ≥ 75 % done is cancelled by a request; such a request is delayed and
   handled again when the action it waits for ends;
-- I6 at a stop or preempt, every executing action ends at once, and every limb with a
-  safe pose is sent to it;
+- I6 at a stop or preempt, every executing action ends at once, and every agent with a
+  safe state (``safe_pose`` or ``safe_state``) is sent to it;
 - I7 while stopped (after a stop, until the next ``speech_start``) nothing but the stop's
   safe poses starts;
 - O1 events are written in non-decreasing ``t`` (SPEC §7: a reader that sorts by time
@@ -312,7 +312,6 @@ def _close_stop(
         if a.ended is None or a.ended > t + _EPS:
             problems.append(f"I6: {aid} ({a.action}) still executing after the stop at t={t}")
     for spec in profile.agents:
-        if spec.safe_pose is not None:
-            wanted = f"pose:{spec.name};{spec.safe_pose}"
-            if wanted not in stop_requests:
-                problems.append(f"I6: the stop at t={t} did not send {spec.name} to {wanted}")
+        wanted = spec.safe_action
+        if wanted is not None and wanted not in stop_requests:
+            problems.append(f"I6: the stop at t={t} did not send {spec.name} to {wanted}")

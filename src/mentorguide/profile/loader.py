@@ -169,6 +169,8 @@ def _check(p: Profile) -> None:
                 f"profile {src}: agent '{a.name}', key 'safe_pose': '{a.safe_pose}' is not one of its "
                 f"poses {list(a.poses)}"
             )
+        if a.safe_state is not None:
+            _check_safe_state(p, a.name, a.safe_state, has_pose=a.safe_pose is not None)
     for s, target in p.synonyms.items():
         if target not in seen:
             raise ProfileError(f"profile {src}: key 'synonyms.{s}': unknown agent '{target}'")
@@ -201,6 +203,24 @@ def _check_tree(p: Profile) -> None:
                 f"tree may be at most {MAX_AGENT_DEPTH} levels deep (MENTOR-1 has 4): give the "
                 f"agents fewer levels of parents"
             )
+
+
+def _check_safe_state(p: Profile, agent: str, text: str, *, has_pose: bool) -> None:
+    """A ``safe_state`` is one action of this very agent, and not given twice."""
+    where = f"profile {p.source}: agent '{agent}', key 'safe_state'"
+    if has_pose:
+        raise ProfileError(
+            f"{where}: give 'safe_pose' or 'safe_state', not both "
+            f"(safe_pose = \"NAME\" is safe_state = \"pose:{agent};NAME\")"
+        )
+    _check_action_text(p, agent, "safe_state", text)
+    type_, _, rest = text.partition(":")
+    acts_on = rest.split(";")[0].strip() if type_ in ("pose", "anim") else p.tags[type_].agent
+    if acts_on != agent:
+        raise ProfileError(
+            f"{where}: {text!r} acts on '{acts_on}', not on '{agent}'; a safe state is an "
+            f"action of the agent itself (put it on agent '{acts_on}')"
+        )
 
 
 def _check_action_text(p: Profile, agent: str, key: str, text: str) -> None:

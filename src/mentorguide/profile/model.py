@@ -82,6 +82,18 @@ class AgentSpec(_Frozen):
     background: tuple[str, ...] = ()
     background_delay: _Seconds | None = None
     safe_pose: str | None = None
+    safe_state: str | None = None
+
+    @property
+    def safe_action(self) -> str | None:
+        """The action a stop sends this agent to (SPEC §5), as a tag without brackets:
+        ``safe_state`` (``turn:audience``, ``facial:neutral``), else the ``safe_pose``
+        as ``pose:AGENT;NAME``; ``None`` when the agent has no safe state."""
+        if self.safe_state is not None:
+            return self.safe_state
+        if self.safe_pose is not None:
+            return f"pose:{self.name};{self.safe_pose}"
+        return None
 
 
 class Profile(_Frozen):
