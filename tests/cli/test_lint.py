@@ -48,7 +48,7 @@ def test_errors_exit_one(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert main(["lint", str(path)]) == 1
     out = capsys.readouterr().out
     assert f"{path}:1:12: error[unknown-name]:" in out
-    assert "1 valid tag, 1 error, 0 warnings" in out  # no tour: any exhibit id passes
+    assert "0 valid tags, 2 errors, 0 warnings" in out  # the bundled tour has no "nowhere"
 
 
 def test_tour_checks_exhibits(
@@ -142,3 +142,35 @@ def test_paper_listing_lints_clean_with_warnings(
     data = json.loads(capsys.readouterr().out)
     assert len(data["tags"]) == 11
     assert "textbf" not in data["text"] and "(*@" not in data["text"]
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "Hi <exh:nowhere> there.",
+        "Hi <look:nowhere> and <turn:nowhere> there.",
+        "Hi <exh:soft_gripper> there.",
+        "Hello <facial:joy> there <anim:right_arm;wave;1>.",
+        "Bad <facial:excited> tag.",
+    ],
+)
+def test_lint_and_play_agree(text: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 10: `lint x.txt` said 0 errors for <exh:nowhere> while `play --fast` refused
+    it; both check against the same tour now (``--tour`` or the bundled one)."""
+    f = tmp_path / "x.txt"
+    f.write_text(text, encoding="utf-8")
+    linted = main(["lint", str(f)])
+    played = main(["play", str(f), "--fast", "--quiet"])
+    capsys.readouterr()
+    assert linted in (0, 1) and played in (0, 1)
+    assert linted == played, f"lint exit {linted}, play exit {played}"
+
+
+def test_lint_names_an_exhibit_the_default_tour_lacks(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    f = tmp_path / "x.txt"
+    f.write_text("Hi <exh:nowhere> there.", encoding="utf-8")
+    assert main(["lint", str(f)]) == 1
+    out = capsys.readouterr().out
+    assert "nowhere" in out and "1 error" in out

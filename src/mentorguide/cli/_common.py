@@ -27,7 +27,7 @@ from mentorguide._files import MAX_LINE_CHARS, MAX_SCENARIO_BYTES, read_stdin, r
 from mentorguide._secrets import scrub
 from mentorguide.errors import MentorguideError, RobotBusy, RobotLost, ScenarioError
 from mentorguide.profile import Profile, load_profile
-from mentorguide.tour import Tour, load_tour
+from mentorguide.tour import Tour, bundled_corpus_path, load_tour
 
 __all__ = [
     "EXIT_ROBOT_BUSY",
@@ -45,6 +45,7 @@ __all__ = [
     "fail_terminated",
     "load_profile_and_tour",
     "read_scenario",
+    "scenario_tour",
     "until_terminated",
     "warn_remote",
     "zenoh_security_options",
@@ -191,10 +192,18 @@ def apply_same_instant(profile: Profile, args: argparse.Namespace) -> Profile:
     return profile.with_control(same_instant=mode)
 
 
-def load_profile_and_tour(args: argparse.Namespace) -> tuple[Profile, Tour | None]:
+def load_profile_and_tour(args: argparse.Namespace) -> tuple[Profile, Tour]:
+    """The profile and the tour a command checks and plays a scenario against: ``--tour``,
+    else the bundled laboratory tour. ``lint`` and ``play`` both take them from here, so
+    a scenario lint passes is one play accepts (exhibit ids included)."""
     profile = load_profile(args.profile)
-    tour = load_tour(args.tour) if getattr(args, "tour", None) else None
-    return profile, tour
+    return profile, scenario_tour(args)
+
+
+def scenario_tour(args: argparse.Namespace) -> Tour:
+    """``--tour FILE``, else the bundled laboratory tour (what ``play`` uses)."""
+    path = getattr(args, "tour", None)
+    return load_tour(path if path else bundled_corpus_path() / "tour.toml")
 
 
 def fail(exc: MentorguideError | OSError) -> int:

@@ -36,7 +36,7 @@ from mentorguide.cli._common import (
 )
 from mentorguide.errors import MentorguideError
 from mentorguide.language import Anim, Diagnostic, Pause, Pose, Scenario, parse
-from mentorguide.player.session import SYSTEMS, default_tour
+from mentorguide.player.session import SYSTEMS
 from mentorguide.profile import Profile
 
 __all__ = ["format_diagnostic", "register", "scenario_json"]
@@ -98,10 +98,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 def _run(args: argparse.Namespace) -> int:
     try:
         source, name = read_scenario(args)
-        profile, tour = load_profile_and_tour(args)
+        profile, tour = load_profile_and_tour(args)  # the tour play uses (--tour or bundled)
         if args.simulate:
             profile = apply_same_instant(profile, args)
-            tour = tour if tour is not None else default_tour()  # the tour play uses
     except (MentorguideError, OSError) as exc:
         return fail(exc)
     scenario = parse(source, profile, tour)
@@ -116,7 +115,6 @@ def _run(args: argparse.Namespace) -> int:
     if args.simulate:
         from mentorguide.predict import simulate
 
-        assert tour is not None
         simulation = simulate(
             scenario, profile=profile, tour=tour, system=args.system, seed=args.seed,
             lead=args.lead,

@@ -30,6 +30,7 @@ from mentorguide.cli._common import (
     fail,
     fail_robot,
     fail_terminated,
+    load_profile_and_tour,
     read_scenario,
     until_terminated,
     warn_remote,
@@ -45,17 +46,16 @@ from mentorguide.player.player import Player, PlayResult
 from mentorguide.player.session import (
     SYSTEMS,
     available_systems,
-    default_tour,
     detect_language,
     play_on,
 )
 from mentorguide.player.speech import SPEECH_ENGINES, open_speech
 from mentorguide.player.summary import summarize
-from mentorguide.profile import Profile, load_profile
+from mentorguide.profile import Profile
 from mentorguide.protocols import ChatClient, PeopleSource
 from mentorguide.questions import AnswerContext
 from mentorguide.questions.flow import QuestionFlow, apply_commands
-from mentorguide.tour import Tour, load_tour
+from mentorguide.tour import Tour
 from mentorguide.trace import Trace
 
 __all__ = [
@@ -511,8 +511,8 @@ def _run(args: argparse.Namespace) -> int:
 def _play(args: argparse.Namespace) -> int:
     try:
         source, name = read_scenario(args)
-        profile = apply_same_instant(load_profile(args.profile), args)
-        tour = load_tour(args.tour) if args.tour else default_tour()
+        profile, tour = load_profile_and_tour(args)  # the same as lint's
+        profile = apply_same_instant(profile, args)
     except (MentorguideError, OSError) as exc:
         return fail(exc)
     if args.system not in available_systems():
