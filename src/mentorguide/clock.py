@@ -81,24 +81,17 @@ def _on_grid(t: float) -> float:
 class _FifoTimerHandle(asyncio.TimerHandle):
     """A timer ordered by (due time, order of scheduling)."""
 
-    __slots__ = ("_seq",)
-
-    def __init__(
-        self,
-        when: float,
-        seq: int,
-        callback: Callable[..., object],
-        args: tuple[Any, ...],
-        loop: asyncio.AbstractEventLoop,
-        context: Any = None,
-    ) -> None:
-        super().__init__(when, callback, args, loop, context)
-        self._seq = seq
+    __slots__ = ("_seq",)  # set by VirtualEventLoop.call_at (no __init__: one frame less)
 
     def __lt__(self, other: object) -> bool:
-        if isinstance(other, _FifoTimerHandle):
-            return (self._when, self._seq) < (other._when, other._seq)  # type: ignore[attr-defined]
-        return super().__lt__(other)  # type: ignore[operator]
+        # every timer of a VirtualEventLoop is one of these (call_later goes through
+        # call_at); a heap push or pop compares log n of them, so no tuples here
+        when: float = self._when  # type: ignore[attr-defined]
+        other_when: float = other._when  # type: ignore[attr-defined]
+        if when != other_when:
+            return when < other_when
+        seq: int = self._seq  # type: ignore[attr-defined]
+        return seq < other._seq  # type: ignore[attr-defined, no-any-return]
 
 
 class VirtualEventLoop(asyncio.SelectorEventLoop):
@@ -129,16 +122,25 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         if when is None:
             raise TypeError("when cannot be None")
         self._check_closed()  # type: ignore[attr-defined]
-        if self.get_debug():
+        if self._debug:  # type: ignore[attr-defined]
             self._check_thread()  # type: ignore[attr-defined]
             self._check_callback(callback, "call_at")  # type: ignore[attr-defined]
         self._timer_count += 1
-        timer = _FifoTimerHandle(_on_grid(when), self._timer_count, callback, args, self, context)
+        timer = _FifoTimerHandle(round(when / TICK) * TICK, callback, args, self, context)
+        timer._seq = self._timer_count  # type: ignore[attr-defined]
         if timer._source_traceback:  # type: ignore[attr-defined]
             del timer._source_traceback[-1]  # type: ignore[attr-defined]
         heapq.heappush(self._scheduled, timer)  # type: ignore[attr-defined]
         timer._scheduled = True  # type: ignore[attr-defined]
         return timer
+
+    def call_later(  # type: ignore[override]
+        self, delay: float, callback: Callable[..., object], *args: Any, context: Any = None
+    ) -> asyncio.TimerHandle:
+        """``BaseEventLoop.call_later`` without its extra calls (every sleep comes here)."""
+        if delay is None:
+            raise TypeError("delay must not be None")
+        return self.call_at(self._virtual_now + delay, callback, *args, context=context)
 
 
 class VirtualEventLoopPolicy(asyncio.DefaultEventLoopPolicy):

@@ -210,6 +210,10 @@ class CommandBuilder:
     def duration(self, action: Action, agent: str) -> float:
         """The catalog duration of an action (a turn: from the current heading)."""
         tags = self.profile.tags
+        kind = action.type  # the discriminator: cheaper than isinstance on a pydantic model
+        if kind in _CATALOG_KINDS:
+            spec = tags.get(kind)
+            return 0.0 if spec is None or spec.duration is None else spec.duration
         if isinstance(action, Anim):
             return self.profile.animation_duration(agent, action.name) * action.times
         if isinstance(action, Turn):
@@ -240,6 +244,10 @@ class CommandBuilder:
             else tuple(sorted(self.profile.subtree_resources[name]))
         )
         dur = self.duration(action, name) if duration is None else duration
+        kind = action.type
+        if kind in _FIXED_KINDS:  # facial, brows, eyes: one name, nothing to resolve
+            value = action.params()[0]
+            return Command(action_id, name, kind, value, duration=dur, resources=res)
         if isinstance(action, Pose | Anim):
             times = action.times if isinstance(action, Anim) else 1
             return Command(
@@ -286,6 +294,11 @@ class CommandBuilder:
             f"({'a composite of the android' if isinstance(action, Exh) else 'speech only'}); "
             "request it through the dispatcher"
         )
+
+
+_CATALOG_KINDS = frozenset({"pose", "facial", "brows", "eyes", "look"})
+"""Tag types whose duration is the catalog's, whatever the action says."""
+_FIXED_KINDS = frozenset({"facial", "brows", "eyes"})
 
 
 def build_command(

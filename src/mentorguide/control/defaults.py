@@ -97,12 +97,17 @@ class Defaults:
 
     def on_start(self, run: Run) -> None:
         for state in self._affected(run):
-            own = run.agent == state.agent and run.source in ("default", "background")
             state.placed = None
-            if own and run.source == "default":
-                self._cancel(state, "default_timer")
-                continue
-            self._cancel_timers(state)
+            timer = state.default_timer
+            if timer is not None:
+                timer.cancel()
+                state.default_timer = None
+            if run.source == "default" and run.agent == state.agent:
+                continue  # its own default: the background timer stays
+            timer = state.background_timer
+            if timer is not None:
+                timer.cancel()
+                state.background_timer = None
             state.in_default = False
 
     def on_end(self, run: Run, outcome: str) -> None:

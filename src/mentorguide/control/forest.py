@@ -15,7 +15,7 @@ decision out and writes the trace (SPEC §7). An actuator call runs under
 from __future__ import annotations
 
 import asyncio
-from collections import deque
+from collections import OrderedDict, deque
 from collections.abc import Callable, Sequence
 from typing import Any, Literal, Protocol
 
@@ -50,7 +50,25 @@ SameInstant = Literal["together", "sequential"]
 priority first, or ``sequential``, one by one in arrival order (the paper's)."""
 
 _PREPARED_CACHE = 4096
-"""How many distinct (action, agent) checks the forest remembers."""
+"""How many distinct (action, agent) checks the forest remembers at least (least
+recently used first out; a profile with a larger catalogue gets room for it twice)."""
+
+
+class _Prepared:
+    """What a request of one action object needs every time: its tag text, agent, the
+    reason it cannot run (``None``: it can), its type and its tag's priority."""
+
+    __slots__ = ("action", "kind", "name", "priority", "problem", "tag")
+
+    def __init__(
+        self, action: Action, tag: str, name: str, problem: str | None, priority: int
+    ) -> None:
+        self.action = action  # held: the key is its id, which stays unique while held
+        self.tag = tag
+        self.name = name
+        self.problem = problem
+        self.kind: str = action.type
+        self.priority = priority
 
 
 class ForestListener(Protocol):
@@ -131,7 +149,16 @@ class AgentForest:
         self._queue: deque[Run] = deque()
         self._draining = False
         self._waiters: list[asyncio.Future[None]] = []
-        self._prepared: dict[tuple[Action, str | None], tuple[str, str, str | None]] = {}
+        # by the action object's id: hashing a pydantic model costs more than the check
+        self._prepared: OrderedDict[tuple[int, str | None], _Prepared] = OrderedDict()
+        catalogue = sum(len(a.poses) + len(a.animations) for a in profile.agents)
+        self._prepared_max = max(_PREPARED_CACHE, 2 * catalogue)
+        pr = self.priorities
+        self._source_priority = {
+            "default": pr.default,
+            "background": pr.background,
+            "stop": pr.safety,
+        }
         self._requests: dict[tuple[str, int, str, bool], Request] = {}
 
     # ------------------------------------------------------------------ public
@@ -319,18 +346,20 @@ class AgentForest:
         """Build and record a request (``ignore`` at once when it cannot run at all)."""
         self._count += 1
         aid = f"a{self._count}"
-        key = (action, agent)
+        key = (id(action), agent)
         prepared = self._prepared.get(key)
-        if prepared is None:
+        if prepared is None or prepared.action is not action:
             prepared = self._prepare(action, agent)
-            if len(self._prepared) >= _PREPARED_CACHE:
-                self._prepared.clear()
             self._prepared[key] = prepared
-        tag, name, problem = prepared
+            if len(self._prepared) > self._prepared_max:
+                self._prepared.popitem(last=False)
+        else:
+            self._prepared.move_to_end(key)
+        tag, name, problem = prepared.tag, prepared.name, prepared.problem
         if self.uniform_priority is not None:
             priority = self.uniform_priority
         elif priority is None:
-            priority = self._priority(action, source)
+            priority = self._source_priority.get(source, prepared.priority)
         resources = self._resources.get(name, frozenset())
         run = Run(
             aid,
@@ -346,9 +375,14 @@ class AgentForest:
             override_duration=duration,
             from_parent=from_parent,
         )
-        if problem is None and isinstance(action, Exh):
-            self._plan_exhibit(run, action)  # the request names the resources it will hold
-        self._emit("request", run, now, offset=offset, planned_t=planned_t)
+        if problem is None and prepared.kind == "exh":
+            self._plan_exhibit(run, action)  # type: ignore[arg-type]  # the request names the resources it will hold
+        record = self._record("request", run, now)
+        if offset is not None:
+            record["offset"] = offset
+        if planned_t is not None:
+            record["planned_t"] = planned_t
+        self.trace.append(record)
         if problem is not None:
             self._emit("ignore", run, now, reason=f"invalid: {problem}")
             run.ended = True
@@ -500,13 +534,10 @@ class AgentForest:
         )
         run.command = command
         self._hold(run)
-        self._emit(
-            "start",
-            run,
-            now,
-            duration=round(run.duration, 6),
-            **_chosen(command),
-        )
+        record = self._record("start", run, now)
+        record["duration"] = round(run.duration, 6)
+        _add_chosen(record, command)
+        self.trace.append(record)
         agent.begin(run)
         self._notify_start(run)
         loop = asyncio.get_running_loop()
@@ -706,7 +737,15 @@ class AgentForest:
     # ------------------------------------------------------------------ helpers
 
     def _emit(self, event: str, run: Run, t: float | None = None, **extra: Any) -> None:
-        # Built in place, in the trace's key order (the hot path of every decision).
+        record = self._record(event, run, t)
+        for key, value in extra.items():
+            if value is not None:
+                record[key] = value
+        self.trace.append(record)
+
+    def _record(self, event: str, run: Run, t: float | None) -> TraceEvent:
+        """An event's common fields, built in place in the trace's key order (the hot
+        path of every decision); the caller adds its own and appends it."""
         record: TraceEvent = {
             "t": self.clock.now() if t is None else t,
             "event": event,
@@ -720,10 +759,7 @@ class AgentForest:
         record["source"] = run.source
         if run.parent is not None:
             record["parent"] = run.parent
-        for key, value in extra.items():
-            if value is not None:
-                record[key] = value
-        self.trace.append(record)
+        return record
 
     def _priority(self, action: Action, source: str) -> int:
         p = self.priorities
@@ -733,19 +769,23 @@ class AgentForest:
             return p.background
         if source == "stop":
             return p.safety
+        return self._tag_priority(action)
+
+    def _tag_priority(self, action: Action) -> int:
         kind = "exh" if isinstance(action, Point) else action.type
         spec = self.profile.tags.get(kind)
-        return spec.priority if spec is not None else p.none
+        return spec.priority if spec is not None else self.priorities.none
 
-    def _prepare(self, action: Action, agent: str | None) -> tuple[str, str, str | None]:
+    def _prepare(self, action: Action, agent: str | None) -> _Prepared:
         """Tag text, agent and the reason it cannot run (``None``: it can), for ``action``."""
         tag = action_tag(action)
+        priority = self._tag_priority(action)
         try:
             name = agent if agent is not None else action_agent(action, self.profile)
             self._check(action, name)
         except ScenarioError as exc:
-            return tag, agent or "", str(exc)
-        return tag, name, None
+            return _Prepared(action, tag, agent or "", str(exc), priority)
+        return _Prepared(action, tag, name, None, priority)
 
     def _check(self, action: Action, agent: str) -> None:
         """Raise :class:`ScenarioError` when ``action`` cannot run on ``agent``."""
@@ -787,14 +827,14 @@ class AgentForest:
             )
 
 
-def _chosen(command: Command) -> dict[str, Any]:
+def _add_chosen(record: TraceEvent, command: Command) -> None:
     """What a start records of the targets chosen at run time (SPEC §7): ``target`` for a
     look or point, ``heading`` for a turn, ``person`` when a person is looked at."""
-    out: dict[str, Any] = {}
-    if command.kind in ("look", "point") and command.target is not None:
-        out["target"] = [round(v, 6) for v in command.target]
-    if command.kind == "turn" and command.angle_deg is not None:
-        out["heading"] = round(command.angle_deg, 6)
+    kind = command.kind
+    if kind == "look" or kind == "point":
+        if command.target is not None:
+            record["target"] = [round(v, 6) for v in command.target]
+    elif kind == "turn" and command.angle_deg is not None:
+        record["heading"] = round(command.angle_deg, 6)
     if command.person is not None:
-        out["person"] = command.person
-    return out
+        record["person"] = command.person
