@@ -401,3 +401,19 @@ def test_bad_faults_are_named() -> None:
     with pytest.raises(ScenarioError, match="no exhibit 'nowhere' with a stand"):
         parse_fault(["nav:nowhere"]).nav_faults(CORPUS.tour)
     assert NavFault().matches(1.0, 2.0)
+
+
+def test_a_robot_lost_in_the_outro_ends_the_tour_robot_lost() -> None:
+    plain, _ = run_tour(exhibits=["mentor1_robot"])
+    outro = next(
+        e
+        for e in plain.trace.events
+        if e["event"] == "speech_start" and e.get("exhibit") == "outro"
+    )
+    result, _ = run_tour(faults=[f"robot-lost:{outro['t'] + 1}:500"], exhibits=["mentor1_robot"])
+    assert [r.outcome for r in result.records] == ["presented"]
+    done = next(
+        e for e in result.trace.events if e["event"] == "done" and e.get("exhibit") == "outro"
+    )
+    assert done["reason"] == "robot_lost"
+    assert result.reason == "robot_lost" and not result.ok

@@ -319,8 +319,8 @@ class TourRunner:
                 with contextlib.suppress(TimeoutError):
                     async with asyncio.timeout(self.tick_period):
                         await self._wake.wait()
-            if self.lost_for_good:
-                reason = "robot_lost"
+            if self.lost_for_good or (self.lost and not robot_available(self.actuator)):
+                reason = "robot_lost"  # (also: lost in the outro, and still gone)
             elif self.stopped:
                 reason = "operator"
             else:
