@@ -167,6 +167,8 @@ class Player:
                 watcher.cancel()
             self._finished.set()
         if run.lost is not None:  # lost while the run was already ending (safe-pose move)
+            if task.cancelling():  # the watcher's cancel was absorbed by the safe-pose move
+                task.uncancel()
             raise run.lost
         return result
 
