@@ -99,3 +99,36 @@ def test_the_sim_robot_says_when_it_is_lost_and_back(profile: Profile) -> None:
     assert lost == pytest.approx(2.0, abs=1e-6)
     assert not early and back
     assert back_at == pytest.approx(7.0, abs=1e-6)
+
+
+def test_a_robot_lost_during_the_safe_pose_move_of_a_preempt(
+    profile: Profile, corpus: Corpus
+) -> None:
+    """The loss wins over the preemption it interrupts, and the playing task is left
+    uncancelled (the caller goes on: a tour waits for the robot)."""
+    scenario = _scenario(profile, corpus)
+    trace = Trace()
+
+    async def main() -> int:
+        loop = asyncio.get_running_loop()
+        robot = SimRobot(profile)
+        c = LoopClock()
+        d = Dispatcher(profile, robot, clock=c, trace=trace, tour=corpus.tour)
+        player = Player(d, TimingModel(c), clock=c, trace=trace, robot=robot)
+
+        async def body() -> int:
+            with pytest.raises(RobotLost):
+                await player.play(scenario)  # type: ignore[arg-type]
+            task = asyncio.current_task()
+            assert task is not None
+            await asyncio.sleep(0.1)  # still usable: no cancel left pending
+            return task.cancelling()
+
+        playing = asyncio.create_task(body())
+        await asyncio.sleep(3.0)
+        robot.lose(loop.time() + 0.3, 100.0)  # during the stop's 1 s safe-pose moves
+        await player.preempt()
+        return await playing
+
+    assert VirtualClock().run(main()) == 0
+    assert trace.events[-1]["event"] == "done" and trace.events[-1]["reason"] == "robot_lost"

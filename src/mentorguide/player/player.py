@@ -128,6 +128,7 @@ class Player:
         self._task: asyncio.Task[Any] | None = None
         self._run: _Run | None = None
         self._preempt_requested = False
+        self._cancels = 0
         self._finished = asyncio.Event()
 
     @property
@@ -142,6 +143,7 @@ class Player:
         assert task is not None, "Player.play runs in a task"
         self._task = task
         self._preempt_requested = False
+        self._cancels = 0  # cancels of this task by preempt() and the robot watcher
         self._finished = asyncio.Event()
         run = _Run(self, scenario, scenario.utterance(language))
         self._run = run
@@ -155,8 +157,7 @@ class Player:
         except asyncio.CancelledError:
             if run.lost is None and not self._preempt_requested:
                 raise
-            if self._task is not None:
-                self._task.uncancel()
+            self._take_back_cancels(task)
             if run.lost is not None:
                 raise run.lost from None
             return run.result(preempted=True)
@@ -167,16 +168,23 @@ class Player:
                 watcher.cancel()
             self._finished.set()
         if run.lost is not None:  # lost while the run was already ending (safe-pose move)
-            if task.cancelling():  # the watcher's cancel was absorbed by the safe-pose move
-                task.uncancel()
+            self._take_back_cancels(task)  # the watcher's cancel was absorbed there
             raise run.lost
         return result
+
+    def _take_back_cancels(self, task: asyncio.Task[Any]) -> None:
+        """Undo our own cancels of ``task`` (it goes on: the caller's awaits must work)."""
+        for _ in range(self._cancels):
+            if task.cancelling():
+                task.uncancel()
+        self._cancels = 0
 
     async def _watch_robot(self, robot: RobotLiveness, run: _Run, task: asyncio.Task[Any]) -> None:
         """Preempt ``run`` when the robot is lost (the error is raised by :meth:`play`)."""
         lost = await robot.wait_lost()
         if self._run is run and run.lost is None:
             run.lost = lost
+            self._cancels += 1
             task.cancel()
 
     @property
@@ -275,6 +283,7 @@ class Player:
         if task is None or task is asyncio.current_task():
             return
         self._preempt_requested = True
+        self._cancels += 1
         task.cancel()
         await self._finished.wait()
 
