@@ -136,3 +136,49 @@ def test_offline_generation_presents_generated_scenarios(
         main(["tour", "--fast", "--quiet", "--exhibits", "soft_gripper", "--llm", "offline"]) == 0
     )
     assert "presented 1" in capsys.readouterr().out
+
+
+def test_the_bundled_tour_with_a_script_and_faults_gives_the_tour_trace(tmp_path: Path) -> None:
+    trace = tmp_path / "tour.jsonl"
+    args = [
+        "tour",
+        "--fast",
+        "--quiet",
+        "--trace",
+        str(trace),
+        "--operator",
+        "5 pause",
+        "--operator",
+        "9 resume",
+        "--operator",
+        "150 skip",
+        "--operator",
+        "260 goto exoskeleton",
+        "--operator",
+        "300 repeat",
+        "--fault",
+        "nav-once:quadruped_robot",
+        "--fault",
+        "nav:surgical_robot_model",
+    ]
+    assert main(args) == 0
+    events = read_trace(trace)
+    kinds = {e["event"] for e in events}
+    for kind in (
+        "header",
+        "tour_start",
+        "nav_start",
+        "nav_progress",
+        "nav_done",
+        "nav_fail",
+        "exhibit_start",
+        "exhibit_done",
+        "operator",
+        "pause",
+        "resume",
+        "tour_done",
+    ):
+        assert kind in kinds, kind
+    outcomes = {e["outcome"] for e in events if e["event"] == "exhibit_done"}
+    assert {"presented", "skipped", "repeated"} <= outcomes
+    assert all("exhibit" in e for e in events if e["event"] in ("request", "start", "speech_start"))

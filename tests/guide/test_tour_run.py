@@ -135,6 +135,23 @@ def test_every_agent_is_safe_before_the_base_moves(whole: tuple[TourResult, SimR
         assert parts == done
     for leaf in ("right_arm", "left_arm", "head"):
         assert robot.state.poses[leaf] == "neutral"
+    assert (robot.state.expression, robot.state.brows, robot.state.eyes) == ("neutral",) * 3
+    for nav in ev(result, "nav_start"):  # the last scenario's stop made every agent safe
+        last = max(
+            e["scenario"] for e in result.trace.events[1:] if e["t"] <= nav["t"] and "scenario" in e
+        )
+        safe = {
+            e["action"]
+            for e in result.trace.events
+            if e["event"] == "complete" and e.get("source") == "stop" and e.get("scenario") == last
+        }
+        assert {
+            "pose:right_arm;neutral",
+            "pose:left_arm;neutral",
+            "pose:head;neutral",
+            "facial:neutral",
+            "turn:audience",
+        } <= safe, nav["exhibit"]
 
 
 def test_each_exhibit_part_passes_check_trace(whole: tuple[TourResult, SimRobot]) -> None:
