@@ -44,10 +44,13 @@ def test_description_text_with_overrides(capsys: pytest.CaptureFixture[str]) -> 
     text = (
         "Pixel is a robot dog. It walks on four legs. It can climb a small step. Children love it."
     )
-    code = main(["generate", text, "--length", "120", "--style", "formal", "--exhibit", "pixel"])
+    args = ["generate", text, "--length", "120", "--style", "formal", "--exhibit"]
+    code = main([*args, "quadruped_robot"])  # an exhibit of the tour play uses
     out, err = capsys.readouterr()
-    assert code == 0 and "<exh:pixel>" in out
+    assert code == 0 and "<exh:quadruped_robot>" in out
     assert "not saved" in err
+    assert main([*args, "pixel"]) == 0  # no such exhibit in the tour: no tag to point with
+    assert "<exh:" not in capsys.readouterr().out
 
 
 def test_openai_against_local_server(
@@ -204,3 +207,28 @@ def test_max_conflicts_flag_sends_conflicts_back_and_stores_them(
     assert (meta["conflicts"]["before"], meta["conflicts"]["after"]) == (1, 0)
     assert main(["generate", folder, "--max-conflicts", "-1"]) == 2
     assert "--max-conflicts" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "description",
+    [
+        "Pixel is a robot dog that walks on four legs and weighs twelve kilograms.",
+        "This is a soft gripper: three silicone fingers that curl when inflated.",
+        "Перед вами робот-собака Пиксель, он весит двенадцать килограммов.",
+        "A vintage calculator.",
+    ],
+)
+def test_a_generated_scenario_always_plays(
+    description: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 10: `generate "Pixel is a robot dog…" | play - --fast` was refused: the
+    offline generator wrote a placeholder <exh:exhibit> and its own lint, without a tour,
+    said 0 errors. Generation now checks against the tour play uses."""
+    assert main(["generate", description]) == 0
+    text = capsys.readouterr().out
+    assert "<exh:exhibit>" not in text
+    scenario = tmp_path / "generated.txt"
+    scenario.write_text(text, encoding="utf-8")
+    assert main(["lint", str(scenario)]) == 0
+    assert main(["play", str(scenario), "--fast", "--quiet"]) == 0
+    capsys.readouterr()

@@ -30,7 +30,7 @@ from mentorguide._files import (
     read_text_file,
 )
 from mentorguide._secrets import scrub, url_has_userinfo
-from mentorguide.cli._common import add_profile_args, fail
+from mentorguide.cli._common import add_profile_args, fail, scenario_tour
 from mentorguide.errors import GenerationError, MentorguideError, ProfileError
 from mentorguide.generation.fallback import GenerationOutcome, generate_or_fallback
 from mentorguide.generation.llm import (
@@ -230,6 +230,8 @@ def _run(args: argparse.Namespace) -> int:
     try:
         source, corpus_tour = resolve_source(args.source)
         profile = load_profile(args.profile)
+        # the tour play checks against (--tour, the source's corpus, else the bundled one),
+        # so that a generated scenario's exhibit tags are ones play accepts
         tour = load_tour(args.tour) if args.tour else corpus_tour
         if args.length is not None and args.length <= 0:
             raise ProfileError(f"--length: must be > 0 characters (got {args.length})")
@@ -237,6 +239,10 @@ def _run(args: argparse.Namespace) -> int:
             raise ProfileError(f"--max-conflicts: must be >= 0 (got {args.max_conflicts})")
         params = _params(args, source)
         prompts = PromptSet.load(params.language, args.prompts)
+        if tour is None:
+            tour = scenario_tour(args)
+            if args.location is None:  # the bundled tour is where it plays, not the topic
+                args.location = prompts.words["default_location"]
     except (MentorguideError, OSError, ValueError) as exc:
         if isinstance(exc, MentorguideError | OSError):
             return fail(exc)
