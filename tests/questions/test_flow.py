@@ -218,6 +218,9 @@ async def test_a_question_answered_by_the_llm_or_offline_past_its_timeout_in_rea
                 timeout=0.5,
                 text=text,
             )
+        prompt = server.requests[0].text
+    assert "Welcome to the lab." in prompt  # what was said so far (to the sentence end)
+    assert "This is our gripper" not in prompt
     answer = _one(events, "answer")
     assert answer["source"] == expected
     if expected == "llm":

@@ -239,16 +239,24 @@ class Player:
         return self._run is run and run.paused
 
     def spoken_text(self) -> str:
-        """What the current scenario has said so far (up to the pause point when paused)."""
+        """What the current scenario has said so far: up to the pause point when paused,
+        else up to the end of the sentence being spoken (where a pause would come)."""
         run = self._run
         if run is None:
             return ""
-        end = (
-            run.words[run.resume_word].start
-            if (run.paused and run.resume_word is not None and run.resume_word < len(run.words))
-            else (run.base if not run.paused else len(run.utterance.text))
-        )
-        return run.utterance.text[:end].strip()
+        text, words = run.utterance.text, run.words
+        if run.paused or run.pausing:
+            k = run.resume_word
+            end = words[k].start if k is not None and k < len(words) else len(text)
+        elif run.speech_over:
+            end = len(text)
+        else:
+            last = run._sentence_end(run._current_word(self.clock.now()))
+            if last is None:
+                end = run.base
+            else:  # through the sentence's closing punctuation
+                end = words[last + 1].start if last + 1 < len(words) else len(text)
+        return text[:end].strip()
 
     async def interject(
         self,
