@@ -237,3 +237,23 @@ def test_the_answer_event_is_traced_once_per_question(profile: Profile, tour: To
     events = _virtual(profile, tour, ["1.0 question How heavy?", "1.1 question Egg?"])
     assert [e["event"] for e in events].count("answer") == 2
     assert check_trace(events, profile) == []
+
+
+def test_a_preemption_while_answering_stops_the_answer_too(profile: Profile, tour: Tour) -> None:
+    events = _virtual(profile, tour, ["1.0 question Is it made of silicone?", "6.0 stop"])
+    answer = _one(events, "answer")
+    assert answer["t"] < 6.0
+    assert [e for e in events if e["event"] == "resume"] == []
+    assert events[-1]["event"] == "done" and events[-1]["reason"] == "preempt"
+    assert not [e for e in events if e["event"] == "request" and e["t"] > 6.0 and e.get("offset")]
+    assert check_trace(events, profile) == []
+
+
+async def test_interject_is_refused_unless_speech_is_paused(profile: Profile, tour: Tour) -> None:
+    clock = LoopClock()
+    trace = Trace(clock.now)
+    controller = Dispatcher(profile, SimRobot(profile), clock=clock, trace=trace, tour=tour)
+    player = Player(controller, open_speech("model", clock), clock=clock, trace=trace)
+    with pytest.raises(RuntimeError, match="not paused"):
+        await player.interject(parse("Hello.", profile, tour))
+    assert not player.can_pause and player.spoken_text() == ""
