@@ -12,6 +12,9 @@ Measures, on this machine and in this process:
 * the choice of lark parser for the tag grammar: LALR against Earley.
 
 Targets (issue 2): parse >= 5 MB/s, parse + validate >= 3 MB/s, paper listing <= 0.3 ms.
+Issue 15: parse + validate of one 1 MB scenario, peak extra memory (tracemalloc) <= 3x
+the input (its UTF-8 size, the file; also shown against the ``str`` in memory, which is
+larger for the corpus's Cyrillic text: two bytes a character).
 
 Run: ``python bench/bench_parse.py [--mb 1.0]``
 """
@@ -19,9 +22,12 @@ Run: ``python bench/bench_parse.py [--mb 1.0]``
 from __future__ import annotations
 
 import argparse
+import gc
 import re
 import statistics
+import sys
 import time
+import tracemalloc
 from collections.abc import Callable
 from pathlib import Path
 
@@ -78,6 +84,23 @@ def _latency(fn: Callable[[], object], n: int) -> float:
         fn()
         samples.append(time.perf_counter() - t0)
     return statistics.median(samples)
+
+
+def memory(mb: float = 1.0) -> dict[str, float]:
+    """Peak extra memory of parse + validate of one ``mb`` MB scenario (warm tag cache,
+    as in production), in bytes, with the input's UTF-8 and in-memory ``str`` sizes."""
+    profile = load_profile("mentor1")
+    tour = load_corpus(bundled_corpus_path()).tour
+    big, _ = _corpus_text(int(mb * 1_000_000))
+    parse(big, profile, tour)  # the tag cache warm, the grammar loaded
+    gc.collect()
+    tracemalloc.start()
+    try:
+        parse(big, profile, tour)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    return {"peak": peak, "utf8": len(big.encode("utf-8")), "str": sys.getsizeof(big)}
 
 
 def main() -> None:
@@ -182,6 +205,15 @@ def main() -> None:
     print(
         f"  paper listing: {paper_ms:.3f} ms (target <= 0.3) {'ok' if paper_ms <= 0.3 else 'SHORT'}"
     )
+    mem = memory(args.mb)
+    print(f"\nmemory: parse + validate of one {mem['utf8'] / 1e6:.2f} MB scenario (tracemalloc)")
+    print(f"{'peak extra':<24} {'MB':>7} {'ratio':>7} {'target':>7}  verdict")
+    for label, size in (("× UTF-8 input", mem["utf8"]), ("× input str in memory", mem["str"])):
+        ratio = mem["peak"] / size
+        print(
+            f"{label:<24} {mem['peak'] / 1e6:7.2f} {ratio:6.2f}× {'≤ 3×':>7}  "
+            f"{'meets' if ratio <= 3.0 else 'MISSES'}"
+        )
 
 
 if __name__ == "__main__":

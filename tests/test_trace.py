@@ -97,6 +97,8 @@ def test_written_times_never_go_back(times: list[float]) -> None:
     stamps = [e["t"] for e in trace.events]
     assert stamps == sorted(stamps)
     assert all(s >= round(t, 6) for s, t in zip(stamps, times, strict=True))
+
+
 def test_header_has_the_spec_keys_and_no_time() -> None:
     assert _header() == {
         "event": "header",

@@ -138,3 +138,19 @@ def test_every_code_is_documented_with_its_severity(profile: Profile) -> None:
     for d in s.diagnostics:
         assert d.code in CODES, d
         assert CODES[d.code][0] == d.severity, d
+
+
+def test_spans_read_like_a_tuple_of_pairs() -> None:
+    """Spans are stored flat (issue 15: memory) but compare, index, slice and hash like
+    the tuple of pairs they were."""
+    from mentorguide.language.parser import Spans
+
+    s = parse("a <facial:joy> b <eyes:warm> c")
+    pairs = ((2, 14), (17, 28))
+    assert isinstance(s.spans, Spans)
+    assert s.spans == pairs and tuple(s.spans) == pairs and list(s.spans) == list(pairs)
+    assert s.spans[0] == (2, 14) and s.spans[-1] == (17, 28) and s.spans[1:] == pairs[1:]
+    assert len(s.spans) == 2 and hash(s.spans) == hash(pairs) and repr(s.spans) == repr(pairs)
+    assert Spans(pairs) == s.spans and s.spans != ((2, 14),)
+    with pytest.raises(IndexError):
+        s.spans[2]

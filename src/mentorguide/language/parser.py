@@ -18,10 +18,12 @@ language, the robot profile and the tour.
 from __future__ import annotations
 
 import re
+from array import array
 from bisect import bisect_right
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from functools import cache
-from typing import NamedTuple, cast
+from typing import NamedTuple, cast, overload
 
 from lark import Lark, LarkError, UnexpectedInput
 
@@ -42,7 +44,7 @@ from mentorguide.profile.model import Profile
 from mentorguide.protocols import SpeechMark, Utterance
 from mentorguide.tour import Tour
 
-__all__ = ["Scenario", "Tag", "grammar", "parse", "parse_action", "read_tag"]
+__all__ = ["Scenario", "Spans", "Tag", "grammar", "parse", "parse_action", "read_tag"]
 
 
 @cache
@@ -96,6 +98,64 @@ class Tag(NamedTuple):
         return self.action.type
 
 
+class Spans(Sequence[tuple[int, int]]):
+    """``[start, end)`` pairs kept flat in one machine-integer array.
+
+    Reads like a tuple of pairs (indexing, slicing, iteration, ``==`` with a tuple of
+    tuples, hashing); a 1 MB scenario has ten thousand spans, and a tuple of tuples of
+    ints cost about 120 bytes a span against 16 here.
+    """
+
+    __slots__ = ("_flat",)
+
+    def __init__(self, pairs: Sequence[tuple[int, int]] | array[int] = ()) -> None:
+        if isinstance(pairs, array):
+            self._flat = pairs
+        else:
+            self._flat = array("q")
+            for start, end in pairs:
+                self._flat.append(start)
+                self._flat.append(end)
+
+    def __len__(self) -> int:
+        return len(self._flat) // 2
+
+    @overload
+    def __getitem__(self, index: int) -> tuple[int, int]: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> tuple[tuple[int, int], ...]: ...
+
+    def __getitem__(self, index: int | slice) -> tuple[int, int] | tuple[tuple[int, int], ...]:
+        if isinstance(index, slice):
+            return tuple(self)[index]
+        n = len(self)
+        if index < 0:
+            index += n
+        if not 0 <= index < n:
+            raise IndexError("span index out of range")
+        flat = self._flat
+        return (flat[2 * index], flat[2 * index + 1])
+
+    def __iter__(self) -> Iterator[tuple[int, int]]:
+        flat = self._flat
+        for i in range(0, len(flat), 2):
+            yield (flat[i], flat[i + 1])
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Spans):
+            return self._flat == other._flat
+        if isinstance(other, tuple | list):
+            return len(other) == len(self) and all(a == b for a, b in zip(self, other, strict=True))
+        return NotImplemented
+
+    def __hash__(self) -> int:
+        return hash(tuple(self))
+
+    def __repr__(self) -> str:
+        return repr(tuple(self))
+
+
 @dataclass(frozen=True, slots=True)
 class Scenario:
     """A parsed scenario: spoken text, valid tags in order, and diagnostics.
@@ -109,7 +169,8 @@ class Scenario:
     text: str
     tags: tuple[Tag, ...]
     diagnostics: tuple[Diagnostic, ...]
-    spans: tuple[tuple[int, int], ...] = ()
+    spans: Sequence[tuple[int, int]] = ()
+    """A :class:`Spans` from :func:`parse` (a sequence of pairs, compact)."""
 
     @property
     def has_errors(self) -> bool:
@@ -269,7 +330,8 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
     pieces: list[str] = []
     tags: list[Tag] = []
     diagnostics: list[Diagnostic] = []
-    spans: list[tuple[int, int]] = []
+    spans = array("q")  # flat start, end pairs
+    numbers: dict[int, int] = {}  # one int object per line and column number (shared by tags)
     line_starts: list[int] | None = None
     raws: dict[str, str] = {}
     prev = 0
@@ -290,7 +352,8 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
                 pieces[:] = ["".join(pieces)]
         prev = span_end
         src_start, src_end, src_tag = to_src(span_start), to_src_end(span_end), to_src(start)
-        spans.append((src_start, src_end))
+        spans.append(src_start)
+        spans.append(src_end)
         if line_starts is None:
             line_starts = [0, *(i.end() for i in _NEWLINE.finditer(source))]
         if len(line_starts) == 1:
@@ -298,7 +361,9 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
         else:
             line = bisect_right(line_starts, src_start)
             line_start = line_starts[line - 1]
+            line = numbers.setdefault(line, line)
         col = src_start - line_start + 1
+        col = numbers.setdefault(col, col)
         tag_col = src_tag - line_start + 1
         raw = source[src_start:src_end]
         raw = raws.setdefault(raw, raw)  # one string per distinct tag text (a few dozen)
@@ -358,7 +423,7 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
         spoken = "".join(pieces)
     if removed:
         diagnostics = sorted([*_bidi_warnings(source, removed), *diagnostics], key=_where)
-    return Scenario(source, spoken, tuple(tags), tuple(diagnostics), tuple(spans))
+    return Scenario(source, spoken, tuple(tags), tuple(diagnostics), Spans(spans))
 
 
 def _where(d: Diagnostic) -> tuple[int, int]:

@@ -211,7 +211,7 @@ def _check_safe_state(p: Profile, agent: str, text: str, *, has_pose: bool) -> N
     if has_pose:
         raise ProfileError(
             f"{where}: give 'safe_pose' or 'safe_state', not both "
-            f"(safe_pose = \"NAME\" is safe_state = \"pose:{agent};NAME\")"
+            f'(safe_pose = "NAME" is safe_state = "pose:{agent};NAME")'
         )
     _check_action_text(p, agent, "safe_state", text)
     type_, _, rest = text.partition(":")
