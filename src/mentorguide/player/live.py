@@ -5,14 +5,24 @@ the sentence being spoken (the current word in bold) and one line per resource w
 action running on it, its source and progress. Elsewhere (a pipe, a log file, CI) it
 prints plain lines instead: each sentence when it starts and each action when it starts.
 It only watches: it is a trace sink plus a speech listener and never changes a run.
+
+The block fits the terminal: its width is read at every redraw
+(``shutil.get_terminal_size``, so a resized window is followed), every line is cut to
+one column less than that (a line never wraps, so the redraw never leaves stale copies
+behind) and a cut is marked with "…" (words before the current one too). ``NO_COLOR``
+(any non-empty value, no-color.org) drops every colour and style code; the cursor moves
+that redraw in place stay.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import os
 import re
+import shutil
 import sys
+import unicodedata
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, TextIO
@@ -25,6 +35,9 @@ __all__ = ["LiveView"]
 _SENTENCE = re.compile(r"[^.!?…]+[.!?…]*[\"»”')]*")
 _BOLD, _DIM, _RESET, _CYAN, _YELLOW = "\x1b[1m", "\x1b[2m", "\x1b[0m", "\x1b[36m", "\x1b[33m"
 _CLEAR_LINE = "\x1b[2K"
+_CLEAR_BELOW = "\x1b[J"
+_SGR = re.compile(r"\x1b\[[0-9;]*m")
+_ELLIPSIS = "…"
 _HOLDING = ("pose:", "facial:", "brows:", "eyes:", "look:", "turn:")
 """Actions whose result stays after they complete (an animation returns, a pose holds)."""
 
@@ -42,7 +55,9 @@ class LiveView:
     ``view.on_trace`` to ``Trace.add_sink`` and ``view.on_speech`` to the player.
 
     ``tty`` forces in-place (True) or plain-line (False) output; ``refresh`` is the
-    redraw period in seconds (in-place mode only).
+    redraw period in seconds (in-place mode only). ``width`` fixes the width in columns
+    (default: the terminal's, read again at every redraw); ``color`` forces colour on or
+    off (default: on unless ``NO_COLOR`` is set).
     """
 
     def __init__(
@@ -53,13 +68,15 @@ class LiveView:
         tty: bool | None = None,
         refresh: float = 0.1,
         title: str = "",
-        width: int = 100,
+        width: int | None = None,
+        color: bool | None = None,
     ) -> None:
         self.stream = stream or sys.stdout
         self.tty = self.stream.isatty() if tty is None else tty
         self.refresh = refresh
         self.title = title
-        self.width = width
+        self.fixed_width = width
+        self.color = not os.environ.get("NO_COLOR") if color is None else color
         self.resources: tuple[str, ...] = profile.resources
         self.running: dict[str, _Running] = {}
         self.held: dict[str, str] = {}
@@ -79,6 +96,13 @@ class LiveView:
         """The operator keys, shown under the status line."""
         self.notice = ""
         """The last operator message (a key's result, the goto prompt)."""
+
+    @property
+    def width(self) -> int:
+        """Columns to draw in: the fixed ``width``, else the terminal's now (≥ 20)."""
+        if self.fixed_width is not None:
+            return max(20, self.fixed_width)
+        return max(20, shutil.get_terminal_size((80, 24)).columns)
 
     # ------------------------------------------------------------------ inputs
 
@@ -148,7 +172,8 @@ class LiveView:
     async def __aenter__(self) -> LiveView:
         if self.tty:
             if self.title:
-                self._write(f"{_BOLD}{self.title}{_RESET}\n")
+                self._write(self._style(_fit(f"{_BOLD}{self.title}{_RESET}", self.width - 1)))
+                self._write("\n")
             self._task = asyncio.get_running_loop().create_task(self._redraw_loop())
         elif self.title:
             self._line(self.title)
@@ -169,57 +194,71 @@ class LiveView:
             await asyncio.sleep(self.refresh)
 
     def frame(self) -> list[str]:
-        """The block shown in place: sentence, then one line per resource."""
+        """The block shown in place: sentence, then one line per resource, each cut to
+        the width (less one column, so no line wraps), without style codes under
+        ``NO_COLOR``."""
+        cols = self.width - 1
         lines = []
         if self.status is not None:
             lines.append(f"{_BOLD}{self.status()}{_RESET}")
             lines.append(f"{_DIM}{self.keys_help}{_RESET}  {self.notice}")
-        lines.append(self._sentence_line())
+        lines.append(self._sentence_line(cols))
+        name_w = min(10, max((len(r) for r in self.resources), default=4))
         for resource in self.resources:
             running = self.running.get(resource)
             if running is None:
                 held = self.held.get(resource)
                 holds = f" · holds {held}" if held else ""
-                lines.append(f"  {resource:<10} {_DIM}idle{holds}{_RESET}")
+                lines.append(f"  {resource:<{name_w}} {_DIM}idle{holds}{_RESET}")
                 continue
             colour = _CYAN if running.source == "scenario" else _DIM
-            bar = _bar(running.progress)
+            bar = _bar(running.progress, 10 if cols >= 60 else 5)
+            # the action column shrinks first, so the bar and the source stay in view
+            action_w = min(34, max(8, cols - (3 + name_w) - (2 + _visible(bar)) - len(running.source)))
+            action = _cut(running.action, action_w)
             lines.append(
-                f"  {resource:<10} {colour}{running.action:<34}{_RESET} {bar} {_DIM}{running.source}{_RESET}"
+                f"  {resource:<{name_w}} {colour}{action:<{action_w}}{_RESET} {bar} "
+                f"{_DIM}{running.source}{_RESET}"
             )
-        return lines
+        return [self._style(_fit(line, cols)) for line in lines]
 
     def draw(self) -> None:
         self._dirty = False
         lines = self.frame()
         out = []
         if self._drawn_lines:
-            out.append(f"\x1b[{self._drawn_lines}F")
+            out.append(f"\x1b[{self._drawn_lines}F{_CLEAR_BELOW}")  # the old block, gone
         for line in lines:
             out.append(f"{_CLEAR_LINE}{line}\n")
         self._write("".join(out))
         self._drawn_lines = len(lines)
 
-    def _sentence_line(self) -> str:
+    def _style(self, line: str) -> str:
+        return line if self.color else _SGR.sub("", line)
+
+    def _sentence_line(self, cols: int) -> str:
+        """The time and the sentence with the current word in bold, cut around the word
+        to ``cols`` columns, each cut shown as "…"."""
         head = f"{_YELLOW}{self.t:6.1f} s{_RESET} "
         if self._sentence is None or self.word is None:
             return head + (_DIM + "(silence)" + _RESET if not self.speaking else "")
         s0, s1 = self._sentence
         w0, w1 = self.word
         before = _squeeze(self.text[s0:w0].lstrip())
-        word = self.text[w0:w1]
+        word = _squeeze(self.text[w0:w1])
         after = _squeeze(self.text[w1:s1].rstrip())
-        room = self.width - 12
-        if len(before) + len(word) + len(after) > room:
-            keep = max(0, room - len(word) - len(after) - 1)
-            before = (
-                ("…" + before[-keep:])
-                if keep and len(before) > keep
-                else before[-keep:]
-                if keep
-                else ""
-            )
-            after = after[: max(0, room - len(before) - len(word) - 1)] + ("…" if after else "")
+        room = max(1, cols - _visible(head) - 2)  # the quotes
+        word = _cut(word, room)
+        avail = room - _visible(word)
+        if _visible(before) + _visible(after) > avail:
+            # a third of what is left goes to the words after, the rest to those before
+            after_room = min(_visible(after), max(1, avail // 3)) if after else 0
+            before_room = max(0, avail - after_room)
+            if _visible(before) < before_room:
+                before_room = _visible(before)
+                after_room = avail - before_room
+            before = _cut_left(before, before_room)
+            after = _cut(after, after_room)
         return f"{head}“{before}{_BOLD}{word}{_RESET}{after}”"
 
     def _sentence_at(self, offset: int) -> tuple[int, int] | None:
@@ -264,6 +303,61 @@ _TOUR_LINES: dict[str, Callable[[dict[str, Any]], str]] = {
     "tour_done": lambda e: f"■ tour done: {e.get('reason')}",
 }
 """Tour events as plain lines (not a terminal)."""
+
+
+def _width(ch: str) -> int:
+    """Columns a character takes: 2 for wide East Asian ones, 0 for combining marks."""
+    if unicodedata.combining(ch):
+        return 0
+    return 2 if unicodedata.east_asian_width(ch) in ("W", "F") else 1
+
+
+def _visible(text: str) -> int:
+    """Columns ``text`` takes on screen (style codes take none)."""
+    return sum(_width(ch) for ch in _SGR.sub("", text))
+
+
+def _cut(text: str, cols: int) -> str:
+    """``text`` in at most ``cols`` columns, its end replaced by "…" when cut."""
+    if _visible(text) <= cols:
+        return text
+    if cols <= 0:
+        return ""
+    out, used = [], 0
+    for ch in text:
+        w = _width(ch)
+        if used + w > cols - 1:
+            break
+        out.append(ch)
+        used += w
+    return "".join(out) + _ELLIPSIS
+
+
+def _cut_left(text: str, cols: int) -> str:
+    """``text`` in at most ``cols`` columns, its start replaced by "…" when cut."""
+    if _visible(text) <= cols:
+        return text
+    return _cut(text[::-1], cols)[::-1] if cols > 0 else ""
+
+
+def _fit(line: str, cols: int) -> str:
+    """A styled line cut to ``cols`` visible columns, "…" at the cut, styles closed."""
+    if _visible(line) <= cols:
+        return line
+    out, used, i = [], 0, 0
+    while i < len(line):
+        m = _SGR.match(line, i)
+        if m is not None:
+            out.append(m.group())
+            i = m.end()
+            continue
+        w = _width(line[i])
+        if used + w > cols - 1:
+            break
+        out.append(line[i])
+        used += w
+        i += 1
+    return "".join(out) + _ELLIPSIS + _RESET
 
 
 def _squeeze(text: str) -> str:
