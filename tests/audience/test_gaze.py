@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import random
 
+from hypothesis import given
+from hypothesis import strategies as st
+
 from mentorguide.audience import choose_person, group_centre
 from mentorguide.protocols import Person
 
@@ -42,3 +45,32 @@ def test_the_pick_does_not_depend_on_the_sources_order() -> None:
     assert choose_person([A, B], None, random.Random(3)) == choose_person(
         [B, A], None, random.Random(3)
     )
+
+
+_person = st.builds(
+    Person,
+    st.sampled_from(["a", "b", "c", "d", "e"]),
+    st.tuples(*(st.floats(-5, 5, allow_nan=False),) * 3),
+    st.booleans(),
+)
+
+
+@given(
+    st.lists(_person, max_size=6, unique_by=lambda p: p.id),
+    st.none() | st.sampled_from(["a", "b", "c", "z"]),
+    st.integers(0, 1000),
+)
+def test_eye_contact_rules_hold_for_any_audience(
+    people: list[Person], last: str | None, seed: int
+) -> None:
+    pick = choose_person(people, last, random.Random(seed))
+    if not people:
+        assert pick is None
+        return
+    assert pick in people
+    engaged = [p for p in people if p.engaged]
+    if engaged:
+        assert pick.engaged  # an unengaged person only when nobody engaged is tracked
+    pool = engaged or people
+    if any(p.id != last for p in pool):
+        assert pick.id != last  # another one than last time, when there is a choice

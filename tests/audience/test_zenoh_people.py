@@ -111,3 +111,29 @@ async def test_people_published_by_another_process_move_the_gaze(profile: Profil
     ys = [e["target"][1] for e in looks]
     assert ys == sorted(ys) and ys[-1] - ys[0] > 0.5  # the robot's gaze followed the walker
     assert check_trace(result.events, profile) == []
+
+
+@pytest.mark.zenoh
+async def test_a_bad_message_is_dropped_whole_and_an_old_list_counts_as_nobody() -> None:
+    from mentorguide.backends.zenoh import import_zenoh, zenoh_config
+
+    zenoh_mod = import_zenoh()
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    router = zenoh_mod.open(zenoh_config(mode="peer", listen=[ep]))
+    publisher = zenoh_mod.open(zenoh_config(mode="client", connect=[ep]))
+    key = ZenohKeys("mentor_1").people
+    try:
+        async with await ZenohPeople.open(ep, max_age=0.6) as people:
+            await asyncio.sleep(0.3)  # the subscription reaches the router
+            publisher.put(key, b'[{"id": "p1", "head": [1, 2]}]')
+            publisher.put(key, to_people([Person("p2", (2.0, 0.0, 1.6))]))
+            for _ in range(50):
+                if people.received:
+                    break
+                await asyncio.sleep(0.05)
+            assert people.rejected == 1 and [p.id for p in people.people(0.0)] == ["p2"]
+            await asyncio.sleep(0.8)  # the publisher went quiet: nobody is tracked
+            assert people.people(0.0) == []
+    finally:
+        publisher.close()
+        router.close()
