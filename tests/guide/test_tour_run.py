@@ -192,6 +192,21 @@ def test_tour_metrics_per_exhibit_and_whole(whole: tuple[TourResult, SimRobot]) 
     assert m["tour"]["navigation_s"] > 0
 
 
+def test_each_record_holds_every_event_of_its_visit(whole: tuple[TourResult, SimRobot]) -> None:
+    """The summary's counts are the trace's: the tags fired in the visit's first instant
+    count too (in virtual time they share its start's t, which the trace rounds; the demo
+    said 17 tags in --fast and 19 in real time for the same exhibit)."""
+    result, _ = whole
+    for rec in result.records:
+        visit = [
+            e for e in result.trace.events if e.get("exhibit") == rec.exhibit and "scenario" in e
+        ]
+        top = [e for e in visit if e["event"] == "request" and e.get("source") == "scenario"]
+        tags = [e for e in top if e.get("parent") is None]
+        assert rec.summary.tags == len(tags), rec.exhibit
+        assert rec.summary.started == sum(1 for e in visit if e["event"] == "start"), rec.exhibit
+
+
 def test_old_tour_files_run_as_a_tour_without_moving() -> None:
     from tests.conftest import corpus_path
 

@@ -148,6 +148,7 @@ class ExhibitRecord:
     nav_attempts: int = 0
     nav_seconds: float = 0.0
     events: list[TraceEvent] = field(default_factory=list)
+    first_event: int = 0  # where the visit begins in the tour trace's events
 
     @property
     def duration(self) -> float:
@@ -422,6 +423,7 @@ class TourRunner:
         self.lost = False
         self.failure = None
         self.current = ExhibitRecord(ex.id, ex.title, self.cursor, self.tour_time())
+        self.current.first_event = len(self.trace.events)
         self.trace.emit(
             "exhibit_start",
             exhibit=ex.id,
@@ -435,10 +437,12 @@ class TourRunner:
         if record is None:
             return
         record.outcome, record.reason, record.t_end = outcome, reason, self.tour_time()
+        # by position, not by time: the trace rounds t, so the visit's first instant
+        # could fall before an unrounded t_start (--fast lost the first tags)
         record.events = [
             e
-            for e in self.trace.events
-            if e.get("exhibit") == record.exhibit and e["t"] >= record.t_start - 1e-9
+            for e in self.trace.events[record.first_event :]
+            if e.get("exhibit") == record.exhibit
         ]
         self.trace.emit(
             "exhibit_done",
