@@ -122,3 +122,23 @@ def test_virtual_times_do_not_depend_on_when_the_run_starts() -> None:
     a, b = VirtualClock().run(fresh_and_late())
     assert a == b
     assert [name for name, _ in a] == ["first", "second"]
+
+
+def test_a_timer_beyond_the_grid_waits_instead_of_raising() -> None:
+    """``--operator '1e308 pause'`` slept until 1e308 s: the grid's round() overflowed
+    and the script's task died with an OverflowError traceback ('Task exception was
+    never retrieved'). A timer that far away is simply never reached."""
+
+    async def main() -> tuple[bool, float]:
+        clock = LoopClock()
+        far = asyncio.ensure_future(clock.sleep_until(1e308))
+        farther = asyncio.ensure_future(asyncio.sleep(float("inf")))
+        await clock.sleep(2.0)
+        waiting = not far.done() and not farther.done()
+        far.cancel()
+        farther.cancel()
+        await asyncio.gather(far, farther, return_exceptions=True)
+        return waiting, clock.now()
+
+    waiting, now = VirtualClock().run(main())
+    assert waiting and now == 2.0

@@ -126,7 +126,11 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
             self._check_thread()  # type: ignore[attr-defined]
             self._check_callback(callback, "call_at")  # type: ignore[attr-defined]
         self._timer_count += 1
-        timer = _FifoTimerHandle(round(when / TICK) * TICK, callback, args, self, context)
+        try:
+            due = round(when / TICK) * TICK
+        except OverflowError:  # past the grid (about 1e299 s, or inf): never reached
+            due = when
+        timer = _FifoTimerHandle(due, callback, args, self, context)
         timer._seq = self._timer_count  # type: ignore[attr-defined]
         if timer._source_traceback:  # type: ignore[attr-defined]
             del timer._source_traceback[-1]  # type: ignore[attr-defined]
