@@ -104,7 +104,8 @@ def test_metrics_on_a_tour_trace_per_exhibit_and_whole(
     assert main(["tour", "--fast", "--quiet", *TWO, "--trace", str(trace)]) == 0
     capsys.readouterr()
     assert main(["metrics", str(trace), "--json"]) == 0
-    data = json.loads(capsys.readouterr().out)
+    (data,) = json.loads(capsys.readouterr().out)["traces"]
+    assert data["kind"] == "tour" and data["header"]["schema"] == 2
     assert [x["exhibit"] for x in data["exhibits"]] == [
         "intro",
         "mentor1_robot",

@@ -29,9 +29,30 @@ def _corpus_with(corpus_dir: Path, tmp_path: Path, exhibits: list[str]) -> Path:
 def test_metrics_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = write_trace(_basic().sorted(), tmp_path / "run.jsonl")
     assert main(["metrics", str(path), "--json"]) == 0
-    data = json.loads(capsys.readouterr().out)
+    (data,) = json.loads(capsys.readouterr().out)["traces"]
     assert [k for k in data if k in ISSUE_KEYS] == ISSUE_KEYS
     assert data["interrupted"] == 1 and data["idle_right_arm_pct"] == pytest.approx(75.0)
+
+
+def test_metrics_json_has_one_shape_and_integer_counts(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 10: an object for one trace, a list for several; counts as floats (0.0)."""
+    from mentorguide.experiment.metrics import INT_KEYS
+
+    a = write_trace(_basic().sorted(), tmp_path / "a.jsonl")
+    b = write_trace(_basic().sorted(), tmp_path / "b.jsonl")
+    shapes = []
+    for paths in ([a], [a, b]):
+        assert main(["metrics", *map(str, paths), "--json"]) == 0
+        data = json.loads(capsys.readouterr().out)
+        assert list(data) == ["traces"] and len(data["traces"]) == len(paths)
+        for entry, path in zip(data["traces"], paths, strict=True):
+            assert (entry["trace"], entry["kind"], entry["header"]) == (str(path), "scenario", None)
+            for key in INT_KEYS:
+                assert type(entry[key]) is int, (key, entry[key])
+        shapes.append([sorted(e) for e in data["traces"]])
+    assert shapes[0][0] == shapes[1][0] == shapes[1][1]
 
 
 def test_metrics_table_and_timeline(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -1,4 +1,20 @@
-"""``mentorguide metrics TRACE.jsonl``: the paper's Table 3 metrics of recorded runs."""
+"""``mentorguide metrics TRACE.jsonl``: the paper's Table 3 metrics of recorded runs.
+
+``--json`` prints one object of one shape, however many traces are given::
+
+    {"traces": [ENTRY, ...]}     # one entry per TRACE argument, in order
+
+    ENTRY of a scenario trace:
+    {"trace": PATH, "kind": "scenario", "header": {...} | null,
+     "duration_s": ..., "interrupted": 0, ... (every METRIC key), "tags": 3,
+     "speech_s": ..., "by_source": {...}}
+
+    ENTRY of a tour trace (SPEC §10):
+    {"trace": PATH, "kind": "tour", "header": {...} | null,
+     "tour": {...}, "exhibits": [...], "whole": {...}}
+
+Counts are integers everywhere (``INT_KEYS``); times and percentages are floats.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +22,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from mentorguide.cli._common import add_profile_args, fail
 from mentorguide.errors import MentorguideError, TraceError
@@ -39,30 +56,45 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 def _run(args: argparse.Namespace) -> int:
     from mentorguide.experiment.metrics import compute_metrics, metric_label
     from mentorguide.profile import load_profile
-    from mentorguide.trace import read_trace
+    from mentorguide.trace import header, read_trace, timed
 
     try:
+        from mentorguide.guide.report import is_tour_trace, tour_metrics
+
         profile = load_profile(args.profile)
         runs = []
+        tours: list[tuple[Path, list[dict[str, Any]], dict[str, Any]]] = []
+        entries: list[dict[str, Any]] = []
         for path in args.traces:
             try:
                 events = read_trace(path)
             except UnicodeDecodeError as exc:
                 raise ValueError(f"{path}: not UTF-8 text ({exc.reason})") from exc
-            if not events:
+            if not timed(events):
                 raise ValueError(f"{path}: the file holds no trace events")
-            from mentorguide.guide.report import is_tour_trace
-
+            head = header(events)
             if is_tour_trace(events):
-                return _tour(path, events, profile, args.json)
-            runs.append((path, events, compute_metrics(events, profile)))
+                tm = tour_metrics(events, profile)
+                tours.append((path, events, tm))
+                entries.append({"trace": str(path), "kind": "tour", "header": head, **tm})
+                continue
+            m = compute_metrics(events, profile)
+            runs.append((path, events, m))
+            entries.append({"trace": str(path), "kind": "scenario", "header": head, **m.to_json()})
     except TraceError as exc:  # read_trace names file and line
         return _not_a_trace(exc)
     except (MentorguideError, OSError) as exc:
         return fail(exc)
     except ValueError as exc:
         return _not_a_trace(exc)
-    if args.timeline is not None:
+    if args.json:
+        print(json.dumps({"traces": entries}, indent=2, ensure_ascii=False))
+        if args.timeline is None:
+            return 0
+    for path, _, tm in tours:
+        if not args.json:
+            _tour(path, tm)
+    if args.timeline is not None and runs:
         from mentorguide.experiment.timeline_html import write_timeline
 
         path, events, _ = runs[0]
@@ -71,31 +103,24 @@ def _run(args: argparse.Namespace) -> int:
         except OSError as exc:
             return fail(exc)
         print(f"timeline written to {out}", file=sys.stderr)
-    if args.json:
-        payload = [{"trace": str(p), **m.to_json()} for p, _, m in runs]
-        print(json.dumps(payload[0] if len(payload) == 1 else payload, indent=2))
+    if args.json or not runs:
         return 0
     keys = list(runs[0][2].as_dict())
     width = max(len(metric_label(k)) for k in keys)
     names = [p.name.removesuffix(".jsonl")[:40] for p, _, _ in runs]
     col = max(10, *(len(n) for n in names))
-    header = "".join(f"  {n:>{col}}" for n in names)
-    print(f"{'metric':<{width}}{header}")
+    top = "".join(f"  {n:>{col}}" for n in names)
+    print(f"{'metric':<{width}}{top}")
     for k in keys:
         cells = "".join(f"  {_fmt(m.as_dict()[k]):>{col}}" for _, _, m in runs)
         print(f"{metric_label(k):<{width}}{cells}")
     return 0
 
 
-def _tour(path: Path, events: list[dict[str, object]], profile: object, as_json: bool) -> int:
+def _tour(path: Path, m: dict[str, Any]) -> None:
     """A tour trace (SPEC §10): metrics per exhibit visit and for the whole tour."""
     from mentorguide.experiment.metrics import metric_label
-    from mentorguide.guide.report import tour_metrics
 
-    m = tour_metrics(events, profile)  # type: ignore[arg-type]
-    if as_json:
-        print(json.dumps({"trace": str(path), **m}, indent=2, ensure_ascii=False))
-        return 0
     t = m["tour"]
     print(
         f"{path.name}: tour {t['reason']}, {t['duration']} s; presented {t['presented']}, "
@@ -111,7 +136,6 @@ def _tour(path: Path, events: list[dict[str, object]], profile: object, as_json:
     for k in keys:
         cells = "".join(f"  {_fmt(float(x.get(k, 0.0))):>{col}}" for _, x in columns)
         print(f"{metric_label(k):<{width}}{cells}")
-    return 0
 
 
 def _not_a_trace(exc: ValueError) -> int:

@@ -55,6 +55,7 @@ from mentorguide.trace import TraceEvent, timed
 
 __all__ = [
     "COUNT_KEYS",
+    "INT_KEYS",
     "NEUTRAL",
     "Metrics",
     "compute_metrics",
@@ -80,6 +81,22 @@ COUNT_KEYS: tuple[str, ...] = (
     "emotion_default",
 )
 """Metric keys that come before the idle-time channels, in Table 3's order."""
+
+INT_KEYS: frozenset[str] = frozenset(
+    {
+        "interrupted",
+        "total_actions",
+        "body_nondefault",
+        "body_default",
+        "emotion_nondefault",
+        "emotion_default",
+        "ignored",
+        "delayed",
+        "tags",
+    }
+)
+"""Metric keys that are counts: integers in every output of one run (SPEC §7); a mean
+over runs (the experiment's table) is a float."""
 
 _TAIL_KEYS: tuple[str, ...] = (
     "silent_animation_s",
@@ -243,11 +260,11 @@ class Metrics:
 
     def as_dict(self) -> dict[str, float]:
         """The metric values under their METRIC keys, in table order (numbers only)."""
-        out: dict[str, float] = {k: float(getattr(self, k)) for k in COUNT_KEYS}
+        out: dict[str, float] = {k: _number(k, getattr(self, k)) for k in COUNT_KEYS}
         for channel, pct in self.idle_pct.items():
             out[f"idle_{channel}_pct"] = pct
         for k in _TAIL_KEYS:
-            out[k] = float(getattr(self, k))
+            out[k] = _number(k, getattr(self, k))
         return out
 
     def to_json(self) -> dict[str, Any]:
@@ -257,6 +274,11 @@ class Metrics:
         out["speech_s"] = self.speech_s
         out["by_source"] = dict(self.by_source)
         return out
+
+
+def _number(key: str, value: float) -> float:
+    """A count as an ``int`` (``"interrupted": 0``, never ``0.0``), anything else a float."""
+    return int(value) if key in INT_KEYS else float(value)
 
 
 def _execution_intervals(
