@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import pytest
+
 from mentorguide.player.summary import summarize
+from mentorguide.profile import Profile
+from mentorguide.tour import Corpus
 
 
 def test_counts_outcomes_by_source() -> None:
@@ -39,3 +43,26 @@ def test_counts_outcomes_by_source() -> None:
 def test_an_empty_trace_counts_nothing() -> None:
     s = summarize([])
     assert s.duration == 0.0 and s.started == 0 and s.cue_latency_mean is None
+
+
+@pytest.mark.parametrize("system", ["multiagent", "baseline"])
+def test_the_summary_counts_actions_as_the_metrics_do(
+    system: str, profile: Profile, corpus: Corpus
+) -> None:
+    """Issue 10: the demo said 62 actions where `metrics` on its trace said 59 (the
+    summary counted a composite's parts and pauses as actions of their own)."""
+    from mentorguide.experiment.metrics import compute_metrics
+    from mentorguide.player import run
+
+    for item in corpus.exhibits:
+        text = item.scenario if system == "multiagent" else item.baseline
+        assert text is not None
+        events = run(text, profile=profile, tour=corpus.tour, system=system, seed=1).events
+        s, m = summarize(events), compute_metrics(events, profile)
+        assert (s.started, s.interrupted, s.ignored, s.delayed, s.tags) == (
+            m.total_actions,
+            m.interrupted,
+            m.ignored,
+            m.delayed,
+            m.tags,
+        ), item.id

@@ -2,7 +2,10 @@
 
 These are the counts a person wants after ``mentorguide play`` or ``demo`` (actions
 run, ignored, delayed, interrupted, ...). The experiment's full metrics (idle time,
-silent animation, …) live in :mod:`mentorguide.experiment`.
+silent animation, …) live in :mod:`mentorguide.experiment`. The counts are defined as
+the metrics define them (docs/experiment.md), so the summary and ``mentorguide metrics``
+on the same trace say the same: an action is a top-level action (a composite such as
+``<exh:…>`` counts once, its parts are not counted again), a pause is not an action.
 """
 
 from __future__ import annotations
@@ -16,8 +19,10 @@ __all__ = ["PlaySummary", "summarize"]
 
 @dataclass(frozen=True, slots=True)
 class PlaySummary:
-    """Counts over one trace. ``interrupted``: scenario actions cancelled after they
-    started; ``cue_latency_*``: seconds from a tag's planned speech time to its start."""
+    """Counts over one trace, of top-level actions (the metrics' definition: a
+    composite's parts are not counted again, pauses not at all). ``interrupted``:
+    scenario actions cancelled after they started; ``cue_latency_*``: seconds from a
+    tag's planned speech time to its start."""
 
     duration: float = 0.0
     tags: int = 0
@@ -37,7 +42,7 @@ class PlaySummary:
 
     @property
     def from_tags(self) -> int:
-        """Actions started for scenario tags (composite parts included)."""
+        """Actions started for scenario tags (a composite once)."""
         return self.started - self.defaults - self.background - self.safe_moves
 
     def lines(self) -> list[str]:
@@ -46,7 +51,7 @@ class PlaySummary:
             f"scenario duration  {self.duration:7.2f} s",
             f"tags sent          {self.tags:7d}",
             f"actions run        {self.started:7d}   ({self.from_tags} from tags, {self.defaults} default, "
-            f"{self.background} background, {self.safe_moves} safe-pose)",
+            f"{self.background} background, {self.safe_moves} safe-state)",
             f"ignored            {self.ignored:7d}" + _reasons(self.ignore_reasons),
             f"delayed            {self.delayed:7d}",
             f"interrupted        {self.interrupted:7d}",
@@ -92,6 +97,8 @@ def summarize(events: Iterable[Mapping[str, Any]]) -> PlaySummary:
         kind = e.get("event")
         source = e.get("source")
         action_id = e.get("action_id")
+        if e.get("parent") is not None or str(e.get("action", "")).startswith("pause:"):
+            continue  # a part counts with its composite; a pause is no action
         if kind == "speech_start" and start_t is None:
             start_t = float(e["t"])
         elif kind == "done":
