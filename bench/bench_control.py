@@ -180,6 +180,11 @@ def _bench_forest(profile: Profile, n_requests: int, seed: int = 0) -> dict[str,
     }
 
 
+def request_ratios(rounds: int = 3000) -> dict[str, float]:
+    """Issue 15's rows (for bench/run_all.py): see :func:`_bench_ratios`."""
+    return _bench_ratios(rounds)
+
+
 def _bench_ratios(rounds: int) -> dict[str, float]:
     """Issue 15's targets on MENTOR-1, in one virtual loop: the median of a request that
     starts an action (five agents, each free: decision, command, task, timer, two trace
@@ -228,10 +233,24 @@ def _bench_ratios(rounds: int) -> dict[str, float]:
         await d.stop()
 
     VirtualClock().run(body)
+    stock: list[float] = []
+
+    async def stock_body() -> None:
+        loop = asyncio.get_running_loop()
+        perf = time.perf_counter
+        for _ in range(rounds * len(actions)):
+            t0 = perf()
+            fut = loop.create_future()
+            loop.call_soon(fut.set_result, None)
+            await fut
+            stock.append(perf() - t0)
+
+    asyncio.run(stock_body())
     return {
         "started_us": statistics.median(started) * 1e6,
         "ignored_us": statistics.median(ignored) * 1e6,
         "call_soon_us": statistics.median(reference) * 1e6,
+        "stock_call_soon_us": statistics.median(stock) * 1e6,
     }
 
 
@@ -280,12 +299,18 @@ def main(argv: list[str] | None = None) -> int:
     print("vs. the reference that scans every live action for the conflicting set.")
     ratios = _bench_ratios(600 if args.quick else 3000)
     ref_us = ratios["call_soon_us"]
-    print(f"\nMENTOR-1 request p50 against a bare loop.call_soon round trip ({ref_us:.2f} µs):")
-    print(f"{'request':<10}{'p50 µs':>9}{'ratio':>8}{'target':>8}  verdict")
+    stock_us = ratios["stock_call_soon_us"]
+    print(
+        f"\nMENTOR-1 request p50 against a bare loop.call_soon round trip: on the same "
+        f"virtual loop ({ref_us:.2f} µs; the target's reference) and on a stock asyncio "
+        f"loop ({stock_us:.2f} µs; the virtual loop skips a poll per pass, so its round "
+        "trip is cheaper):"
+    )
+    print(f"{'request':<10}{'p50 µs':>9}{'ratio':>8}{'× stock':>9}{'target':>8}  verdict")
     for kind in ("started", "ignored"):
         us = ratios[f"{kind}_us"]
         ok = "meets" if us / ref_us <= 4.0 else "MISSES"
-        print(f"{kind:<10}{us:>9.2f}{us / ref_us:>7.1f}×{'≤ 4×':>8}  {ok}")
+        print(f"{kind:<10}{us:>9.2f}{us / ref_us:>7.1f}×{us / stock_us:>8.1f}×{'≤ 4×':>8}  {ok}")
     return 0
 
 

@@ -7,7 +7,9 @@
    experiment do); also with the trace recording pauses only (``Player(words=False)``)
    and with the engine reporting every word live too (what a live view needs).
    Reference in this process: the bare timing-model replay; between them, the player
-   with a do-nothing controller. Target: ≤ 20 ms wall for the full stack.
+   with a do-nothing controller. Targets: ≤ 20 ms wall for the full stack (issue 3),
+   ≤ 5 ms (issue 15; the trace byte-identical, tests/player/test_reference_traces.py).
+   CPU time is shown too: on a shared machine wall time includes other processes.
 2. Real time: cue lateness (request time − planned speech time) over ≥ 500 cues of a
    scenario with one tag per short word (about 37 ms apart), on the full stack.
    Reference in this process: bare ``loop.call_at`` timers at the same moments (the
@@ -127,12 +129,29 @@ def _virtual(profile: Profile, scenario: Scenario, tour: Tour, runs: int) -> dic
     ):
         fn()  # warm up
         times = []
+        cpu = []
         for _ in range(runs):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             fn()
             times.append((time.perf_counter() - t0) * 1000)
+            cpu.append((time.process_time() - c0) * 1000)
         out[name] = statistics.median(times)
+        out[name + " cpu"] = statistics.median(cpu)
     return out
+
+
+def virtual_target(runs: int = 21) -> dict[str, float]:
+    """Issue 15's row: the ~70 s corpus scenario with words in the trace, full stack in
+    virtual time, median wall and CPU milliseconds (for bench/run_all.py)."""
+    profile = load_profile("mentor1")
+    _, scenario, tour, duration = _pick_70s(profile)
+    virtual = _virtual(profile, scenario, tour, runs)
+    return {
+        "wall_ms": virtual["full stack"],
+        "cpu_ms": virtual["full stack cpu"],
+        "words_ratio": virtual["full stack"] / virtual["full stack, trace w/o words"],
+        "duration_s": duration,
+    }
 
 
 def _dense_scenario(profile: Profile, cues: int) -> Scenario:
@@ -211,15 +230,24 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"1. virtual time: '{exhibit}' ({duration:.1f} s of speech, {len(scenario.tags)} tags), median of {runs} runs"
     )
-    print(f"   {'what':<28} {'wall ms':>9} {'× reference':>12}")
+    print(f"   {'what':<28} {'wall ms':>9} {'cpu ms':>8} {'× reference':>12}")
     ref = virtual["timing-model replay"]
     for name, ms in virtual.items():
-        print(f"   {name:<28} {ms:9.2f} {ms / ref:12.1f}")
-    verdict = "meets" if virtual["full stack"] <= 20.0 else "misses"
+        if name.endswith(" cpu"):
+            continue
+        print(f"   {name:<28} {ms:9.2f} {virtual[name + ' cpu']:8.2f} {ms / ref:12.1f}")
+    full_ms = virtual["full stack"]
     print(
-        f"   target ≤ 20 ms for the full stack: {verdict} ({virtual['full stack']:.2f} ms, "
-        f"{duration / (virtual['full stack'] / 1000):.0f}× faster than real time)"
+        f"   words in the trace cost {full_ms / virtual['full stack, trace w/o words']:.2f}× "
+        "the trace without them"
     )
+    for target, issue in ((20.0, "issue 3"), (5.0, "issue 15")):
+        verdict = "meets" if full_ms <= target else "MISSES"
+        print(
+            f"   target ≤ {target:g} ms for the full stack ({issue}): {verdict} "
+            f"({full_ms:.2f} ms wall, {virtual['full stack cpu']:.2f} ms CPU, "
+            f"{duration / (full_ms / 1000):.0f}× faster than real time)"
+        )
 
     cues = 200 if args.quick else 600
     real = _real_time(profile, cues)

@@ -174,3 +174,33 @@ def test_lint_names_an_exhibit_the_default_tour_lacks(
     assert main(["lint", str(f)]) == 1
     out = capsys.readouterr().out
     assert "nowhere" in out and "1 error" in out
+
+
+def test_lint_imports_no_network_or_event_loop_modules(tmp_path: Path) -> None:
+    """Issue 15: a lint pays only for what it uses: httpx, ssl, asyncio and zenoh stay
+    unimported in a whole ``mentorguide lint`` process (asyncio came back once through a
+    shared CLI helper and once through the player's system names)."""
+    scenario = tmp_path / "s.txt"
+    scenario.write_text("Hello <facial:joy> there.", encoding="utf-8")
+    probe = (
+        "import runpy, sys\n"
+        "sys.argv = ['mentorguide', 'lint', sys.argv[1]]\n"
+        "try:\n    runpy.run_module('mentorguide', run_name='__main__')\n"
+        "except SystemExit:\n    pass\n"
+        "print([m for m in ('httpx', 'ssl', 'asyncio', 'zenoh') if m in sys.modules])"
+    )
+    out = (
+        subprocess.run(
+            [sys.executable, "-c", probe, str(scenario)], capture_output=True, text=True, check=True
+        )
+        .stdout.strip()
+        .splitlines()
+    )
+    assert out[-1] == "[]"
+
+
+def test_lint_offers_every_player_system() -> None:
+    from mentorguide.cli.lint import SYSTEM_NAMES
+    from mentorguide.player import SYSTEMS
+
+    assert tuple(SYSTEMS) == SYSTEM_NAMES

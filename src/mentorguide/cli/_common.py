@@ -16,7 +16,6 @@ Exit codes of the commands that drive a robot (``play``, ``demo``; docs/backends
 from __future__ import annotations
 
 import argparse
-import asyncio
 import signal
 import sys
 from collections.abc import Coroutine
@@ -72,6 +71,8 @@ async def until_terminated(main: Coroutine[Any, Any, T]) -> T:
     """Await ``main``; SIGTERM cancels it as Ctrl-C does (every ``finally`` runs: the
     player preempts and moves to the safe pose, traces are written, sessions closed),
     then :class:`Terminated` is raised instead of the cancellation."""
+    import asyncio  # here: lint and the other loop-free commands never import asyncio
+
     loop = asyncio.get_running_loop()
     task = asyncio.current_task()
     got: list[int] = []

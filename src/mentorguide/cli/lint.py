@@ -36,10 +36,14 @@ from mentorguide.cli._common import (
 )
 from mentorguide.errors import MentorguideError
 from mentorguide.language import Anim, Diagnostic, Pause, Pose, Scenario, parse
-from mentorguide.player.session import SYSTEMS
 from mentorguide.profile import Profile
 
-__all__ = ["format_diagnostic", "register", "scenario_json"]
+__all__ = ["SYSTEM_NAMES", "format_diagnostic", "register", "scenario_json"]
+
+SYSTEM_NAMES = ("multiagent", "baseline")
+"""The controlling systems ``--system`` offers: :data:`mentorguide.player.SYSTEMS`'s
+names, spelt out so that a lint does not import the player (and asyncio with it);
+a test keeps the two equal."""
 
 _WINDOW_BEFORE = 40
 _WINDOW_AFTER = 50
@@ -77,7 +81,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     sim.add_argument(
         "--system",
-        choices=tuple(SYSTEMS),
+        choices=SYSTEM_NAMES,
         default="multiagent",
         help="controlling system to simulate (default: multiagent)",
     )

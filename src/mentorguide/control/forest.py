@@ -54,6 +54,10 @@ _PREPARED_CACHE = 4096
 recently used first out; a profile with a larger catalogue gets room for it twice)."""
 
 
+_OUTCOME_EVENT: dict[Outcome, str] = {o: o.value for o in Outcome}
+"""Each outcome's event name (an enum's ``.value`` is a slow descriptor, read per end)."""
+
+
 class _Prepared:
     """What a request of one action object needs every time: its tag text, agent, the
     reason it cannot run (``None``: it can), its type and its tag's priority."""
@@ -626,14 +630,15 @@ class AgentForest:
         if run.deadline is not None:
             run.deadline.cancel()
         self._release(run)
-        self._emit(outcome.value, run, now, reason=reason)
+        event = _OUTCOME_EVENT[outcome]
+        self._emit(event, run, now, reason=reason)
         for part in run.parts:
             if not part.ended:
                 self._finish(
                     part, outcome, reason=f"composite {run.action_id} ended: {reason}", now=now
                 )
         self.agents[run.agent].end(run, outcome)
-        self._after_end(run, outcome.value, now)
+        self._after_end(run, event, now)
 
     def _cancel(self, run: Run, by: str, now: float | None = None) -> None:
         if run.ended:
