@@ -7,7 +7,10 @@ roscore); skipped with the reason otherwise. Each test uses its own namespace.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import os
+import subprocess
+import sys
 import time
 import uuid
 from collections.abc import Callable
@@ -20,7 +23,7 @@ from mentorguide.profile import Profile
 from mentorguide.protocols import SpeechEvent, SpeechMark, Utterance
 from mentorguide.tour import Corpus
 
-from .conftest import RobotProcess, command
+from .conftest import _MAIN, RobotProcess, command
 
 
 def _ros_ready() -> str | None:
@@ -373,3 +376,59 @@ def test_killing_the_robot_mid_play_ends_robot_lost(
     assert took < 8.0  # dead_after (2 s) + the safe-pose attempt + the interpreter's exit
     events = [json.loads(line) for line in out.read_text(encoding="utf-8").splitlines()]
     assert events[-1]["event"] == "done" and events[-1]["reason"] == "robot_lost"
+
+
+def _listening_addresses(pid: int) -> set[str]:
+    """The local addresses of the TCP sockets process ``pid`` listens on (Linux /proc)."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        with contextlib.suppress(OSError):
+            link = os.readlink(fd)
+            if link.startswith("socket:["):
+                inodes.add(link[8:-1])
+    found: set[str] = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            cols = line.split()
+            if cols[3] == "0A" and cols[9] in inodes:  # LISTEN
+                found.add(cols[1].rsplit(":", 1)[0])
+    return found
+
+
+def test_the_ros_robot_listens_on_loopback_without_ros_ip() -> None:
+    """QA: without ROS_IP/ROS_HOSTNAME rospy bound its XML-RPC and TCPROS servers to
+    0.0.0.0, so `sim-robot --ros` took unauthenticated goals from any interface."""
+    env = {k: v for k, v in os.environ.items() if k not in ("ROS_IP", "ROS_HOSTNAME")}
+    env.update(_ENV)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _MAIN, "sim-robot", "--ros", "--robot", _ns()],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        assert proc.stdout is not None
+        line = proc.stdout.readline()
+        assert line.startswith("ready:"), line + proc.stderr.read()  # type: ignore[union-attr]
+        addresses = _listening_addresses(proc.pid)
+        assert addresses, "no listening socket found"
+        loopback = {"0100007F", "00000000000000000000000001000000"}  # 127.0.0.1, ::1
+        assert addresses <= loopback, addresses
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=10)
+
+
+def test_a_non_loopback_ros_ip_needs_allow_remote() -> None:
+    """ROS_IP set to a non-loopback address is refused with the fix, like Zenoh's."""
+    from mentorguide.backends.ros import ros_bind_check
+
+    with pytest.raises(BackendUnavailable, match="--allow-remote"):
+        ros_bind_check({"ROS_IP": "192.0.2.7"}, allow_remote=False)
+    warning = ros_bind_check({"ROS_IP": "192.0.2.7"}, allow_remote=True)
+    assert warning is not None and "not authenticated" in warning
+    assert ros_bind_check({"ROS_IP": "127.0.0.1"}, allow_remote=False) is None
+    env: dict[str, str] = {}
+    assert ros_bind_check(env, allow_remote=False) is None
+    assert env["ROS_IP"] == "127.0.0.1"  # the default made explicit for rospy

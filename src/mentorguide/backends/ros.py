@@ -25,10 +25,13 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import http.client
+import ipaddress
 import json
 import math
 import os
+import sys
 import xmlrpc.client
+from collections.abc import MutableMapping
 from typing import Any
 
 from mentorguide.backends._bridge import LoopBridge
@@ -70,6 +73,7 @@ __all__ = [
     "ensure_node",
     "import_rospy",
     "open_actuator",
+    "ros_bind_check",
     "xmlrpc_call",
 ]
 
@@ -153,11 +157,48 @@ def dead_nodes(nodes: set[str], timeout: float = 1.0) -> set[str]:
 _node_name: str | None = None
 
 
-def ensure_node(name: str) -> str:
-    """Initialise this process's one rospy node (no signal handlers); returns its name."""
+def _is_loopback_host(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+def ros_bind_check(env: MutableMapping[str, str], *, allow_remote: bool) -> str | None:
+    """Loopback by default (SPEC §12): rospy binds its XML-RPC and TCPROS servers to
+    every interface unless ROS_IP / ROS_HOSTNAME is a loopback address, so with neither
+    set ``ROS_IP=127.0.0.1`` is put in ``env``. A non-loopback one raises
+    :class:`BackendUnavailable` unless ``allow_remote``; then the warning is returned."""
+    host = env.get("ROS_IP") or env.get("ROS_HOSTNAME")
+    if not host:
+        env["ROS_IP"] = "127.0.0.1"
+        return None
+    if _is_loopback_host(host):
+        return None
+    which = "ROS_IP" if env.get("ROS_IP") else "ROS_HOSTNAME"
+    if not allow_remote:
+        raise BackendUnavailable(
+            f"{which}={host}: not a loopback address, and ROS goals are not authenticated "
+            "(SPEC §12); to serve or drive the robot over the network anyway pass "
+            "--allow-remote, else set ROS_IP=127.0.0.1"
+        )
+    return (
+        f"warning: ROS node reachable on {which}={host}: anyone on that network can send "
+        "the robot goals (ROS 1 goals are not authenticated; keep it on a trusted network)"
+    )
+
+
+def ensure_node(name: str, *, allow_remote: bool = False) -> str:
+    """Initialise this process's one rospy node (no signal handlers), listening on
+    loopback unless ``allow_remote`` (see :func:`ros_bind_check`); returns its name."""
     global _node_name
     rospy = import_rospy()
     if _node_name is None:
+        warning = ros_bind_check(os.environ, allow_remote=allow_remote)
+        if warning is not None:
+            print(f"mentorguide: {warning}", file=sys.stderr)
         rospy.init_node(name, anonymous=True, disable_signals=True)
         _node_name = str(rospy.get_name())
     return _node_name
@@ -225,6 +266,7 @@ class RosRobot:
         cancel_timeout: float = 1.0,
         dead_after: float = 2.0,
         claim: bool = True,
+        allow_remote: bool = False,
     ) -> RosRobot:
         """Find the master and the robot's action servers, or ``BackendUnavailable``.
 
@@ -236,7 +278,7 @@ class RosRobot:
         import actionlib
 
         await asyncio.to_thread(check_master, min(timeout, 2.0))
-        ensure_node("mentorguide_controller")
+        ensure_node("mentorguide_controller", allow_remote=allow_remote)
         ns = _ns(namespace)
         clients: dict[str, Any] = {}
         for action, type_name in ACTION_TYPES.items():
@@ -610,6 +652,7 @@ async def open_actuator(
     cancel_timeout: float = 1.0,
     dead_after: float = 2.0,
     claim: bool = True,
+    allow_remote: bool = False,
 ) -> RosRobot:
     """The entry point of :func:`mentorguide.backends.open_backend` for ``ros``."""
     return await RosRobot.connect(
@@ -619,4 +662,5 @@ async def open_actuator(
         cancel_timeout=cancel_timeout,
         dead_after=dead_after,
         claim=claim,
+        allow_remote=allow_remote,
     )

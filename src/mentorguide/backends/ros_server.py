@@ -57,9 +57,15 @@ class RosRobotServer:
     """
 
     def __init__(
-        self, robot: SimRobot, speech: SpeechEngine | None = None, *, namespace: str | None = None
+        self,
+        robot: SimRobot,
+        speech: SpeechEngine | None = None,
+        *,
+        namespace: str | None = None,
+        allow_remote: bool = False,
     ) -> None:
         self.robot = robot
+        self.allow_remote = allow_remote
         self.speech = speech
         self.namespace = _ns(namespace or "")
         self.master_uri = master_uri()
@@ -80,7 +86,7 @@ class RosRobotServer:
         import_rospy()
         rospy = import_rospy()
         await asyncio.to_thread(check_master, 2.0)
-        ensure_node("mentorguide_sim_robot")
+        ensure_node("mentorguide_sim_robot", allow_remote=self.allow_remote)
         self._bridge = LoopBridge()
         self._state_pub = rospy.Publisher(
             self.namespace + "mentorguide/state", String, queue_size=1, latch=True

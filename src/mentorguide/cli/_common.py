@@ -223,7 +223,7 @@ def add_zenoh_security_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--allow-remote",
         action="store_true",
-        help="accept a non-loopback Zenoh endpoint (robot commands are not authenticated "
+        help="accept a non-loopback Zenoh endpoint or ROS_IP (robot commands are not authenticated "
         "unless --zenoh-config sets TLS and access control; a warning is printed)",
     )
     parser.add_argument(

@@ -314,8 +314,10 @@ def _backend_options(args: argparse.Namespace) -> dict[str, Any]:
         warn_remote(args, endpoint)
         if getattr(args, "robot", None):
             options["robot"] = args.robot
-    elif args.backend == "ros" and getattr(args, "robot", None):
-        options["namespace"] = args.robot
+    elif args.backend == "ros":
+        options["allow_remote"] = bool(getattr(args, "allow_remote", False))
+        if getattr(args, "robot", None):
+            options["namespace"] = args.robot
     return options
 
 

@@ -161,7 +161,7 @@ async def _serve(args: argparse.Namespace, robot: SimRobot) -> int:
     else:
         from mentorguide.backends.ros_server import RosRobotServer
 
-        server = RosRobotServer(robot, speech, namespace=args.robot)
+        server = RosRobotServer(robot, speech, namespace=args.robot, allow_remote=args.allow_remote)
         where = f"ROS master {server.master_uri} under {server.namespace or '/'}"
     async with server:
         print(f"ready: simulated {robot.profile.name} on {where} (Ctrl-C to stop)", flush=True)

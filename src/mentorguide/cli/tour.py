@@ -354,8 +354,10 @@ def _backend_options(
         )
         options.update(zenoh_security_options(args))
         warn_remote(args, endpoint)
-    elif args.backend == "ros" and args.robot:
-        options["namespace"] = args.robot
+    elif args.backend == "ros":
+        options["allow_remote"] = bool(getattr(args, "allow_remote", False))
+        if args.robot:
+            options["namespace"] = args.robot
     return options
 
 
