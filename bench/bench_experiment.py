@@ -10,6 +10,9 @@ reference run in this process: the same 60 scenario plays through the same playe
 speech timing model with a null controller that accepts every tag and does nothing, so
 the ratio is what the two controllers, the simulated robot and the tracing add.
 
+Issue 15's row: the bundled corpus, 5 seeds, in process (play, check, metrics; no
+files), ≤ 0.5 s; wall and CPU seconds (on a shared machine wall includes others' load).
+
 Usage: ``python bench/bench_experiment.py [--seeds N] [--corpus DIR]``.
 """
 
@@ -91,6 +94,24 @@ def _reference(corpus: Corpus, seeds: int) -> float:
     return time.perf_counter() - t
 
 
+ISSUE15_TARGET_S = 0.5
+"""Issue 15: ``mentorguide experiment`` on the bundled corpus, 5 seeds, in process."""
+
+
+def in_process(seeds: int = 5, repeat: int = 3) -> dict[str, float]:
+    """Issue 15's row: :func:`run_experiment` on the bundled corpus (play, check, metrics;
+    no files), best wall and CPU seconds of ``repeat`` (for bench/run_all.py)."""
+    profile = load_profile("mentor1")
+    corpus = load_corpus(bundled_corpus_path())
+    walls, cpus = [], []
+    for _ in range(repeat):
+        t, c = time.perf_counter(), time.process_time()
+        run_experiment(corpus, profile, seeds=seeds)
+        walls.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
+    return {"wall_s": min(walls), "cpu_s": min(cpus), "runs": len(corpus.exhibits) * 2 * seeds}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
@@ -165,6 +186,13 @@ def main() -> None:
         f"simulated {simulated:.0f} s of scenarios in {sim_only:.2f} s wall"
     )
     print(f"target ≤ {TARGET_S:.0f} s wall: {'met' if whole <= TARGET_S else 'NOT met'}")
+    r = in_process(args.seeds)
+    verdict = "meets" if r["wall_s"] <= ISSUE15_TARGET_S else "MISSES"
+    print(
+        f"issue 15: bundled corpus, {args.seeds} seeds, in process ({r['runs']:.0f} runs): "
+        f"{r['wall_s']:.3f} s wall, {r['cpu_s']:.3f} s CPU "
+        f"({r['wall_s'] / ISSUE15_TARGET_S:.2f} × target {ISSUE15_TARGET_S} s) {verdict}"
+    )
 
 
 if __name__ == "__main__":
