@@ -63,6 +63,7 @@ def test_robot_lost_exits_non_zero(capsys: pytest.CaptureFixture[str]) -> None:
         (["--fault", "nav"], "expected nav:ID"),
         (["--fault", "nav:nowhere"], "no exhibit 'nowhere'"),
         (["--exhibits", "nowhere"], "no exhibit 'nowhere'"),
+        (["--exhibits", ","], "--exhibits ',' names no exhibit"),
         (["--fast", "--backend", "zenoh"], "--fast (virtual time) works only with --backend sim"),
     ],
 )
@@ -72,6 +73,23 @@ def test_bad_input_is_a_clear_error(
     assert main(["tour", "--fast", "--quiet", *args]) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("command", ["tour", "demo"])
+@pytest.mark.parametrize(
+    "flag", ["--recover-timeout=-1", "--answer-timeout=nan", "--gen-timeout=-3", "--lead=inf"]
+)
+def test_bad_seconds_are_a_usage_error(
+    command: str, flag: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A negative, nan or infinite time was taken as given (a negative recover timeout
+    gave up on a lost robot at once), as play's --lead once did."""
+    with pytest.raises(SystemExit) as exc:
+        main([command, "--fast", "--quiet", flag])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert flag.split("=")[0] in err and "expected seconds >= 0" in err
+    assert "Traceback" not in err
 
 
 def test_a_missing_corpus_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

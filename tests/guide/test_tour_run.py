@@ -424,6 +424,15 @@ def test_robot_lost_during_navigation_fails_the_exhibit() -> None:
     assert "robot_lost" in ev(result, "nav_fail")[0]["reason"]
 
 
+def test_a_tour_without_exhibits_speaks_the_intro_and_the_outro() -> None:
+    """No exhibit to visit (an empty --exhibits list, a tour file with none): the tree
+    went into the exhibit loop anyway and died with an IndexError."""
+    result, _ = run_tour(exhibits=[])
+    assert result.reason == "completed" and result.records == []
+    spoken = [e["exhibit"] for e in ev(result, "speech_start")]
+    assert spoken == ["intro", "outro"]
+
+
 def test_bad_faults_are_named() -> None:
     from mentorguide.errors import ScenarioError
 

@@ -45,6 +45,7 @@ __all__ = [
     "load_profile_and_tour",
     "read_scenario",
     "scenario_tour",
+    "seconds",
     "until_terminated",
     "warn_remote",
     "zenoh_security_options",
@@ -96,6 +97,19 @@ async def until_terminated(main: Coroutine[Any, Any, T]) -> T:
         raise Terminated("terminated by SIGTERM") from None
     finally:
         loop.remove_signal_handler(signal.SIGTERM)
+
+
+def seconds(text: str) -> float:
+    """An argparse type: a number of seconds, at least 0 (argparse names the flag)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected seconds, a number >= 0 (got {text!r})"
+        ) from None
+    if not 0 <= value < float("inf"):  # also rejects nan
+        raise argparse.ArgumentTypeError(f"expected seconds >= 0 (got {text})")
+    return value
 
 
 def byte_size(text: str) -> int:

@@ -32,6 +32,7 @@ from mentorguide.cli._common import (
     fail_terminated,
     load_profile_and_tour,
     read_scenario,
+    seconds,
     until_terminated,
     warn_remote,
     zenoh_security_options,
@@ -73,19 +74,6 @@ __all__ = [
 ]
 
 
-def _seconds(text: str) -> float:
-    """An argparse type: a number of seconds, at least 0 (argparse names the flag)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected seconds, a number >= 0 (got {text!r})"
-        ) from None
-    if not 0 <= value < float("inf"):  # also rejects nan
-        raise argparse.ArgumentTypeError(f"expected seconds >= 0 (got {text})")
-    return value
-
-
 def add_run_args(parser: argparse.ArgumentParser) -> None:
     """Flags shared by ``play`` and ``demo``: clock, speech, system, seed, backend."""
     parser.add_argument(
@@ -107,7 +95,7 @@ def add_run_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed for every random choice")
     parser.add_argument(
         "--lead",
-        type=_seconds,
+        type=seconds,
         default=0.0,
         help="send long actions (anim, exh) this many seconds before their word",
     )
@@ -168,7 +156,7 @@ def add_question_args(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--answer-timeout",
-        type=_seconds,
+        type=seconds,
         default=4.0,
         help="seconds an answer may take from the LLM before the offline answer (4)",
     )

@@ -29,6 +29,7 @@ from mentorguide.cli._common import (
     fail,
     fail_robot,
     fail_terminated,
+    seconds,
     until_terminated,
     warn_remote,
     zenoh_security_options,
@@ -107,7 +108,7 @@ def add_tour_args(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--system", choices=tuple(SYSTEMS), default="multiagent")
     parser.add_argument("--seed", type=int, default=0, help="seed for every random choice")
-    parser.add_argument("--lead", type=float, default=0.0, help="send long actions early (s)")
+    parser.add_argument("--lead", type=seconds, default=0.0, help="send long actions early (s)")
     parser.add_argument(
         "--llm",
         choices=LLM_CHOICES,
@@ -123,7 +124,7 @@ def add_tour_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--api-key-env", default="OPENAI_API_KEY")
     parser.add_argument(
         "--gen-timeout",
-        type=float,
+        type=seconds,
         default=20.0,
         help="seconds generation may take per exhibit before the fallback (default 20)",
     )
@@ -144,7 +145,7 @@ def add_tour_args(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--recover-timeout",
-        type=float,
+        type=seconds,
         default=None,
         help="seconds to wait for a lost robot (default: the tour's, 30)",
     )
@@ -157,7 +158,7 @@ def add_tour_args(parser: argparse.ArgumentParser) -> None:
     add_people_arg(parser)
     parser.add_argument(
         "--answer-timeout",
-        type=float,
+        type=seconds,
         default=4.0,
         help="seconds an answer to a question may take from the LLM (--llm openai) "
         "before the offline answer (default 4)",
@@ -226,6 +227,13 @@ def run_tour(
     for flag, path in (("--trace", args.trace),):
         if path is not None and Path(path).is_dir():
             raise ProfileError(f"{flag} {path}: is a folder; give a file name")
+    if not ids:
+        raise ProfileError(
+            f"--exhibits {args.exhibits!r} names no exhibit; give ids separated by commas, "
+            f"e.g. --exhibits {','.join(corpus.tour.exhibit_ids[:2]) or 'ID1,ID2'}"
+            if args.exhibits
+            else f"{corpus.folder}: the tour has no exhibits; add [[exhibit]] tables to its tour.toml"
+        )
     for exhibit_id in ids:
         entry = next((e for e in corpus.exhibits if e.id == exhibit_id), None)
         if corpus.tour.exhibit(exhibit_id) is None or entry is None:

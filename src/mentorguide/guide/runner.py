@@ -440,9 +440,7 @@ class TourRunner:
         # by position, not by time: the trace rounds t, so the visit's first instant
         # could fall before an unrounded t_start (--fast lost the first tags)
         record.events = [
-            e
-            for e in self.trace.events[record.first_event :]
-            if e.get("exhibit") == record.exhibit
+            e for e in self.trace.events[record.first_event :] if e.get("exhibit") == record.exhibit
         ]
         self.trace.emit(
             "exhibit_done",

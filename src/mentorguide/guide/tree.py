@@ -207,7 +207,8 @@ def build_tree(runner: TourRunner) -> py_trees.behaviour.Behaviour:
     children: list[py_trees.behaviour.Behaviour] = []
     if runner.has_part("intro"):
         children.append(Speak("intro", runner, "intro"))
-    children.append(ExhibitLoop("exhibits in order", exhibit, runner))
+    if runner.order:  # a tour with no exhibit to visit is its intro and outro
+        children.append(ExhibitLoop("exhibits in order", exhibit, runner))
     if runner.has_part("outro"):
         children.append(Speak("outro", runner, "outro"))
     return py_trees.composites.Sequence("tour", memory=True, children=children)
