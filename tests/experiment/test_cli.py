@@ -127,3 +127,20 @@ def test_two_seeds_give_different_traces(corpus: Corpus, tmp_path: Path) -> None
         assert timed(s0) != timed(s1)  # the bodies differ, not only the headers
         persons = [[e.get("person") for e in timed(s) if e["event"] == "start"] for s in (s0, s1)]
         assert persons[0] != persons[1]
+
+
+def test_one_seed_shows_no_spread_and_says_one_seed(
+    corpus: Corpus, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 10: `--seeds 1` printed "± 0.00" everywhere and "1 seeds"."""
+    root = _corpus_with(corpus.folder, tmp_path, ["soft_gripper"])
+    out = tmp_path / "out"
+    assert main(["experiment", str(root), "--seeds", "1", "--quiet", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "±" not in text and "1 seeds" not in text and "× 1 seed ×" in text
+    html = (out / "report.html").read_text(encoding="utf-8")
+    assert "±" not in html.split("<table", 1)[1].split("</table>", 1)[0]
+    assert "seeds 0," not in html and "seed 0," in html
+    assert main(["experiment", str(root), "--seeds", "2", "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "±" in text and "× 2 seeds ×" in text

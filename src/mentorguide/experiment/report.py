@@ -69,9 +69,10 @@ def format_table(result: ExperimentResult) -> str:
     sds = {s: result.spread(s) for s in SYSTEMS}
     change = result.relative_change()
     rows = [("Metric, unit", "Baseline", "Multi-agent", "Change, %")]
+    spread = len(result.seeds) > 1  # one seed has no spread to show
     for k in result.keys:
         label = f"{metric_label(k)} {_ARROW[metric_sense(k)]}".rstrip()
-        cells = [f"{_fmt(means[s][k])} ± {_fmt(sds[s][k])}" for s in SYSTEMS]
+        cells = [_fmt(means[s][k]) + (f" ± {_fmt(sds[s][k])}" if spread else "") for s in SYSTEMS]
         rows.append((label, cells[0], cells[1], _change(change[k])))
     widths = [max(len(r[i]) for r in rows) for i in range(4)]
     lines = []
@@ -82,11 +83,21 @@ def format_table(result: ExperimentResult) -> str:
         if n == 0:
             lines.append("-" * len(lines[0]))
     runs = len(result.runs)
+    how = (
+        "mean over all runs ± sd over seeds of the per-seed mean"
+        if spread
+        else "mean over the scenarios; one seed, so no spread"
+    )
     lines.append(
-        f"({len(result.exhibits)} scenarios × {len(result.seeds)} seeds × 2 systems = {runs} runs; "
-        "mean over all runs ± sd over seeds of the per-seed mean)"
+        f"({_count(len(result.exhibits), 'scenario')} × {_count(len(result.seeds), 'seed')} × "
+        f"2 systems = {_count(runs, 'run')}; {how})"
     )
     return "\n".join(lines)
+
+
+def _count(n: int, noun: str) -> str:
+    """``1 seed``, ``5 seeds``."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
 def format_ablation(together: ExperimentResult, sequential: ExperimentResult) -> str:
@@ -131,8 +142,9 @@ def format_ablation(together: ExperimentResult, sequential: ExperimentResult) ->
         if n == 0:
             lines.append("-" * len(lines[0]))
     lines.append(
-        f"(same_instant ablation: {len(together.exhibits)} scenarios × {len(together.seeds)} "
-        "seeds; rule 6 effect = (rule 6 − one by one) / one by one)"
+        f"(same_instant ablation: {_count(len(together.exhibits), 'scenario')} × "
+        f"{_count(len(together.seeds), 'seed')}; rule 6 effect = (rule 6 − one by one) / "
+        "one by one)"
     )
     return "\n".join(lines)
 
@@ -176,7 +188,9 @@ def _table_html(result: ExperimentResult) -> str:
         out.append(
             f"<tr><td>{_e(metric_label(k))} {_ARROW[metric_sense(k)]}</td>"
             + "".join(
-                f'<td class="num">{_fmt(means[s][k])} <span class="sd">± {_fmt(sds[s][k])}</span></td>'
+                f'<td class="num">{_fmt(means[s][k])}'
+                + (f' <span class="sd">± {_fmt(sds[s][k])}</span>' if len(result.seeds) > 1 else "")
+                + "</td>"
                 for s in SYSTEMS
             )
             + f'<td class="{cls}">{_change(change[k])}</td></tr>'
@@ -221,7 +235,9 @@ def _chart_svg(result: ExperimentResult) -> str:
             out.append(
                 f'<rect x="{label_w}" y="{by:.1f}" width="{w:.1f}" height="{bar_h}" fill="{_COLOURS[s]}" '
                 f'data-metric="{_e(k)}" data-system="{s}" data-value="{v:.4f}">'
-                f"<title>{_e(SYSTEM_TITLES[s])}: {_fmt(v)} ± {_fmt(sds[s][k])}</title></rect>"
+                f"<title>{_e(SYSTEM_TITLES[s])}: {_fmt(v)}"
+                + (f" ± {_fmt(sds[s][k])}" if len(result.seeds) > 1 else "")
+                + "</title></rect>"
             )
             sd = sds[s][k] * scale
             if sd > 0.5:
@@ -316,7 +332,8 @@ def render_report(
     problems = result.problems()
     head = (
         f"<p>{len(result.exhibits)} scenarios{' of ' + _e(corpus_name) if corpus_name else ''}, "
-        f"seeds {', '.join(str(s) for s in result.seeds)}, {len(result.runs)} runs in virtual time "
+        f"seed{'s' * (len(result.seeds) != 1)} {', '.join(str(s) for s in result.seeds)}, "
+        f"{_count(len(result.runs), 'run')} in virtual time "
         f"on the simulated {_e(profile.name)} ({result.wall_s:.2f} s wall). "
         "Relative change = (new − old) / old × 100; green: better in the paper's direction. "
         f"{'All traces satisfy the SPEC invariants.' if not problems else ''}</p>"
