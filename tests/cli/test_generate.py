@@ -117,6 +117,9 @@ def test_dead_endpoint_prints_fallback(
     assert "Shall we begin?" in out  # the hand-written base scenario
     assert "connection failed" in err and "base scenario" in err
     assert "scenario.txt" in err
+    # issue 10: the warning was printed twice and said "playing" (generate plays nothing)
+    assert err.count("connection failed") == 1 and "playing" not in err
+    assert "mentorguide: warning: generation failed" in err and "using the hand-written" in err
 
 
 def test_not_an_exhibit_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

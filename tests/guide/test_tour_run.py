@@ -204,7 +204,12 @@ def test_each_record_holds_every_event_of_its_visit(whole: tuple[TourResult, Sim
         top = [e for e in visit if e["event"] == "request" and e.get("source") == "scenario"]
         tags = [e for e in top if e.get("parent") is None]
         assert rec.summary.tags == len(tags), rec.exhibit
-        assert rec.summary.started == sum(1 for e in visit if e["event"] == "start"), rec.exhibit
+        # actions as the metrics count them (a composite once, no pauses), issue 10
+        from mentorguide.experiment.metrics import compute_metrics
+        from mentorguide.profile import load_profile
+
+        metrics = compute_metrics(visit, load_profile("mentor1"))
+        assert rec.summary.started == metrics.total_actions, rec.exhibit
 
 
 def test_old_tour_files_run_as_a_tour_without_moving() -> None:

@@ -214,6 +214,8 @@ def _params(args: argparse.Namespace, source: CorpusExhibit | str) -> Generation
 
 
 def _progress(line: str) -> None:
+    if line.startswith("fallback: "):
+        return  # said once, as the closing warning (with the exit code that goes with it)
     print(f"· {scrub(line)}", file=sys.stderr, flush=True)
 
 

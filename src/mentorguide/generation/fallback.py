@@ -101,7 +101,7 @@ async def fallback_scenario(
             if text.strip():
                 scenario = parse(parse(text, prof, tour).render(), prof, tour)
                 reason = (
-                    f"{why}; playing the stored scenario {stored.path} "
+                    f"{why}; using the stored scenario {stored.path} "
                     f"({describe_distance(par, stored.params)})"
                 )
                 say(f"fallback: {reason}")
@@ -122,7 +122,10 @@ async def fallback_scenario(
             if isinstance(source, CorpusExhibit)
             else "given"
         )
-        reason = f"{why}; no stored scenario for '{ex_id}', playing the hand-written base scenario ({where})"
+        reason = (
+            f"{why}; no stored scenario for '{ex_id}', using the hand-written base scenario "
+            f"({where})"
+        )
         say(f"fallback: {reason}")
         return GenerationOutcome(
             "base", scenario.render(), scenario, ex_id, par, reason, error=error
