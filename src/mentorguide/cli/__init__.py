@@ -50,6 +50,9 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
                 raise
             continue
         module.register(subparsers)
+    from mentorguide.cli._help import decorate
+
+    decorate(subparsers)  # examples, exit codes and defaults in every command's --help
     return parser
 
 

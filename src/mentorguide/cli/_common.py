@@ -185,7 +185,11 @@ def add_profile_args(parser: argparse.ArgumentParser) -> None:
         help="robot profile: a bundled name or a TOML file (default: mentor1)",
     )
     parser.add_argument(
-        "--tour", type=Path, default=None, help="tour TOML file (exhibit and audience positions)"
+        "--tour",
+        type=Path,
+        default=None,
+        help="tour TOML file: exhibit and audience positions (default: the bundled laboratory "
+        "tour)",
     )
 
 
