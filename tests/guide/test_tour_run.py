@@ -463,3 +463,76 @@ def test_a_robot_lost_in_the_outro_ends_the_tour_robot_lost() -> None:
     )
     assert done["reason"] == "robot_lost"
     assert result.reason == "robot_lost" and not result.ok
+
+
+# --------------------------------------------------------------------------- cut short (QA)
+
+
+def _run_cut(at: float, exhibits: list[str]) -> tuple[list[dict[str, Any]], SimRobot]:
+    """A tour cancelled at tour time ``at`` (what SIGTERM and Ctrl-C do)."""
+    import asyncio
+
+    tour = CORPUS.tour
+    robot = SimRobot(PROFILE, base_speed=tour.base_speed, base_turn_rate=tour.base_turn_rate)
+    box: dict[str, Trace] = {}
+
+    async def main() -> None:
+        clock = LoopClock()
+        box["trace"] = trace = Trace(clock.now)
+        runner = TourRunner(
+            CORPUS,
+            PROFILE,
+            robot,
+            clock=clock,
+            trace=trace,
+            speech=TimingModel(clock, words=False),
+            words=True,
+            exhibits=exhibits,
+            header={"schema": 2, "tour": tour.name},
+        )
+        task = asyncio.ensure_future(runner.run())
+        await clock.sleep(at)
+        task.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await task
+
+    VirtualClock().run(main())
+    return box["trace"].events, robot
+
+
+def _outcomes_closed(events: list[dict[str, Any]]) -> None:
+    navs = [(e["exhibit"], e["attempt"]) for e in events if e["event"] == "nav_start"]
+    ends = [(e["exhibit"], e["attempt"]) for e in events if e["event"] in ("nav_done", "nav_fail")]
+    assert navs == ends
+    opened = [e["exhibit"] for e in events if e["event"] == "exhibit_start"]
+    closed = [e["exhibit"] for e in events if e["event"] == "exhibit_done"]
+    assert opened == closed
+
+
+def test_a_tour_cut_during_navigation_records_the_move_and_the_exhibit_ending() -> None:
+    """QA: SIGTERM/Ctrl-C mid-navigation left nav_start and exhibit_start without an end."""
+    events, _ = _run_cut(16.0, ["quadruped_robot", "soft_gripper"])
+    _outcomes_closed(events)
+    cut = [e for e in events if e["event"] == "nav_fail"][-1]
+    assert "cancelled" in cut["reason"]
+    done = [e for e in events if e["event"] == "exhibit_done"][-1]
+    assert (done["outcome"], done["reason"]) == ("failed", "interrupted")
+    assert events[-1]["event"] == "tour_done"
+    assert tour_metrics(events, PROFILE)["tour"]["navigation_failures"] == 0
+
+
+def test_a_tour_cut_mid_exhibit_sends_no_command_it_does_not_record() -> None:
+    """QA: after the player's preempt the tour sent a second, unrecorded safe state
+    (6 robot commands without a trace event, 1.3 s more before exit)."""
+    events, robot = _run_cut(30.0, ["quadruped_robot", "soft_gripper"])
+    _outcomes_closed(events)
+    starts = [e for e in events if e["event"] == "start"]
+    assert len(robot.log) <= len(starts)  # (a composite's start sends no command itself)
+    for part in split_tour_trace(events):
+        assert not check_trace(part.events, PROFILE), part.exhibit
+
+
+def test_skip_during_navigation_ends_the_move_in_the_trace() -> None:
+    result, _ = run_tour("16 skip", exhibits=["quadruped_robot", "soft_gripper"])
+    _outcomes_closed(result.trace.events)
+    assert tour_metrics(result.trace.events, PROFILE)["tour"]["navigation_failures"] == 0

@@ -128,7 +128,9 @@ def tour_metrics(events: Sequence[TraceEvent], profile: Profile) -> dict[str, An
             "failed": sum(1 for e in done if e.get("outcome") == "failed"),
             "repeated": sum(1 for e in done if e.get("outcome") == "repeated"),
             "navigation_s": round(sum(float(e.get("duration", 0.0)) for e in nav), 6),
-            "navigation_failures": sum(1 for e in nav if e["event"] == "nav_fail"),
+            "navigation_failures": sum(
+                1 for e in nav if e["event"] == "nav_fail" and e.get("reason") != "cancelled"
+            ),
             "operator_commands": sum(1 for e in events if e.get("event") == "operator"),
         },
         "whole": whole,

@@ -345,6 +345,8 @@ class TourRunner:
             if reason != "robot_lost":
                 with contextlib.suppress(Exception):
                     await self.safe_state()
+            if self.current is not None:  # cut short (SIGTERM, Ctrl-C): it ends in the trace
+                self._close_record("failed", reason)
             trace.emit("tour_done", reason=reason, pose=self.pose.as_list())
         return TourResult(reason, self.records, trace, self.clock.now() - self._t0)
 
@@ -535,6 +537,13 @@ class TourRunner:
             self.lost = True
             self.body_safe = False  # the safe-pose moves could not reach the robot
             return None
+        except asyncio.CancelledError:
+            # the player preempted and sent every agent to its safe state before its
+            # `done`: no second, unrecorded stop on the way out
+            self.body_safe = any(
+                e["event"] == "done" and e.get("reason") != "robot_lost" for e in sub.events
+            )
+            raise
         finally:
             self.player = None
             self._questions = None
@@ -620,6 +629,8 @@ class TourRunner:
                     continue  # paused: the base halted; drive on after resume
                 task.cancel()
                 self._pose_from_navigator()
+                # the move ends in the trace too (skip, goto, stop, SIGTERM): not a failure
+                self._nav_fail(ex, attempt, t0, "cancelled")
                 raise
             except NavigationFailed as exc:
                 if exc.pose is not None:
