@@ -24,6 +24,11 @@ def _subparser(command: str) -> argparse.ArgumentParser:
 
 
 def test_every_command_has_examples_and_exit_codes() -> None:
+    missing = sorted(set(COMMANDS) - set(EXIT_CODES) | set(COMMANDS) - set(EXAMPLES))
+    assert not missing, (
+        f"{missing}: add the command's EXAMPLES and EXIT_CODES to src/mentorguide/cli/_help.py "
+        "and regenerate docs/cli.md from mentorguide.cli._help.markdown()"
+    )
     assert sorted(EXIT_CODES) == sorted(COMMANDS) == sorted(EXAMPLES)
 
 
