@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -9,6 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mentorguide.audience import ScriptedPeople, Track, load_people, parse_people
+from mentorguide.audience.scripted import MAX_PEOPLE_BYTES
 from mentorguide.errors import ProfileError
 
 
@@ -96,3 +98,27 @@ def test_an_interpolated_head_stays_between_its_neighbouring_samples(
         (person,) = now
         assert 0.0 <= person.head[0] <= len(times) - 1
         assert person.head[0] == pytest.approx(-person.head[1])
+
+
+@pytest.mark.timeout(20)
+def test_a_people_path_that_is_no_file_is_refused_without_opening_it(tmp_path: Path) -> None:
+    """``--people /dev/zero`` read forever and a FIFO blocked the run (not even SIGTERM
+    ended it); a folder said only 'is a directory'. Each is named before anything opens."""
+    fifo = tmp_path / "people.fifo"
+    os.mkfifo(fifo)
+    for path, what in ((fifo, "named pipe"), (Path("/dev/zero"), "a device"), (tmp_path, "folder")):
+        with pytest.raises(ProfileError) as info:
+            load_people(path)
+        assert str(path) in str(info.value) and what in str(info.value)
+        assert "give a people file" in str(info.value)
+
+
+def test_deeply_nested_people_file_is_a_profile_error(tmp_path: Path) -> None:
+    deep = tmp_path / "deep.toml"
+    deep.write_text('[[person]]\nid = "p"\ntrack = ' + "[" * 5000 + "]" * 5000, encoding="utf-8")
+    with pytest.raises(ProfileError, match="nested too deeply"):
+        load_people(deep)
+    huge = tmp_path / "huge.toml"
+    huge.write_bytes(b"#" * (MAX_PEOPLE_BYTES + 1))
+    with pytest.raises(ProfileError, match="over the limit"):
+        load_people(huge)

@@ -15,18 +15,19 @@ after the last sample the person is not tracked (absent: not looked at).
 from __future__ import annotations
 
 import math
-import tomllib
 from bisect import bisect_right
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mentorguide._files import read_text_file
 from mentorguide.errors import ProfileError
 from mentorguide.protocols import PeopleSource, Person
 
 __all__ = [
     "MAX_COORDINATE",
+    "MAX_PEOPLE_BYTES",
     "ScriptedPeople",
     "ShiftedPeople",
     "Track",
@@ -36,6 +37,9 @@ __all__ = [
 
 MAX_COORDINATE = 100.0
 """Head coordinates are bounded like scenario coordinates (SPEC §2): |x|, |y|, |z| ≤ 100 m."""
+
+MAX_PEOPLE_BYTES = 16 * 1024 * 1024
+"""A people file over 16 MB is refused before parsing (hours of samples fit well below)."""
 
 _PERSON_KEYS = frozenset({"id", "engaged", "track"})
 
@@ -84,19 +88,16 @@ class ScriptedPeople:
 
 def load_people(path: str | Path) -> ScriptedPeople:
     """Read a people file (see the module docstring); errors name the file and the key."""
+    from mentorguide.profile.loader import parse_toml
+
     p = Path(path)
-    try:
-        with p.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError as exc:
-        raise ProfileError(
-            f"{p}: file not found; give a people file (TOML with [[person]] id, engaged, "
-            "track = [[t, x, y, z], ...]; see docs/interaction.md)"
-        ) from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ProfileError(f"{p}: not valid TOML: {exc}") from exc
-    except UnicodeDecodeError as exc:
-        raise ProfileError(f"{p}: not UTF-8 text ({exc.reason})") from exc
+    hint = "TOML with [[person]] id, engaged, track = [[t, x, y, z], ...]; see docs/interaction.md"
+    if not p.exists() and not p.is_symlink():
+        raise ProfileError(f"{p}: file not found; give a people file ({hint})")
+    text = read_text_file(
+        p, what="people file", error=ProfileError, max_bytes=MAX_PEOPLE_BYTES, hint=hint
+    )
+    data = parse_toml(text, str(p))
     return parse_people(data, source=str(p))
 
 
