@@ -142,3 +142,73 @@ def test_a_timer_beyond_the_grid_waits_instead_of_raising() -> None:
 
     waiting, now = VirtualClock().run(main())
     assert waiting and now == 2.0
+
+
+def test_scaled_time_runs_faster_than_the_wall_clock_and_really_waits() -> None:
+    from mentorguide.clock import ScaledClock
+
+    clock = ScaledClock(10.0)
+
+    async def main() -> tuple[float, bool]:
+        clock.start()
+        await clock.sleep(2.0)  # 2 s of loop time = 0.2 s of wall time
+        return clock.now(), clock.is_virtual
+
+    started = time.perf_counter()
+    now, virtual = clock.run(main())
+    wall = time.perf_counter() - started
+    assert now >= 2.0 and not virtual
+    assert 0.15 <= wall < 1.5  # it waited, a tenth as long
+
+
+def test_scaled_clock_keeps_timer_order_and_timeouts() -> None:
+    from mentorguide.clock import ScaledClock
+
+    clock = ScaledClock(50.0)
+    woke: list[str] = []
+
+    async def sleeper(name: str, t: float) -> None:
+        await clock.sleep_until(t)
+        woke.append(name)
+
+    async def main() -> bool:
+        clock.start()
+        await asyncio.gather(sleeper("late", 3.0), sleeper("early", 0.5), sleeper("mid", 1.5))
+        try:
+            async with asyncio.timeout(1.0):
+                await asyncio.sleep(100.0)
+        except TimeoutError:
+            return True
+        return False
+
+    assert clock.run(main())
+    assert woke == ["early", "mid", "late"]
+
+
+def test_scaled_clock_refuses_a_scale_that_is_not_positive() -> None:
+    import pytest
+
+    from mentorguide.clock import ScaledClock
+
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="scale must be a number > 0"):
+            ScaledClock(bad)
+
+
+def test_peek_reads_the_clock_from_another_thread() -> None:
+    import threading
+
+    clock = RealClock()
+    seen: list[float] = []
+
+    async def main() -> float:
+        clock.start()
+        await asyncio.sleep(0.05)
+        thread = threading.Thread(target=lambda: seen.append(clock.peek()))
+        thread.start()
+        thread.join()
+        return clock.now()
+
+    assert LoopClock().peek() == 0.0  # not started
+    end = clock.run(main())
+    assert 0.04 <= seen[0] <= end

@@ -21,6 +21,8 @@ def test_there_are_examples() -> None:
 def test_example_runs(script: Path, tmp_path: Path) -> None:
     if "zenoh" in script.stem and importlib.util.find_spec("zenoh") is None:
         pytest.skip("needs the zenoh extra: pip install -e '.[zenoh]'")
+    if "console" in script.stem and importlib.util.find_spec("starlette") is None:
+        pytest.skip("needs the console extra: pip install -e '.[console]'")
     env = dict(os.environ, MENTORGUIDE_EXAMPLE_OUT=str(tmp_path), PYTHONUNBUFFERED="1")
     env.pop("OPENAI_API_KEY", None)
     proc = subprocess.run(

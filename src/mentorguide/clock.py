@@ -13,12 +13,17 @@ milliseconds, and the same inputs give the same trace.
 Real I/O still works on the virtual loop (file descriptors are polled without
 blocking), but a virtual loop does not wait for other threads: when only a timer is
 pending it jumps. Use :class:`RealClock` for anything that waits on real peers.
+
+Between the two, :class:`ScaledEventLoop` runs time ``scale`` times faster than the
+wall clock (``--time-scale 4``): it really waits, a quarter as long, so a person (or a
+browser test) watches a tour at 4× while every timer keeps its order.
 """
 
 from __future__ import annotations
 
 import asyncio
 import heapq
+import math
 import selectors
 import time
 from collections.abc import Awaitable, Callable, Coroutine
@@ -28,6 +33,8 @@ __all__ = [
     "TICK",
     "LoopClock",
     "RealClock",
+    "ScaledClock",
+    "ScaledEventLoop",
     "VirtualClock",
     "VirtualEventLoop",
     "VirtualEventLoopPolicy",
@@ -147,6 +154,37 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         return self.call_at(self._virtual_now + delay, callback, *args, context=context)
 
 
+class _ScalingSelector(selectors.DefaultSelector):
+    """A selector that waits ``timeout / scale`` real seconds for a loop-time timeout."""
+
+    def __init__(self, scale: float) -> None:
+        super().__init__()
+        self._scale = scale
+
+    def select(self, timeout: float | None = None) -> list[tuple[selectors.SelectorKey, int]]:
+        if timeout is not None:
+            timeout = max(0.0, timeout / self._scale)
+        return super().select(timeout)
+
+
+class ScaledEventLoop(asyncio.SelectorEventLoop):
+    """An asyncio loop whose ``time()`` runs ``scale`` times as fast as the wall clock.
+
+    Unlike the virtual loop it really waits (for ``1/scale`` of each interval), so other
+    threads, a browser and a person keep up; ``scale=1`` is real time.
+    """
+
+    def __init__(self, scale: float) -> None:
+        if not (scale > 0 and math.isfinite(scale)):
+            raise ValueError(f"ScaledEventLoop: scale must be a number > 0 (got {scale})")
+        self.scale = scale
+        self._wall0 = time.monotonic()
+        super().__init__(_ScalingSelector(scale))
+
+    def time(self) -> float:
+        return (time.monotonic() - self._wall0) * self.scale
+
+
 class VirtualEventLoopPolicy(asyncio.DefaultEventLoopPolicy):
     """Event loop policy for pytest-asyncio and ``asyncio.run`` with virtual time."""
 
@@ -175,6 +213,13 @@ class LoopClock:
         """
         self._time = asyncio.get_running_loop().time
         self._origin = self._time()
+
+    def peek(self) -> float:
+        """:meth:`now` read from any thread (a console server's); 0 before the start."""
+        loop_time, origin = self._time, self._origin
+        if loop_time is None or origin is None:
+            return 0.0
+        return loop_time() - origin
 
     @property
     def is_virtual(self) -> bool:
@@ -240,6 +285,26 @@ class VirtualClock(LoopClock):
 
     def run(self, main: Coroutine[Any, Any, T] | Callable[[], Awaitable[T]]) -> T:
         with asyncio.Runner(loop_factory=VirtualEventLoop) as runner:
+            return runner.run(_as_coro(main, self))
+
+
+class ScaledClock(LoopClock):
+    """Time ``scale`` times faster than the wall clock (a :class:`ScaledEventLoop`).
+
+    For watching a simulated run faster than life (the simulated robot and the speech
+    timing model follow; a real robot or real audio would not).
+    """
+
+    virtual = False
+
+    def __init__(self, scale: float) -> None:
+        super().__init__()
+        if not (scale > 0 and math.isfinite(scale)):
+            raise ValueError(f"ScaledClock: scale must be a number > 0 (got {scale})")
+        self.scale = scale
+
+    def run(self, main: Coroutine[Any, Any, T] | Callable[[], Awaitable[T]]) -> T:
+        with asyncio.Runner(loop_factory=lambda: ScaledEventLoop(self.scale)) as runner:
             return runner.run(_as_coro(main, self))
 
 

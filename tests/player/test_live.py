@@ -192,9 +192,7 @@ def test_the_width_follows_the_terminal_when_it_is_resized(
     assert "F\x1b[J" in view.stream.getvalue()  # type: ignore[attr-defined]
 
 
-def test_no_color_drops_every_style_code(
-    profile: Profile, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_no_color_drops_every_style_code(profile: Profile, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("NO_COLOR", "1")
     view = _long_view(profile, width=80)
     frame = view.frame()

@@ -81,6 +81,7 @@ class ZenohRobotServer:
         config_file: str | Path | None = None,
         allow_remote: bool = False,
         claim_check: float = 2.0,
+        connect: bool = False,
     ) -> None:
         self.robot = robot
         self.speech = speech
@@ -91,6 +92,8 @@ class ZenohRobotServer:
         self.owner: str | None = None
         self.owner_name = ""
         self._live: set[str] = set()  # controllers whose liveliness token is present
+        self.connect = connect
+        """Connect to a router at ``endpoint`` as a client (a fleet) instead of listening."""
         self.keys = ZenohKeys(robot_id or _default_id(robot))
         self._session: Any = None
         self._declared: list[Any] = []
@@ -107,14 +110,21 @@ class ZenohRobotServer:
         zenoh = import_zenoh()
         self._bridge = LoopBridge()
         config = zenoh_config(
-            mode="peer",
-            listen=[self.endpoint],
+            mode="client" if self.connect else "peer",
+            listen=[] if self.connect else [self.endpoint],
+            connect=[self.endpoint] if self.connect else [],
             config_file=self.config_file,
             allow_remote=self.allow_remote,
         )
         try:
             self._session = await asyncio.to_thread(zenoh.open, config)
         except Exception as exc:  # zenoh.ZError: address in use, bad endpoint
+            if self.connect:
+                raise BackendUnavailable(
+                    f"zenoh robot server: no router answers at {self.endpoint} "
+                    f"({zenoh_error_text(exc)}); start one: mentorguide router --listen "
+                    f"{self.endpoint}"
+                ) from exc
             raise BackendUnavailable(
                 f"zenoh robot server: cannot listen on {self.endpoint} "
                 f"({zenoh_error_text(exc)}); is another robot already running there? Pick a "

@@ -25,6 +25,9 @@ COMMAND_MODULES: tuple[str, ...] = (
     "export",
     "sim_robot",
     "watch",
+    "replay",
+    "console",
+    "router",
 )
 """Subcommand modules, in the order ``--help`` lists them."""
 

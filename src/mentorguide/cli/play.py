@@ -14,7 +14,7 @@ import asyncio
 import contextlib
 import os
 import sys
-from collections.abc import AsyncIterator, Callable, Sequence
+from collections.abc import AsyncIterator, Awaitable, Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,7 +38,7 @@ from mentorguide.cli._common import (
     zenoh_security_options,
 )
 from mentorguide.cli._live import add_foxglove_arg, open_foxglove
-from mentorguide.clock import LoopClock, RealClock, VirtualClock
+from mentorguide.clock import LoopClock, RealClock, ScaledClock, VirtualClock
 from mentorguide.errors import BackendUnavailable, MentorguideError, RobotBusy, RobotLost
 from mentorguide.language import Scenario, parse
 from mentorguide.operator import OperatorCommand, parse_script_entry
@@ -74,10 +74,29 @@ __all__ = [
 ]
 
 
+def _scale(text: str) -> float:
+    """An argparse type: a time scale, a number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0 (got {text!r})") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number > 0 (got {text})")
+    return value
+
+
 def add_run_args(parser: argparse.ArgumentParser) -> None:
     """Flags shared by ``play`` and ``demo``: clock, speech, system, seed, backend."""
     parser.add_argument(
         "--fast", action="store_true", help="virtual time: run at once, no live view"
+    )
+    parser.add_argument(
+        "--time-scale",
+        type=_scale,
+        default=None,
+        metavar="X",
+        help="run X times faster than real time (simulated robot and timing model only; "
+        "e.g. 4 to watch at 4×)",
     )
     parser.add_argument(
         "--speech",
@@ -118,6 +137,9 @@ def add_run_args(parser: argparse.ArgumentParser) -> None:
     add_zenoh_security_args(parser)
     parser.add_argument("--wav", type=Path, default=None, help="write espeak-ng audio to FILE")
     parser.add_argument("--quiet", action="store_true", help="no live view, only the summary")
+    from mentorguide.cli.replay import add_console_args
+
+    add_console_args(parser, default=None)
     add_same_instant_arg(parser)
     add_foxglove_arg(parser)
 
@@ -309,6 +331,21 @@ def _backend_options(args: argparse.Namespace) -> dict[str, Any]:
     return options
 
 
+def _check_clock_args(args: argparse.Namespace) -> None:
+    scale = getattr(args, "time_scale", None)
+    if scale is None:
+        return
+    if args.fast:
+        raise BackendUnavailable(
+            "--time-scale and --fast: pick one (--fast is virtual time, as fast as possible)"
+        )
+    if args.backend != "sim" or args.speech not in ("model",):
+        raise BackendUnavailable(
+            f"--time-scale works with --backend sim and --speech model only (got --backend "
+            f"{args.backend}, --speech {args.speech}): a real robot and real audio keep real time"
+        )
+
+
 def play_items(
     items: Sequence[Item],
     *,
@@ -329,7 +366,12 @@ def play_items(
             f"--fast (virtual time) works only with --backend sim; the {args.backend} robot "
             "moves in real time, so drop --fast (--quiet still hides the live view)"
         )
-    clock: VirtualClock | RealClock = VirtualClock() if args.fast else RealClock()
+    _check_clock_args(args)
+    clock: VirtualClock | RealClock | ScaledClock
+    if getattr(args, "time_scale", None):
+        clock = ScaledClock(args.time_scale)
+    else:
+        clock = VirtualClock() if args.fast else RealClock()
     # SIGTERM is handled like Ctrl-C (SPEC §12): preempt, safe state, traces written
     return clock.run(until_terminated(_play_items(items, profile, tour, args, trace_path, out)))
 
@@ -342,7 +384,7 @@ async def _play_items(
     trace_path: Callable[[int, Item], Path | None],
     out: Callable[[str], None],
 ) -> list[PlayResult]:
-    from mentorguide.backends import backend_speech, open_backend, publish_trace
+    from mentorguide.backends import backend_speech, open_backend
 
     clock = LoopClock()
     local_speech = None
@@ -355,54 +397,261 @@ async def _play_items(
     check = getattr(local_speech, "check_output", None)
     if callable(check):
         check()  # say "no audio device" now, before the live view owns the terminal
-    async with (
-        open_foxglove(args.foxglove, profile, tour) as foxglove,  # a busy port: before the robot
-        open_backend(args.backend, profile, **_backend_options(args)) as actuator,
-        open_people(args, profile) as people,
-        open_answer_llm(args) as llm,
-    ):
-        speech = local_speech or backend_speech(actuator, clock)
-        if speech is None:
-            raise BackendUnavailable(
-                f"backend '{args.backend}' has no speech service of its own; "
-                "use --speech model or --speech espeak, or --backend zenoh/ros"
-            )
-        for i, item in enumerate(items):
-            trace = Trace(clock.now)
-            publish_trace(actuator, trace)  # live over the middleware when it can
-            if foxglove is not None:
-                foxglove.attach(trace)  # --foxglove: the same channels as an MCAP export
-            view = LiveView(profile, title=item.title) if live else None
-            if view is not None:
-                trace.add_sink(view.on_trace)
-            elif item.title:
-                out(item.title)
+    link = _ConsoleLink.open(args, profile, tour, clock, out)  # a busy port: before the robot
+    try:
+        async with (
+            open_foxglove(args.foxglove, profile, tour) as foxglove,
+            open_backend(args.backend, profile, **_backend_options(args)) as actuator,
+            open_people(args, profile) as people,
+            open_answer_llm(args) as llm,
+        ):
+            speech = local_speech or backend_speech(actuator, clock)
+            if speech is None:
+                raise BackendUnavailable(
+                    f"backend '{args.backend}' has no speech service of its own; "
+                    "use --speech model or --speech espeak, or --backend zenoh/ros"
+                )
+            link.serve_over(actuator)
             try:
-                if view is not None:
-                    async with view:
-                        result = await _play_one(
-                            actuator,
-                            item,
-                            profile,
-                            tour,
-                            args,
-                            trace,
-                            clock,
-                            speech,
-                            view,
-                            people,
-                            llm,
-                        )
-                else:
-                    result = await _play_one(
-                        actuator, item, profile, tour, args, trace, clock, speech, None, people, llm
-                    )
+                await _play_all(
+                    items,
+                    profile,
+                    tour,
+                    args,
+                    trace_path,
+                    out,
+                    actuator,
+                    speech,
+                    clock,
+                    link,
+                    results,
+                    live,
+                    foxglove,
+                    people,
+                    llm,
+                )
             finally:
-                path = trace_path(i, item)
-                if path is not None:
-                    trace.write(path)
-            results.append(result)
+                await link.drain()
+    finally:
+        await link.aclose()
     return results
+
+
+async def _play_all(
+    items: Sequence[Item],
+    profile: Profile,
+    tour: Tour,
+    args: argparse.Namespace,
+    trace_path: Callable[[int, Item], Path | None],
+    out: Callable[[str], None],
+    actuator: Any,
+    speech: Any,
+    clock: LoopClock,
+    link: _ConsoleLink,
+    results: list[PlayResult],
+    live: bool,
+    foxglove: Any,
+    people: PeopleSource | None,
+    llm: ChatClient | None,
+) -> None:
+    from mentorguide.backends import publish_trace
+
+    for i, item in enumerate(items):
+        if link.operator.stopped:
+            break
+        trace = Trace(clock.now)
+        publish_trace(actuator, trace)  # live over the middleware when it can
+        link.begin(trace, item)
+        if foxglove is not None:
+            foxglove.attach(trace)  # --foxglove: the same channels as an MCAP export
+        view = LiveView(profile, title=item.title) if live else None
+        if view is not None:
+            trace.add_sink(view.on_trace)
+        elif item.title:
+            out(item.title)
+        try:
+            if view is not None:
+                async with view:
+                    result = await _play_one(
+                        actuator,
+                        item,
+                        profile,
+                        tour,
+                        args,
+                        trace,
+                        clock,
+                        speech,
+                        view,
+                        people,
+                        llm,
+                        link,
+                    )
+            else:
+                result = await _play_one(
+                    actuator,
+                    item,
+                    profile,
+                    tour,
+                    args,
+                    trace,
+                    clock,
+                    speech,
+                    None,
+                    people,
+                    llm,
+                    link,
+                )
+        finally:
+            link.operator.detach()
+            path = trace_path(i, item)
+            if path is not None:
+                trace.write(path)
+        results.append(result)
+
+
+class _ConsoleLink:
+    """The web console (``--console``) and the Zenoh operator key of one run, or neither."""
+
+    def __init__(
+        self,
+        args: argparse.Namespace,
+        profile: Profile,
+        tour: Tour,
+        clock: LoopClock,
+        out: Callable[[str], None],
+    ) -> None:
+        from mentorguide.console.live import PlayOperator
+
+        self.args = args
+        self.profile = profile
+        self.tour = tour
+        self.clock = clock
+        self.out = out
+        self.operator = PlayOperator()
+        self.console: Any = None
+        self.feed: Any = None
+        self.actuator: Any = None
+        self._closers: list[Callable[[], Awaitable[None]]] = []
+
+    @classmethod
+    def open(
+        cls,
+        args: argparse.Namespace,
+        profile: Profile,
+        tour: Tour,
+        clock: LoopClock,
+        out: Callable[[str], None],
+    ) -> _ConsoleLink:
+        import asyncio
+
+        from mentorguide.console.server import Console, RobotFeed, parse_address
+        from mentorguide.console.state import Room
+
+        self = cls(args, profile, tour, clock, out)
+        robot = getattr(args, "robot", None) or _robot_id(profile)
+        if getattr(args, "console", None) or args.backend == "zenoh":
+            self.feed = RobotFeed(
+                robot=robot,
+                room=Room.from_tour(tour),
+                now=clock.peek,
+                handler=self.operator.handle,
+                loop=asyncio.get_running_loop(),
+            )
+        if getattr(args, "console", None):
+            host, port = parse_address(args.console)
+            self.console = Console(token=args.token, title=f"mentorguide: {robot}")
+            self.console.add_feed(self.feed)
+            self.console.start(host, port, allow_remote=args.allow_remote, warn=_say)
+            print(f"console: {self.console.url_with_token()}", flush=True)
+        return self
+
+    def serve_over(self, actuator: Any) -> None:
+        """Take operator commands on the robot's Zenoh key too, as the tour does (a fleet's
+        console relays its commands there), and answer late consoles' history queries."""
+        if getattr(actuator, "session", None) is None or self.args.backend != "zenoh":
+            return
+        import asyncio
+
+        from mentorguide.console.fleet import serve_history
+        from mentorguide.console.live import start_consumer
+        from mentorguide.guide.keys import subscribe_operator
+        from mentorguide.operator import OperatorChannel
+
+        self.actuator = actuator
+        feed = self.feed
+        channel = OperatorChannel()
+        unsubscribe = subscribe_operator(actuator, channel)
+        consumer = start_consumer(channel, self.operator)
+        close_history = serve_history(actuator, lambda: feed.history())
+
+        async def close() -> None:
+            if unsubscribe is not None:
+                unsubscribe()
+            close_history()
+            channel.close("the run has ended")
+            await asyncio.sleep(0)  # let a result just decided go out
+            consumer.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await consumer
+
+        self._closers.append(close)
+
+    def begin(self, trace: Trace, item: Item) -> None:
+        if self.feed is None:
+            return
+        from mentorguide.console.live import header_for
+
+        title = item.title.lstrip("▶ ")
+        if "/" in title and " " not in title:  # a file path: its name is title enough
+            title = Path(title).name
+        header = self._header(trace, header_for)
+        self.feed.begin(header, title=title)
+        trace.add_sink(self.feed.publish)
+        actuator = self.actuator
+        if actuator is not None:  # tell a fleet's console that a scenario starts
+            import json
+
+            with contextlib.suppress(Exception):
+                actuator.session.put(
+                    actuator.keys.trace, json.dumps({**header, "title": title}).encode()
+                )
+
+    def _header(self, trace: Trace, header_for: Callable[..., dict[str, Any]]) -> dict[str, Any]:
+        args = self.args
+        return header_for(
+            trace,
+            profile=self.profile.name,
+            system=args.system,
+            seed=args.seed,
+            clock="virtual"
+            if args.fast
+            else ("scaled" if getattr(args, "time_scale", None) else "real"),
+            tour=self.tour.name,
+            backend=args.backend,
+        )
+
+    async def drain(self) -> None:
+        """Answer the Zenoh commands under way, then stop taking them (before the robot's
+        session closes)."""
+        for closer in self._closers:
+            await closer()
+        self._closers.clear()
+
+    async def aclose(self) -> None:
+        """Close the links; off the run's loop, so that a command being answered (whose
+        reply comes back through this loop) is answered before the server stops."""
+        import asyncio
+
+        await self.drain()
+        if self.console is not None:
+            await asyncio.to_thread(self.console.stop)
+            self.console = None
+
+
+def _robot_id(profile: Profile) -> str:
+    from mentorguide.backends.conversions.zenoh import robot_id
+
+    return robot_id(profile.name)
 
 
 async def _play_one(
@@ -417,12 +666,15 @@ async def _play_one(
     view: LiveView | None,
     people: PeopleSource | None = None,
     llm: ChatClient | None = None,
+    link: _ConsoleLink | None = None,
 ) -> PlayResult:
     commands = operator_commands(args)
     driver: asyncio.Future[None] | None = None
 
     def ready(player: Player) -> None:
         nonlocal driver
+        if link is not None:
+            link.operator.attach(player, trace)
         if not commands:
             return
         description = item.description or item.scenario.text

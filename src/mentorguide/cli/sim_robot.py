@@ -51,11 +51,22 @@ def register(subparsers: Any) -> None:
         "one needs --allow-remote",
     )
     where.add_argument(
+        "--connect",
+        metavar="ENDPOINT",
+        help="connect to a zenoh router there as a client (a fleet: mentorguide router)",
+    )
+    where.add_argument(
         "--ros", action="store_true", help="serve MENTOR-1's ROS 1 interfaces (ROS_MASTER_URI)"
     )
     add_profile_args(p)
     add_zenoh_security_args(p)
-    p.add_argument("--robot", default=None, help="robot id in key names (default: from profile)")
+    p.add_argument(
+        "--robot",
+        "--id",
+        dest="robot",
+        default=None,
+        help="robot id in key names (default: from profile); a fleet gives each robot its own",
+    )
     p.add_argument(
         "--base-speed",
         type=float,
@@ -146,18 +157,21 @@ async def _serve(args: argparse.Namespace, robot: SimRobot) -> int:
         with contextlib.suppress(NotImplementedError, RuntimeError):
             loop.add_signal_handler(sig, stop.set)
     server: Any
-    if args.zenoh is not None:
+    if args.zenoh is not None or args.connect is not None:
         from mentorguide.backends.zenoh_server import ZenohRobotServer
 
-        warn_remote(args, args.zenoh)
+        endpoint = args.connect or args.zenoh
+        warn_remote(args, endpoint)
         server = ZenohRobotServer(
             robot,
             speech,
-            endpoint=args.zenoh,
+            endpoint=endpoint,
             robot_id=args.robot,
+            connect=bool(args.connect),
             **zenoh_security_options(args),
         )
-        where = f"zenoh {args.zenoh} as {server.keys.root}"
+        how = "router" if args.connect else "zenoh"
+        where = f"{how} {endpoint} as {server.keys.root}"
     else:
         from mentorguide.backends.ros_server import RosRobotServer
 

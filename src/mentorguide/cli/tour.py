@@ -13,6 +13,7 @@ SIGTERM (handled like Ctrl-C: the tour trace is written). Reference: docs/tour.m
 from __future__ import annotations
 
 import argparse
+import asyncio
 import contextlib
 import os
 import sys
@@ -166,6 +167,17 @@ def add_tour_args(parser: argparse.ArgumentParser) -> None:
     add_same_instant_arg(parser)
     add_foxglove_arg(parser)
     add_zenoh_security_args(parser)
+    from mentorguide.cli.play import _scale
+    from mentorguide.cli.replay import add_console_args
+
+    parser.add_argument(
+        "--time-scale",
+        type=_scale,
+        default=None,
+        metavar="X",
+        help="run X times faster than real time (simulated robot, timing model; e.g. 4)",
+    )
+    add_console_args(parser, default=None)
 
 
 def load_tour_corpus(source: str | None) -> Corpus:
@@ -252,7 +264,15 @@ def run_tour(
     if args.llm == "openai" and args.fast:
         # generate first, in real time: a virtual clock would jump past the LLM's timeout
         RealClock().run(_with_client(args, chooser, lambda c: c.prefetch(list(ids))))
-    clock: VirtualClock | RealClock = VirtualClock() if args.fast else RealClock()
+    from mentorguide.cli.play import _check_clock_args
+    from mentorguide.clock import ScaledClock
+
+    _check_clock_args(args)
+    clock: VirtualClock | RealClock | ScaledClock
+    if getattr(args, "time_scale", None):
+        clock = ScaledClock(args.time_scale)
+    else:
+        clock = VirtualClock() if args.fast else RealClock()
     # SIGTERM is handled like Ctrl-C (SPEC §12): preempt, safe state, the trace written
     result = clock.run(
         until_terminated(
@@ -425,6 +445,7 @@ async def _tour(
             people=people,
             answer_timeout=args.answer_timeout,
         )
+        console = _open_console(args, corpus, profile, trace, runner, clock)
         if view is not None:
             view.status = runner.status_line
             view.keys_help = KeyReader.HELP
@@ -444,12 +465,50 @@ async def _tour(
             unsubscribe = subscribe_operator(actuator, runner.channel)
             if unsubscribe is not None:
                 stack.callback(unsubscribe)
+            if console is not None:
+                stack.push_async_callback(asyncio.to_thread, console.stop)
             try:
                 result = await runner.run()
             finally:
                 if args.trace is not None:
                     write_trace(trace.events, args.trace)
         return result
+
+
+def _open_console(
+    args: argparse.Namespace,
+    corpus: Corpus,
+    profile: Profile,
+    trace: Trace,
+    runner: TourRunner,
+    clock: LoopClock,
+) -> Any:
+    """``--console [HOST:]PORT``: the web console, commands into the tour's channel."""
+    if not getattr(args, "console", None):
+        return None
+    from mentorguide.console.live import tour_handler
+    from mentorguide.console.server import Console, RobotFeed, parse_address
+    from mentorguide.console.state import Room
+
+    host, port = parse_address(args.console)
+    console = Console(token=args.token, title=f"mentorguide: {corpus.tour.name}")
+    feed = console.add_feed(
+        RobotFeed(
+            robot=args.robot,
+            room=Room.from_tour(corpus.tour),
+            now=clock.peek,
+            handler=tour_handler(runner.channel),
+            loop=asyncio.get_running_loop(),
+            title=corpus.tour.name,
+        )
+    )
+    feed.header = {"event": "header", **_header(args, profile, corpus)}
+    trace.add_sink(feed.publish)
+    console.start(
+        host, port, allow_remote=args.allow_remote, warn=lambda m: print(m, file=sys.stderr)
+    )
+    print(f"console: {console.url_with_token()}", flush=True)
+    return console
 
 
 def _plain_progress(event: dict[str, Any]) -> None:

@@ -21,6 +21,7 @@ from typing import Any, TextIO
 from mentorguide.errors import OperatorCommandError
 from mentorguide.operator import (
     CommandResult,
+    CommandSource,
     OperatorChannel,
     OperatorCommand,
     parse_command,
@@ -161,6 +162,15 @@ class KeyReader:
             self.view.notice = text
 
 
+def _relayed_source(text: bytes) -> CommandSource:
+    """``console`` when the web console relayed the command over the key, else ``zenoh``."""
+    try:
+        data = json.loads(text)
+    except (ValueError, UnicodeDecodeError):
+        return "zenoh"
+    return "console" if isinstance(data, dict) and data.get("source") == "console" else "zenoh"
+
+
 def subscribe_operator(actuator: Any, channel: OperatorChannel) -> Callable[[], None] | None:
     """Listen on ``mentorguide/<robot_id>/operator`` (JSON commands) when ``actuator`` is
     a Zenoh robot; returns the function that ends the subscription, else ``None``."""
@@ -178,7 +188,7 @@ def subscribe_operator(actuator: Any, channel: OperatorChannel) -> Callable[[], 
 
     def on_command(text: bytes) -> None:
         try:
-            command = parse_json_command(text, source="zenoh")
+            command = parse_json_command(text, source=_relayed_source(text))
         except OperatorCommandError as exc:
             publish({"result": "invalid", "ok": False, "message": str(exc)})
             return

@@ -214,7 +214,9 @@ class LiveView:
             colour = _CYAN if running.source == "scenario" else _DIM
             bar = _bar(running.progress, 10 if cols >= 60 else 5)
             # the action column shrinks first, so the bar and the source stay in view
-            action_w = min(34, max(8, cols - (3 + name_w) - (2 + _visible(bar)) - len(running.source)))
+            action_w = min(
+                34, max(8, cols - (3 + name_w) - (2 + _visible(bar)) - len(running.source))
+            )
             action = _cut(running.action, action_w)
             lines.append(
                 f"  {resource:<{name_w}} {colour}{action:<{action_w}}{_RESET} {bar} "

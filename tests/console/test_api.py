@@ -1,0 +1,261 @@
+"""The console's HTTP and WebSocket API against a real ``play --console`` process."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+import pytest
+
+from mentorguide.trace import read_trace
+
+from .conftest import SCENARIO, free_port
+
+pytest.importorskip("starlette")
+pytest.importorskip("uvicorn")
+
+TOKEN = "test-token-5f3a"
+
+
+@dataclass
+class LiveRun:
+    proc: subprocess.Popen[str]
+    url: str
+    trace: Path
+    first_line: str
+
+    def post(self, body: dict[str, object], token: str | None = TOKEN) -> httpx.Response:
+        headers = {"Authorization": f"Bearer {token}"} if token is not None else {}
+        return httpx.post(self.url + "api/command", json=body, headers=headers, timeout=20)
+
+
+def start_play(tmp_path: Path, *extra: str, scale: str = "4") -> LiveRun:
+    port = free_port()
+    trace = tmp_path / "live.jsonl"
+    env = {**os.environ, "MENTORGUIDE_TOKEN": TOKEN}
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "mentorguide",
+            "play",
+            str(SCENARIO),
+            "--quiet",
+            "--time-scale",
+            scale,
+            "--console",
+            str(port),
+            "--trace",
+            str(trace),
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    assert proc.stdout is not None
+    first = proc.stdout.readline()
+    assert first.startswith("console: "), first + (proc.stderr.read() if proc.stderr else "")
+    return LiveRun(proc, f"http://127.0.0.1:{port}/", trace, first)
+
+
+@pytest.fixture()
+def live(tmp_path: Path) -> Iterator[LiveRun]:
+    run = start_play(tmp_path)
+    try:
+        yield run
+    finally:
+        if run.proc.poll() is None:
+            run.proc.terminate()
+        run.proc.communicate(timeout=30)
+
+
+def test_a_given_token_is_not_printed(live: LiveRun) -> None:
+    assert TOKEN not in live.first_line
+    assert "?token=…" in live.first_line
+
+
+def test_state_and_commands_need_the_token(live: LiveRun) -> None:
+    assert httpx.get(live.url + "api/state").status_code == 401
+    assert (
+        httpx.get(live.url + "api/state", headers={"Authorization": "Bearer nope"}).status_code
+        == 401
+    )
+    assert live.post({"command": "preempt"}, token=None).status_code == 401
+    wrong = live.post({"command": "preempt"}, token="nope")
+    assert wrong.status_code == 401
+    assert TOKEN not in wrong.text and "nope" not in wrong.text
+    page = httpx.get(live.url)  # the page itself holds no data: it asks for the token
+    assert page.status_code == 200 and "console.js" in page.text
+    state = httpx.get(live.url + "api/state", headers={"Authorization": f"Bearer {TOKEN}"})
+    assert state.status_code == 200
+    robots = state.json()["robots"]
+    assert list(robots) == ["mentor_1"]
+    assert robots["mentor_1"]["header"]["event"] == "header"
+
+
+def test_a_command_that_does_not_apply_now_is_409_and_not_recorded(live: LiveRun) -> None:
+    resume = live.post({"command": "resume"})
+    assert resume.status_code == 409
+    assert "not_paused" in resume.json()["error"]
+    assert live.post({"command": "goto", "exhibit": "soft_gripper"}).status_code == 409
+    assert live.post({"command": "dance"}).status_code == 400
+    assert live.post({"command": "preempt", "robot": "nobody"}).status_code == 404
+    ok = live.post({"command": "preempt"})
+    assert ok.status_code == 200, ok.text
+    assert ok.json()["event"]["source"] == "console"
+    live.proc.communicate(timeout=30)  # the only scenario was cut: play ends
+    events = read_trace(live.trace)
+    operators = [e for e in events if e["event"] == "operator"]
+    assert [(e["command"], e["source"], e["result"]) for e in operators] == [
+        ("preempt", "console", "accepted")
+    ]
+    done = events[-1]
+    assert done["event"] == "done" and done["reason"] == "preempt"
+    assert done["t"] < 30.0  # cut short: the scenario is ~93 s
+
+
+def test_the_stream_starts_with_the_header_then_history_then_live(live: LiveRun) -> None:
+    from websockets.sync.client import connect
+
+    time.sleep(1.0)  # some history first
+    ws_url = live.url.replace("http", "ws") + f"api/events?token={TOKEN}"
+    with connect(ws_url, open_timeout=10) as ws:
+        first = json.loads(ws.recv(timeout=10))
+        assert first["event"] == "header" and first["schema"] == 2 and first["robot"] == "mentor_1"
+        assert "t" not in first
+        second = json.loads(ws.recv(timeout=10))
+        assert second["event"] == "speech_start" and second["t"] < 0.1  # history from the start
+        seen = []
+        while len(seen) < 2000:  # live events keep coming after the history
+            seen.append(json.loads(ws.recv(timeout=20)))
+            if seen[-1].get("t", 0.0) > 2.0:
+                break
+        assert all(e["robot"] == "mentor_1" for e in seen)
+        assert seen[-1]["t"] > 2.0
+
+
+def test_a_wrong_token_gets_nothing_from_the_stream(live: LiveRun) -> None:
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    for query in ("?token=wrong", ""):
+        with (
+            pytest.raises(InvalidStatus) as refused,
+            connect(live.url.replace("http", "ws") + "api/events" + query, open_timeout=10) as ws,
+        ):
+            ws.recv(timeout=2)
+        assert refused.value.response.status_code == 403
+
+
+def test_a_random_token_is_printed_once_with_the_url(tmp_path: Path) -> None:
+    port = free_port()
+    env = {k: v for k, v in os.environ.items() if k != "MENTORGUIDE_TOKEN"}
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "mentorguide",
+            "play",
+            str(SCENARIO),
+            "--quiet",
+            "--time-scale",
+            "20",
+            "--console",
+            str(port),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        assert proc.stdout is not None
+        line = proc.stdout.readline()
+        assert line.startswith(f"console: http://127.0.0.1:{port}/?token=")
+        token = line.strip().rsplit("=", 1)[1]
+        assert len(token) >= 24
+        r = httpx.get(f"http://127.0.0.1:{port}/api/state", params={"token": token})
+        assert r.status_code == 200
+    finally:
+        proc.terminate()
+        out, err = proc.communicate(timeout=30)
+    assert token not in out + err  # printed once, never again
+
+
+def test_a_non_loopback_console_needs_allow_remote() -> None:
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mentorguide",
+            "play",
+            str(SCENARIO),
+            "--fast",
+            "--quiet",
+            "--console",
+            "0.0.0.0:0",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 2
+    assert "--allow-remote" in proc.stderr
+
+
+def test_time_scale_refuses_fast_and_real_audio() -> None:
+    for extra in (["--fast"], ["--speech", "espeak"]):
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "mentorguide",
+                "play",
+                str(SCENARIO),
+                "--quiet",
+                "--time-scale",
+                "4",
+                *extra,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert proc.returncode == 2, proc.stderr
+        assert "--time-scale" in proc.stderr
+
+
+def test_pause_then_resume_from_the_console(live: LiveRun) -> None:
+    time.sleep(0.5)
+    pause = live.post({"command": "pause"})
+    assert pause.status_code == 200, pause.text
+    assert live.post({"command": "pause"}).status_code == 409  # already paused
+    deadline = time.monotonic() + 20
+    state: dict[str, object] = {}
+    while time.monotonic() < deadline:
+        state = httpx.get(
+            live.url + "api/state", headers={"Authorization": f"Bearer {TOKEN}"}
+        ).json()["robots"]["mentor_1"]
+        if state["paused"] and not state["speaking"]:
+            break
+        time.sleep(0.1)
+    assert state["paused"]
+    resume = live.post({"command": "resume"})
+    assert resume.status_code == 200, resume.text
+    assert live.post({"command": "preempt"}).status_code == 200
+    live.proc.communicate(timeout=30)
+    ops = [e for e in read_trace(live.trace) if e["event"] == "operator"]
+    assert [(e["command"], e["source"]) for e in ops] == [
+        ("pause", "console"),
+        ("resume", "console"),
+        ("preempt", "console"),
+    ]

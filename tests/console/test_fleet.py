@@ -1,0 +1,151 @@
+"""A fleet on loopback: one Zenoh router, three simulated robots, three controllers and one
+console that lists all three and pauses one of them — only that one pauses."""
+
+from __future__ import annotations
+
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+from mentorguide.trace import read_trace
+
+from .conftest import free_port
+
+pytestmark = pytest.mark.zenoh
+pytest.importorskip("zenoh")
+pytest.importorskip("starlette")
+
+TOKEN = "fleet-token-77"
+SHORT = (
+    "Hello and welcome to the laboratory. <anim:right_arm;wave;1> I am one of the robot "
+    "guides of this room. <facial:joy> Today I will show you around our exhibits. "
+    "<look:mentor1_robot> Here you can see my spare head. Please stay close to me."
+)
+
+
+class _Procs:
+    def __init__(self) -> None:
+        self.procs: list[subprocess.Popen[str]] = []
+
+    def start(self, *args: str, wait_for: str | None = None, timeout: float = 40.0) -> Any:
+        env = {**os.environ, "MENTORGUIDE_TOKEN": TOKEN}
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "mentorguide", *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
+        self.procs.append(proc)
+        if wait_for is None:
+            return proc
+        assert proc.stdout is not None
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([proc.stdout], [], [], 0.2)
+            if ready:
+                line = proc.stdout.readline()
+                if line.startswith(wait_for):
+                    return proc
+                if not line and proc.poll() is not None:
+                    break
+        proc.kill()
+        raise AssertionError(f"{args} never printed {wait_for!r}: {proc.communicate()[1]}")
+
+    def stop_all(self) -> None:
+        for proc in reversed(self.procs):
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+        for proc in reversed(self.procs):
+            try:
+                proc.communicate(timeout=15)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.communicate()
+
+
+@pytest.fixture()
+def procs() -> Iterator[_Procs]:
+    p = _Procs()
+    try:
+        yield p
+    finally:
+        p.stop_all()
+
+
+def test_one_console_pauses_one_robot_of_three(tmp_path: Path, procs: _Procs) -> None:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    procs.start("router", "--listen", endpoint, wait_for="ready:")
+    robots = ("r1", "r2", "r3")
+    for r in robots:
+        procs.start("sim-robot", "--connect", endpoint, "--id", r, wait_for="ready:")
+    port = free_port()
+    procs.start("console", "--zenoh", endpoint, "--console", str(port), wait_for="console:")
+    url = f"http://127.0.0.1:{port}/"
+    auth = {"Authorization": f"Bearer {TOKEN}"}
+
+    def robots_seen() -> dict[str, Any]:
+        return httpx.get(url + "api/state", headers=auth, timeout=10).json()["robots"]
+
+    deadline = time.monotonic() + 20
+    while set(robots_seen()) != set(robots) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert set(robots_seen()) == set(robots)  # from their liveliness tokens alone
+
+    scenario = tmp_path / "short.txt"
+    scenario.write_text(SHORT, encoding="utf-8")
+    controllers = {
+        r: procs.start(
+            "play",
+            str(scenario),
+            "--quiet",
+            "--backend",
+            "zenoh",
+            "--zenoh-endpoint",
+            endpoint,
+            "--robot-id",
+            r,
+            "--trace",
+            str(tmp_path / f"{r}.jsonl"),
+        )
+        for r in robots
+    }
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        seen = robots_seen()
+        if all(seen[r]["sentence"]["word"] for r in robots):
+            break
+        time.sleep(0.2)
+    else:
+        raise AssertionError(f"not every robot speaks: {seen}")
+    pause = httpx.post(
+        url + "api/command", json={"robot": "r2", "command": "pause"}, headers=auth, timeout=20
+    )
+    assert pause.status_code == 200, pause.text
+    deadline = time.monotonic() + 20
+    while not robots_seen()["r2"]["paused"] and time.monotonic() < deadline:
+        time.sleep(0.2)
+    seen = robots_seen()
+    assert seen["r2"]["paused"] and not seen["r1"]["paused"] and not seen["r3"]["paused"]
+    for r in ("r1", "r3"):  # the others play to their end
+        assert controllers[r].wait(timeout=60) == 0
+    assert controllers["r2"].poll() is None  # still paused
+    resume = httpx.post(
+        url + "api/command", json={"robot": "r2", "command": "resume"}, headers=auth, timeout=20
+    )
+    assert resume.status_code == 200, resume.text
+    assert controllers["r2"].wait(timeout=60) == 0
+    for r in robots:
+        events = read_trace(tmp_path / f"{r}.jsonl")
+        ops = [(e["command"], e["source"]) for e in events if e["event"] == "operator"]
+        assert ops == ([("pause", "console"), ("resume", "console")] if r == "r2" else []), r
+        assert events[-1]["event"] == "done"
