@@ -18,6 +18,8 @@ def _running_from_trace(events: list[TraceEvent], t: float) -> dict[str, str]:
     """An independent reading: per agent, the action started at or before t, not ended by t."""
     live: dict[str, tuple[str, str]] = {}
     for e in events:
+        if "t" not in e:  # the header
+            continue
         if e["t"] > t:
             break
         if e["event"] == "start":
