@@ -259,3 +259,109 @@ def test_pause_then_resume_from_the_console(live: LiveRun) -> None:
         ("resume", "console"),
         ("preempt", "console"),
     ]
+
+
+def test_a_tour_takes_the_console_commands_through_its_channel(tmp_path: Path) -> None:
+    port = free_port()
+    trace = tmp_path / "tour.jsonl"
+    env = {**os.environ, "MENTORGUIDE_TOKEN": TOKEN}
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "mentorguide",
+            "tour",
+            "--quiet",
+            "--time-scale",
+            "8",
+            "--exhibits",
+            "mentor1_robot,soft_gripper",
+            "--console",
+            str(port),
+            "--trace",
+            str(trace),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        assert proc.stdout is not None
+        line = ""
+        while not line.startswith("console: "):
+            line = proc.stdout.readline()
+            assert line, proc.stderr.read() if proc.stderr else ""
+        url = f"http://127.0.0.1:{port}/"
+        auth = {"Authorization": f"Bearer {TOKEN}"}
+
+        def post(body: dict[str, object]) -> httpx.Response:
+            return httpx.post(url + "api/command", json=body, headers=auth, timeout=20)
+
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            state = httpx.get(url + "api/state", headers=auth).json()["robots"]["mentor_1"]
+            if state["tour"]["current"] == "mentor1_robot":
+                break
+            time.sleep(0.1)
+        assert [e["id"] for e in state["tour"]["exhibits"]] == ["mentor1_robot", "soft_gripper"]
+        assert post({"command": "resume"}).status_code == 409  # not paused
+        assert post({"command": "goto", "exhibit": "nowhere"}).status_code == 409
+        skip = post({"command": "skip"})
+        assert skip.status_code == 200, skip.text
+        assert post({"command": "stop"}).status_code == 200
+        proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+            proc.communicate(timeout=30)
+    events = read_trace(trace)
+    ops = [(e["verb"], e["source"], e["result"]) for e in events if e["event"] == "operator"]
+    assert ("skip", "console", "accepted") in ops and ("stop", "console", "accepted") in ops
+    done = [e for e in events if e["event"] == "exhibit_done"]
+    assert done[0]["exhibit"] == "mentor1_robot" and done[0]["outcome"] == "skipped"
+
+
+def test_replay_serves_its_audio_to_the_token_only(tmp_path: Path, trace_file: Path) -> None:
+    import wave
+
+    wav = tmp_path / "speech.wav"
+    with wave.open(str(wav), "wb") as w:
+        w.setnchannels(1)
+        w.setsampwidth(2)
+        w.setframerate(22050)
+        w.writeframes(b"\0\0" * 2205)
+    port = free_port()
+    env = {**os.environ, "MENTORGUIDE_TOKEN": TOKEN}
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "mentorguide",
+            "replay",
+            str(trace_file),
+            "--wav",
+            str(wav),
+            "--console",
+            str(port),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        assert proc.stdout is not None
+        assert proc.stdout.readline().startswith("mentorguide replay:")
+        assert proc.stdout.readline().startswith("console: ")
+        url = f"http://127.0.0.1:{port}/"
+        assert httpx.get(url + "api/audio").status_code == 401
+        audio = httpx.get(url + "api/audio", params={"token": TOKEN})
+        assert audio.status_code == 200 and audio.content == wav.read_bytes()
+        info = httpx.get(url + "api/info", params={"token": TOKEN}).json()
+        assert info["mode"] == "replay" and info["audio"] is True
+        at = httpx.get(url + "api/state", params={"token": TOKEN, "t": "16.0"}).json()
+        assert at["robots"]["replay"]["t"] == 16.0
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=30)

@@ -257,6 +257,8 @@ def run_tour(
     if args.show_tree:
         out(_tree_text(corpus, profile, ids))
     mode = "virtual time" if args.fast else "real time"
+    if getattr(args, "time_scale", None):
+        mode = f"{args.time_scale:g}× real time"
     out(
         f"{title}: {corpus.tour.name}, {len(ids)} exhibit{'s' if len(ids) != 1 else ''} "
         f"on {args.backend} ({mode}, speech {args.speech}, scenarios {args.llm}, seed {args.seed})"
@@ -486,6 +488,7 @@ def _open_console(
     """``--console [HOST:]PORT``: the web console, commands into the tour's channel."""
     if not getattr(args, "console", None):
         return None
+    from mentorguide.backends.conversions.zenoh import robot_id
     from mentorguide.console.live import tour_handler
     from mentorguide.console.server import Console, RobotFeed, parse_address
     from mentorguide.console.state import Room
@@ -494,7 +497,7 @@ def _open_console(
     console = Console(token=args.token, title=f"mentorguide: {corpus.tour.name}")
     feed = console.add_feed(
         RobotFeed(
-            robot=args.robot,
+            robot=args.robot or robot_id(profile.name),
             room=Room.from_tour(corpus.tour),
             now=clock.peek,
             handler=tour_handler(runner.channel),

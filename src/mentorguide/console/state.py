@@ -531,8 +531,12 @@ def _tour(past: list[TraceEvent], room: Room) -> dict[str, Any]:
     for e in past:
         kind = e.get("event")
         ex = e.get("exhibit")
+        if kind == "tour_start" and isinstance(e.get("exhibits"), list):
+            order = [str(x) for x in e["exhibits"]]  # the tour's own order and selection
+            seen = seen or []
         if kind == "exhibit_start" and ex:
             current = str(ex)
+            titles.setdefault(current, str(e.get("title") or current))
             outcomes[current] = "current"
             if current not in seen:
                 seen.append(current)
@@ -540,7 +544,8 @@ def _tour(past: list[TraceEvent], room: Room) -> dict[str, Any]:
             outcomes[str(ex)] = str(e.get("outcome", "presented"))
             if current == ex:
                 current = None
-    visiting = seen + [x for x in order if x not in seen] if seen else []
+    started = any(e.get("event") == "tour_start" for e in past)
+    visiting = seen + [x for x in order if x not in seen] if (seen or started) else []
     return {
         "current": current,
         "exhibits": [
