@@ -143,7 +143,7 @@ def test_live_page_pause_stops_at_the_sentence_end_and_the_right_arm_moves(
 
         def waving() -> bool:
             samples.append(arm())
-            return samples[-1][0] == "wave" and samples[-1][1] > 20
+            return samples[-1][0] == "wave" and samples[-1][1] > 90  # well into the wave
 
         _wait(waving, 30, "the right arm to wave")
         if os.environ.get("MENTORGUIDE_SCREENSHOTS", "1") == "1":
