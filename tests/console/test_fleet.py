@@ -112,7 +112,7 @@ def test_one_console_pauses_one_robot_of_three(tmp_path: Path, procs: _Procs) ->
             "zenoh",
             "--zenoh-endpoint",
             endpoint,
-            "--robot-id",
+            "--robot",
             r,
             "--trace",
             str(tmp_path / f"{r}.jsonl"),
