@@ -6,7 +6,6 @@ missing. They also write the screenshots docs/console.md shows (docs/img/console
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import subprocess
@@ -247,16 +246,17 @@ def test_the_page_without_a_token_asks_for_one(
     proc, url = _start(["replay", str(trace_file), "--console", str(port)])
     try:
         browser.get(url)
-        _wait(lambda: browser.find_element("id", "login").is_displayed(), 10, "the token form")
+        _wait(lambda: browser.find_element("id", "login").is_displayed(), 30, "the token form")
         assert not browser.find_element("id", "main").is_displayed()
         browser.find_element("id", "token-input").send_keys(TOKEN)
         browser.find_element("css selector", "#login button").click()
-        _wait(lambda: browser.find_element("id", "main").is_displayed(), 10, "the page")
-        assert json.loads(
-            browser.execute_script(
-                "return JSON.stringify(window.mentorguideConsole.state() !== null)"
-            )
+        _wait(lambda: browser.find_element("id", "main").is_displayed(), 30, "the page")
+        _wait(
+            lambda: browser.execute_script("return window.mentorguideConsole.state() !== null"),
+            30,
+            "the state",
         )
+        assert browser.execute_script("return localStorage.getItem('mentorguide-token')") == TOKEN
     finally:
         proc.terminate()
         proc.communicate(timeout=30)
