@@ -60,6 +60,26 @@ EXIT_CODES: Mapping[str, tuple[tuple[int, str], ...]] = {
         (0, "the scenario's done (--until-done), or Ctrl-C / SIGTERM"),
         (2, "bad setup: the Zenoh extra missing, no router at the endpoint"),
     ),
+    "replay": (
+        (0, "served until Ctrl-C or SIGTERM, or --at printed the state"),
+        (
+            2,
+            "bad input: not a trace, no such --wav, the console extra missing, a busy port "
+            "or a non-loopback address without --allow-remote",
+        ),
+    ),
+    "console": (
+        (0, "stopped by Ctrl-C or SIGTERM"),
+        (
+            2,
+            "bad setup: no router at the endpoint, the console or Zenoh extra missing, a busy "
+            "port or a non-loopback address without --allow-remote",
+        ),
+    ),
+    "router": (
+        (0, "stopped by Ctrl-C or SIGTERM"),
+        (2, "bad setup: a busy or bad endpoint, a non-loopback one without --allow-remote"),
+    ),
 }
 """Each command's exit codes with their meaning."""
 
@@ -104,6 +124,13 @@ EXAMPLES: Mapping[str, tuple[str, ...]] = {
     ),
     "sim-robot": ("mentorguide sim-robot --zenoh tcp/127.0.0.1:7447",),
     "watch": ("mentorguide watch --until-done",),
+    "replay": (
+        "mentorguide replay run.jsonl                      # open the URL it prints",
+        "mentorguide replay run.jsonl --wav run.wav --console 127.0.0.1:8766",
+        "mentorguide replay run.jsonl --at 12.5            # the state at 12.5 s, as JSON",
+    ),
+    "console": ("mentorguide console --zenoh tcp/127.0.0.1:7447 --console 8765",),
+    "router": ("mentorguide router --listen tcp/127.0.0.1:7447",),
 }
 """A few command lines for each command, as a reader would type them."""
 
