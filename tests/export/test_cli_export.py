@@ -60,6 +60,36 @@ def test_a_second_export_replaces_the_first(
         assert sum(1 for c, _, _ in reader.messages() if c.topic == "/mentorguide/events") == 50
 
 
+@pytest.mark.parametrize("fmt", ["rosbag2", "csv"])
+def test_a_folder_that_holds_other_files_is_never_replaced(
+    fmt: str, tmp_path: Path, scenario_traces: dict[str, list[dict[str, Any]]]
+) -> None:
+    """``export T --to /tmp`` (a rosbag2 is a folder) deleted what /tmp held: the bag
+    replaced the folder whole. Only a folder that is an earlier bag is replaced."""
+    pytest.importorskip("rosbags", reason="needs the export extra")
+    trace = _write(tmp_path / "t.jsonl", scenario_traces["soft_gripper"])
+    folder = tmp_path / "results"
+    (folder / "sub").mkdir(parents=True)
+    (folder / "keep.txt").write_text("mine", encoding="utf-8")
+    with (
+        pytest.raises(ExportError, match="holds other files")
+        if fmt == "rosbag2"
+        else (pytest.raises(ExportError, match="is a folder"))
+    ):
+        export_trace(trace_events(trace), folder, fmt=fmt)
+    assert (folder / "keep.txt").read_text(encoding="utf-8") == "mine" and (folder / "sub").is_dir()
+    bag = tmp_path / "bag"
+    export_trace(trace_events(trace), bag, fmt="rosbag2")
+    export_trace(trace_events(trace), bag, fmt="rosbag2")  # an earlier bag is replaced
+    assert sorted(p.name for p in bag.iterdir()) == ["bag.db3", "metadata.yaml"]
+
+
+def trace_events(path: Path) -> list[dict[str, Any]]:
+    from mentorguide.trace import read_trace
+
+    return read_trace(path)
+
+
 def test_unknown_extension_names_the_choices(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -104,6 +104,12 @@ def base_ns(header: TraceEvent | None, start: float | str | None = None) -> int:
 @contextlib.contextmanager
 def atomic_output(out: Path) -> Iterator[Path]:
     """A temporary path beside ``out`` that replaces ``out`` only when the block succeeds."""
+    if out.is_dir() and not _is_earlier_bag(out):
+        raise ExportError(
+            f"export: {out} is a folder that holds other files; a rosbag2 is a folder of its "
+            "own and would replace it whole: give a new folder name (a file name for mcap, "
+            "eaf, csv)"
+        )
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
     _remove(tmp)
@@ -115,6 +121,16 @@ def atomic_output(out: Path) -> Iterator[Path]:
         tmp.replace(out)
     finally:
         _remove(tmp)
+
+
+def _is_earlier_bag(folder: Path) -> bool:
+    """An empty folder, or a rosbag2 as this module writes it (metadata.yaml and the
+    bag's files named after the folder): the only folders an export may replace."""
+    entries = list(folder.iterdir())
+    return all(
+        e.is_file() and (e.name == "metadata.yaml" or e.name.startswith(folder.name + "."))
+        for e in entries
+    ) and (not entries or any(e.name == "metadata.yaml" for e in entries))
 
 
 def _remove(path: Path) -> None:
