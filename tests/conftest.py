@@ -5,9 +5,18 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 from mentorguide.profile import Profile, load_profile
 from mentorguide.tour import Corpus, bundled_corpus_path, load_corpus
+
+# Property tests check invariants, not speed: on a loaded 2-core CI machine hypothesis'
+# timing checks (deadline, too_slow) fail tests whose properties hold. Tests that set
+# their own settings keep these unless they override them.
+settings.register_profile(
+    "mentorguide", deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.load_profile("mentorguide")
 
 REPO = Path(__file__).resolve().parent.parent
 SHARED_CORPUS = REPO.parent / "shared" / "corpus"

@@ -117,7 +117,10 @@ def test_speak_without_an_audio_device_is_clock_timed_and_says_so(tmp_path: Path
     assert kinds[0] == "start" and kinds[-1] == "end" and "mark" in kinds
     start, end = events[0][1], events[-1][1]
     assert engine.last_synthesis is not None
-    assert end - start == pytest.approx(engine.last_synthesis.plan.duration, abs=0.05)
+    # Timed by the clock: never shorter than the plan; later only by the loop's latency
+    # (on a loaded machine a real-time run ends up to a few tenths of a second late).
+    duration = engine.last_synthesis.plan.duration
+    assert duration - 0.05 <= end - start <= duration + 0.5
 
 
 def test_wav_output(tmp_path: Path) -> None:
