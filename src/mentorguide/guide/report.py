@@ -74,7 +74,7 @@ def split_tour_trace(events: Sequence[TraceEvent]) -> list[TourPart]:
 def tour_metrics(events: Sequence[TraceEvent], profile: Profile) -> dict[str, Any]:
     """Metrics (SPEC §7) per exhibit visit and for the whole tour, plus the tour's own
     numbers (outcomes, navigation time, operator commands)."""
-    from mentorguide.experiment.metrics import compute_metrics
+    from mentorguide.experiment.metrics import COUNT_KEYS, compute_metrics
 
     exhibits: list[dict[str, Any]] = []
     runs = []
@@ -93,17 +93,7 @@ def tour_metrics(events: Sequence[TraceEvent], profile: Profile) -> dict[str, An
     whole: dict[str, Any] = {}
     if runs:
         total = sum(m.duration_s for m in runs) or 1.0
-        for key in (
-            "interrupted",
-            "total_actions",
-            "body_nondefault",
-            "body_default",
-            "emotion_nondefault",
-            "emotion_default",
-            "ignored",
-            "delayed",
-            "tags",
-        ):
+        for key in (*COUNT_KEYS[1:], "ignored", "delayed", "tags"):  # the counts, in order
             whole[key] = int(sum(getattr(m, key) for m in runs))
         for key in ("duration_s", "silent_animation_s", "speech_s"):
             whole[key] = round(sum(float(getattr(m, key)) for m in runs), 6)
@@ -138,24 +128,11 @@ def tour_metrics(events: Sequence[TraceEvent], profile: Profile) -> dict[str, An
     }
 
 
-_INT_KEYS = frozenset(
-    {
-        "interrupted",
-        "total_actions",
-        "body_nondefault",
-        "body_default",
-        "emotion_nondefault",
-        "emotion_default",
-        "ignored",
-        "delayed",
-        "tags",
-    }
-)
-
-
 def _ints(values: dict[str, Any]) -> dict[str, Any]:
     """Counts as integers (SPEC §7: counts are integers in every output)."""
-    return {k: int(v) if k in _INT_KEYS and isinstance(v, float) else v for k, v in values.items()}
+    from mentorguide.experiment.metrics import INT_KEYS
+
+    return {k: int(v) if k in INT_KEYS and isinstance(v, float) else v for k, v in values.items()}
 
 
 _OUTCOME_COLOUR = {
