@@ -285,3 +285,23 @@ def test_a_bad_zenoh_config_is_named_without_quoting_its_lines(tmp_path: Path) -
     assert proc.returncode == 2
     assert f"--zenoh-config {cfg}: not a valid Zenoh configuration" in proc.stderr
     assert "hunter2" not in proc.stderr
+
+
+def test_router_allow_remote_is_honoured() -> None:
+    """QA: `router --listen tcp/0.0.0.0:P --allow-remote` printed its warning and then
+    refused the endpoint (exit 2): the flag never reached the Zenoh configuration."""
+    ep = f"tcp/0.0.0.0:{free_port()}"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _MAIN, "router", "--listen", ep, "--allow-remote"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert proc.stdout is not None
+        line = proc.stdout.readline()  # "ready: ..." or EOF when it exits
+        assert line.startswith("ready:"), proc.communicate(timeout=10)[1]
+    finally:
+        proc.terminate()
+        _, err = proc.communicate(timeout=10)
+    assert "warning" in err and "not authenticated" in err

@@ -70,16 +70,16 @@ def _run(args: argparse.Namespace) -> int:
                 "unless the Zenoh configuration sets TLS and access control",
                 file=sys.stderr,
             )
-        return asyncio.run(_serve(args.listen))
+        return asyncio.run(_serve(args.listen, allow_remote=bool(args.allow_remote)))
     except MentorguideError as exc:
         return fail(exc)
 
 
-async def _serve(endpoint: str) -> int:
+async def _serve(endpoint: str, *, allow_remote: bool = False) -> int:
     from mentorguide.backends.zenoh import import_zenoh, zenoh_config, zenoh_error_text
 
     zenoh = import_zenoh()
-    config = zenoh_config(mode="router", listen=[endpoint])
+    config = zenoh_config(mode="router", listen=[endpoint], allow_remote=allow_remote)
     try:
         session: Any = await asyncio.to_thread(zenoh.open, config)
     except Exception as exc:
