@@ -84,6 +84,18 @@ def test_a_folder_that_holds_other_files_is_never_replaced(
     assert sorted(p.name for p in bag.iterdir()) == ["bag.db3", "metadata.yaml"]
 
 
+def test_a_trace_path_that_is_no_file_says_what_it_is(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``export /dev/zero`` and ``export FOLDER`` said 'no such file'."""
+    for path, what in ((Path("/dev/zero"), "is a device"), (tmp_path, "is a folder")):
+        assert main(["export", str(path), "--to", str(tmp_path / "x.csv")]) == 2
+        err = capsys.readouterr().err
+        assert what in err and "no such file" not in err and "--trace T.jsonl" in err
+    assert main(["export", str(tmp_path / "none.jsonl"), "--to", str(tmp_path / "x.csv")]) == 2
+    assert "no such file" in capsys.readouterr().err
+
+
 def trace_events(path: Path) -> list[dict[str, Any]]:
     from mentorguide.trace import read_trace
 

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+from mentorguide._files import check_regular_file
 from mentorguide.cli._common import fail
 from mentorguide.errors import MentorguideError, TraceError
 
@@ -66,12 +67,15 @@ def _run(args: argparse.Namespace) -> int:
     from mentorguide.trace import read_trace
 
     path: Path = args.trace
-    if not path.is_file():
-        print(
-            f"mentorguide export: error: {path}: no such file; give a trace written by "
-            "`mentorguide play … --trace T.jsonl` (or tour/demo)",
-            file=sys.stderr,
+    try:  # a folder, a device or a FIFO is named, never opened
+        check_regular_file(
+            path,
+            what="trace",
+            error=TraceError,
+            hint="written by `mentorguide play … --trace T.jsonl`, or tour/demo",
         )
+    except TraceError as exc:
+        print(f"mentorguide export: error: {exc}", file=sys.stderr)
         return 2
     try:
         fmt = detect_format(args.out, args.format)
