@@ -446,6 +446,10 @@ def test_bad_faults_are_named() -> None:
             parse_fault([bad])
     with pytest.raises(ScenarioError, match="no exhibit 'nowhere' with a stand"):
         parse_fault(["nav:nowhere"]).nav_faults(CORPUS.tour)
+    with pytest.raises(ScenarioError, match="--fault nav-once:nowhere: the tour has no"):
+        parse_fault(["nav-once:nowhere"]).nav_faults(CORPUS.tour)  # said nav:nowhere
+    (once,) = parse_fault(["nav-once:soft_gripper"]).nav_faults(CORPUS.tour)
+    assert once.message == "--fault nav-once:soft_gripper"  # type: ignore[attr-defined]
     assert NavFault().matches(1.0, 2.0)
 
 

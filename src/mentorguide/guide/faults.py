@@ -28,9 +28,10 @@ class TourFaults:
         out: list[object] = []
         for exhibit_id, times in self.nav.items():
             ex = tour.exhibit(exhibit_id)
+            spec = f"--fault {'nav' if times is None else 'nav-once'}:{exhibit_id}"
             if ex is None or ex.stand is None:
                 raise ScenarioError(
-                    f"--fault nav:{exhibit_id}: the tour has no exhibit '{exhibit_id}' with "
+                    f"{spec}: the tour has no exhibit '{exhibit_id}' with "
                     f"a stand (exhibits with stands: "
                     f"{', '.join(e.id for e in tour.exhibits if e.stand is not None) or 'none'})"
                 )
@@ -38,7 +39,7 @@ class TourFaults:
                 NavFault(
                     goal=(ex.stand[0], ex.stand[1]),
                     times=times,
-                    message=f"--fault nav:{exhibit_id}",
+                    message=spec,
                 )
             )
         return out
