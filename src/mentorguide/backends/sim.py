@@ -359,7 +359,8 @@ class SimRobot:
                 await asyncio.sleep(
                     self._step(min(self.progress_interval, max(0.0, total - elapsed)))
                 )
-                self._check_reachable(f"command {command.action_id!r}")
+                if self._lost:  # the message is built only when a loss may be on
+                    self._check_reachable(f"command {command.action_id!r}")
                 elapsed = loop.time() - start
                 # _EPSILON: float time never quite reaches ``total`` on a virtual loop
                 fraction = 1.0 if elapsed >= total - _EPSILON else elapsed / total

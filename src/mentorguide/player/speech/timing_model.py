@@ -134,6 +134,8 @@ class TimingModel:
         events: list[SpeechEvent] = []
         t = 0.0
         pi = 0
+        rate = self.rate(language)
+        seconds: dict[str, float] = {}  # within this plan: a text repeats its words
         for k, word in enumerate(words):
             if k > 0:
                 gap = text[words[k - 1].end : word.start]
@@ -143,7 +145,11 @@ class TimingModel:
                 pi += 1
             starts.append(t)
             events.append(SpeechEvent("word", t, offset=word.start, length=word.end - word.start))
-            t += self.word_duration(word, language)
+            took = seconds.get(word.text)
+            if took is None:  # what word_duration gives, worked out once per word text
+                took = word_seconds(word.text, rate, language, self.min_word) / self.speed
+                seconds[word.text] = took
+            t += took
             ends.append(t)
         while pi < len(pauses):
             t += max(0.0, pauses[pi][1])
