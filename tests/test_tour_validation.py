@@ -38,6 +38,27 @@ def _tour(tmp_path: Path, text: str) -> Path:
         ("position = [1.0, -1.0, 1.0]", "position = [1e300, 0.0, 1.0]", "exhibit.0.position"),
         ("audience = [[2.0, 0.0, 1.6]]", "audience = [[nan, 0.0, 1.6]]", "audience"),
         ("robot_start = [0.0, 0.0, 0.0]", "robot_start = [0.0, -inf, 0.0]", "robot_start"),
+        # a stand or base speed like these hung tour --fast (the base drove for ever)
+        (
+            "position = [1.0, -1.0, 1.0]",
+            "position = [1.0, -1.0, 1.0]\nstand = [1e308, 0.0, 0.0]",
+            "exhibit.0.stand",
+        ),
+        (
+            "position = [1.0, -1.0, 1.0]",
+            "position = [1.0, -1.0, 1.0]\nstand = [1.0, 0.0, nan]",
+            "exhibit.0.stand",
+        ),
+        (
+            "audience = [[2.0, 0.0, 1.6]]",
+            "audience = [[2.0, 0.0, 1.6]]\nbase_speed = 1e-300",
+            "base_speed",
+        ),
+        (
+            "audience = [[2.0, 0.0, 1.6]]",
+            "audience = [[2.0, 0.0, 1.6]]\nbase_turn_rate = 1e-300",
+            "base_turn_rate",
+        ),
     ],
 )
 def test_non_finite_positions_are_refused(tmp_path: Path, old: str, new: str, key: str) -> None:

@@ -45,6 +45,7 @@ MAX_ROOM_M = 1000.0
 """The largest |x|, |y|, |z| of a room-frame position in a tour (beyond a kilometre: a typo)."""
 
 _Coord = Annotated[float, Field(ge=-MAX_ROOM_M, le=MAX_ROOM_M)]
+_Heading = Annotated[float, Field(ge=-360.0, le=360.0)]
 Vec3 = tuple[_Coord, _Coord, _Coord]
 """A room-frame point in metres: finite (no NaN, no inf) and within :data:`MAX_ROOM_M`."""
 
@@ -98,7 +99,7 @@ class Exhibit(_Frozen):
     title: str = ""
     language: str = "en"
     position: Vec3
-    stand: tuple[float, float, float] | None = None
+    stand: tuple[_Coord, _Coord, _Heading] | None = None
     """Where the robot stands to present it: [x, y, heading_deg]; absent: where it is."""
     audience: tuple[Vec3, ...] | None = Field(default=None, min_length=1)
     """Listener heads while it is presented; absent: the tour's, moved with the robot."""
@@ -154,8 +155,9 @@ class Tour(_Frozen):
     exhibits: tuple[Exhibit, ...] = Field(default=(), alias="exhibit")
     intro: TourSpeech | None = None
     outro: TourSpeech | None = None
-    base_speed: float = Field(default=0.4, gt=0, le=5.0)
-    base_turn_rate: float = Field(default=45.0, gt=0, le=720.0)
+    # lower bounds: a base slower than this drove for hours of virtual time (tour --fast hung)
+    base_speed: float = Field(default=0.4, ge=0.05, le=5.0)
+    base_turn_rate: float = Field(default=45.0, ge=1.0, le=720.0)
     recover_timeout: float = Field(default=30.0, ge=0, le=3600.0)
 
     model_config = ConfigDict(
