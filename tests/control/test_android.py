@@ -187,6 +187,34 @@ def test_rule4_delayed_exh_decides_its_arm_when_it_starts(make: Any, run: Any) -
     run(body)
 
 
+def test_rule4_replanned_exh_ignored_for_the_arm_it_needs_then_passes_check_trace(
+    make: Any, run: Any
+) -> None:
+    """Hypothesis's case: an exh delayed while delegated to the left arm is planned
+    again when its blocker ends; by then a priority-5 pose holds the right arm and the
+    left arm's turn is gone, so it wants the right arm and is ignored for that pose.
+    The ignore names the resources it was decided on, and check_trace (I3) judges it
+    on those, not on the request's (was: 'does not conflict with it then')."""
+
+    async def body() -> None:
+        h = make()
+        first = h.req("exh:surgical_robot_model", priority=0)
+        await h.at(0.15)
+        exh = h.req("exh:surgical_robot_model")  # the turn is 75 % done: delayed
+        (request,) = h.of(exh, "request")
+        assert "left_arm" in request["resources"]  # planned on the mirror arm
+        assert h.of(exh, "delay")
+        pose = h.req("pose:right_arm;neutral", priority=5)  # cancels the first exh
+        assert h.outcome(first)["by"] == pose
+        ignore = h.outcome(exh)
+        assert ignore["event"] == "ignore" and ignore["reason"] == pose
+        assert "right_arm" in ignore["resources"] and "left_arm" not in ignore["resources"]
+        await h.at(3.0)
+        assert h.problems() == []
+
+    run(body)
+
+
 @pytest.mark.parametrize(
     "exhibit,heading,arm",
     [("left", 45.0, "left_arm"), ("right", -45.0, "right_arm"), ("ahead", 0.0, "right_arm")],

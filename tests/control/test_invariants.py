@@ -126,6 +126,25 @@ def test_i3_ignore_for_a_lower_priority_action(profile: Profile) -> None:
     assert "I3" in _problems(profile, events)
 
 
+def test_i3_judges_an_ignore_on_the_resources_it_was_decided_on(profile: Profile) -> None:
+    """A delayed exh is planned again when handled again: its ignore names the
+    resources of that plan (the right arm), which conflict with the pose it names,
+    although its request named the mirror arm's."""
+    exh = ("exh:surgical_robot_model", 4)
+    pose = ("pose:right_arm;neutral", 5, ["right_arm"])
+    planned, replanned = ["carriage", "head", "left_arm"], ["carriage", "head", "right_arm"]
+    events = [
+        _ev(0.15, "request", "a5", *exh, planned, agent="android"),
+        _ev(0.15, "request", "a6", *pose),
+        _ev(0.15, "start", "a6", *pose, duration=1.0),
+        _ev(0.15, "ignore", "a5", *exh, replanned, agent="android", reason="a6"),
+    ]
+    assert check_trace(events, profile) == []
+    left = _ev(0.15, "ignore", "a5", *exh, planned, agent="android", reason="a6")
+    still_left = [*events[:3], left]
+    assert any(p.startswith("I3: a5") for p in check_trace(still_left, profile))
+
+
 def test_i3_ignore_without_a_known_reason(profile: Profile) -> None:
     events = [_ev(0, "request", "a1", *POSE), _ev(0, "ignore", "a1", *POSE, reason="felt like it")]
     assert "I3" in _problems(profile, events)

@@ -9,7 +9,9 @@ every run of the system can be held against the same rules. It reads only the ev
 - I2 a cancel's cause has strictly higher priority, or is ``stop``/``preempt``, or is a
   scenario action pre-empting a default/background one;
 - I3 every ignore names a conflicting action of priority ≥ its own that is running or
-  pending then (or says ``stopped``, ``superseded`` or ``invalid: …``); a
+  pending then (or says ``stopped``, ``superseded`` or ``invalid: …``), conflicting on
+  the resources the ignore names (an exh planned again after a delay may need another
+  arm than its request named); a
   ``same_instant`` ignore names in ``by`` a conflicting winner of strictly higher
   priority requested at the same instant (SPEC §4 rule 6);
 - I4 exactly one terminal event (ignore, complete, cancel, fail) per request;
@@ -193,6 +195,10 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
                 _check_cancel(a, by, acts, t, threshold, problems)
         elif kind == "ignore":
             reason = str(ev.get("reason", ""))
+            if a.started is None:
+                # judged on what it was decided on: a delayed exh plans its arm again
+                # when handled again (SPEC §4 rule 4), so it may need other resources
+                a.resources = frozenset(ev.get("resources", a.resources))
             if (
                 stopped
                 and a.source != "stop"
