@@ -353,6 +353,19 @@ def _sphere(p: tuple[float, float, float], size: float, color: dict[str, float])
     return {"pose": _at(*p), "size": _v(size, size, size), "color": color}
 
 
+def _cylinder(
+    z: float, diameter: float, height: float, color: dict[str, float], top_scale: float = 1.0
+) -> dict[str, Any]:
+    """An upright cylinder on the frame's axis, centred ``z`` m up (a body part)."""
+    return {
+        "pose": _at(0, 0, z),
+        "size": _v(diameter, diameter, height),
+        "bottom_scale": 1.0,
+        "top_scale": top_scale,
+        "color": color,
+    }
+
+
 def _text(p: tuple[float, float, float], text: str) -> dict[str, Any]:
     return {
         "pose": _at(*p),
@@ -402,7 +415,7 @@ class ChannelMapper:
         entities.append(_audience(ns, self._listeners or self.room.audience))
         self._opened = True
         return [
-            ChannelMessage(SCENE, ns, {"deletions": [], "entities": entities}),
+            _scene(ns, entities),
             *self._tf(ns, pose),
         ]
 
@@ -412,29 +425,13 @@ class ChannelMapper:
             ns,
             "robot/base",
             frame=BASE_FRAME,
-            cylinders=[
-                {
-                    "pose": _at(0, 0, 0.15),
-                    "size": _v(0.6, 0.6, 0.3),
-                    "bottom_scale": 1.0,
-                    "top_scale": 1.0,
-                    "color": _rgba(0.35, 0.35, 0.4, 0.9),
-                }
-            ],
+            cylinders=[_cylinder(0.15, 0.6, 0.3, _rgba(0.35, 0.35, 0.4, 0.9))],
         )
         torso = _entity(
             ns,
             "robot",
             frame=TORSO_FRAME,
-            cylinders=[
-                {
-                    "pose": _at(0, 0, 0.75),
-                    "size": _v(0.45, 0.45, 0.9),
-                    "bottom_scale": 1.0,
-                    "top_scale": 0.8,
-                    "color": _BODY,
-                }
-            ],
+            cylinders=[_cylinder(0.75, 0.45, 0.9, _BODY, top_scale=0.8)],
             spheres=[_sphere((0.0, 0.0, 1.45), 0.28, _BODY)],
             arrows=[
                 {
@@ -514,11 +511,7 @@ class ChannelMapper:
             return self._tf(ns, change)
         if isinstance(change, AudienceSample):
             self._listeners = change.positions
-            return [
-                ChannelMessage(
-                    SCENE, ns, {"deletions": [], "entities": [_audience(ns, change.positions)]}
-                )
-            ]
+            return [_scene(ns, [_audience(ns, change.positions)])]
         if isinstance(change, GazeSample):
             return [self._gaze(ns, change)]
         if isinstance(change, PointSample):
@@ -529,48 +522,55 @@ class ChannelMapper:
 
     def _gaze(self, ns: int, g: GazeSample) -> ChannelMessage:
         if g.target is None:
-            return ChannelMessage(SCENE, ns, {"deletions": [_deletion(ns, "gaze")], "entities": []})
+            return _scene(ns, deleted="gaze")
         meta = [{"key": "action", "value": g.action}]
         if g.person is not None:
             meta.append({"key": "person", "value": str(g.person)})
         if g.approximate:
             meta.append({"key": "approximate", "value": "true"})
-        return ChannelMessage(
-            SCENE,
+        return _scene(
             ns,
-            {
-                "deletions": [],
-                "entities": [
-                    _entity(
-                        ns,
-                        "gaze",
-                        lines=[_line(g.origin, g.target, _GAZE)],
-                        spheres=[_sphere(g.target, 0.1, _GAZE)],
-                        metadata=meta,
-                    )
-                ],
-            },
+            [
+                _entity(
+                    ns,
+                    "gaze",
+                    lines=[_line(g.origin, g.target, _GAZE)],
+                    spheres=[_sphere(g.target, 0.1, _GAZE)],
+                    metadata=meta,
+                )
+            ],
         )
 
     def _point(self, ns: int, p: PointSample) -> ChannelMessage:
         id_ = f"point/{p.arm}"
         if p.target is None:
-            return ChannelMessage(SCENE, ns, {"deletions": [_deletion(ns, id_)], "entities": []})
-        return ChannelMessage(
-            SCENE,
+            return _scene(ns, deleted=id_)
+        return _scene(
             ns,
-            {
-                "deletions": [],
-                "entities": [
-                    _entity(
-                        ns,
-                        id_,
-                        lines=[_line(p.origin, p.target, _POINT)],
-                        metadata=[{"key": "action", "value": p.action}],
-                    )
-                ],
-            },
+            [
+                _entity(
+                    ns,
+                    id_,
+                    lines=[_line(p.origin, p.target, _POINT)],
+                    metadata=[{"key": "action", "value": p.action}],
+                )
+            ],
         )
+
+
+def _scene(
+    ns: int, entities: list[dict[str, Any]] | None = None, deleted: str | None = None
+) -> ChannelMessage:
+    """One ``foxglove.SceneUpdate``: ``entities`` added or replaced (same id), or the
+    entity ``deleted`` removed (a head or arm that stopped aiming)."""
+    return ChannelMessage(
+        SCENE,
+        ns,
+        {
+            "deletions": [] if deleted is None else [_deletion(ns, deleted)],
+            "entities": entities or [],
+        },
+    )
 
 
 def _audience(ns: int, positions: tuple[tuple[float, float, float], ...]) -> dict[str, Any]:
