@@ -31,7 +31,9 @@ __all__ = [
     "HEADER",
     "SCHEMA",
     "TERMINAL_EVENTS",
+    "TOUR_EVENT_KINDS",
     "EventKind",
+    "TourEventKind",
     "Trace",
     "TraceEvent",
     "check_event",
@@ -43,6 +45,18 @@ __all__ = [
     "write_trace",
 ]
 
+TourEventKind = Literal[
+    "tour_start",
+    "nav_start",
+    "nav_progress",
+    "nav_done",
+    "nav_fail",
+    "exhibit_start",
+    "exhibit_done",
+    "operator",
+    "tour_done",
+]
+"""The tour's events (SPEC §10), outside any one scenario's forest."""
 EventKind = Literal[
     "speech_start",
     "speech_mark",
@@ -60,18 +74,12 @@ EventKind = Literal[
     "pause",
     "resume",
     "header",
-    "tour_start",
-    "nav_start",
-    "nav_progress",
-    "nav_done",
-    "nav_fail",
-    "exhibit_start",
-    "exhibit_done",
-    "operator",
-    "tour_done",
+    TourEventKind,
 ]
 """Scenario events (SPEC §7), the player's ``pause``/``resume`` (§11) and the tour's (§10)."""
 EVENT_KINDS: frozenset[str] = frozenset(EventKind.__args__)  # type: ignore[attr-defined]
+TOUR_EVENT_KINDS: frozenset[str] = frozenset(TourEventKind.__args__)  # type: ignore[attr-defined]
+"""The tour's own events (SPEC §10): one list that the tour report and the exports extend."""
 HEADER = "header"
 """The ``event`` of a trace's first record, the one record without ``t``."""
 SCHEMA = 2

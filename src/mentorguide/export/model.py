@@ -33,7 +33,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from mentorguide.trace import TraceEvent
+from mentorguide.trace import TOUR_EVENT_KINDS, TraceEvent
 
 __all__ = [
     "ARM_SIDE",
@@ -68,23 +68,7 @@ SHOULDER_HEIGHT = 1.25
 ARM_SIDE = 0.22
 """Metres from the robot's axis to each shoulder (+ left, − right)."""
 
-TOUR_EVENTS: frozenset[str] = frozenset(
-    {
-        "tour_start",
-        "nav_start",
-        "nav_progress",
-        "nav_done",
-        "nav_fail",
-        "exhibit_start",
-        "exhibit_done",
-        "operator",
-        "pause",
-        "resume",
-        "tour_done",
-        "question",
-        "answer",
-    }
-)
+TOUR_EVENTS: frozenset[str] = TOUR_EVENT_KINDS | {"pause", "resume", "question", "answer"}
 """The tour-level and interaction events of SPEC §10 and §11 (outside the forest)."""
 
 _TERMINAL = {"complete", "cancel", "fail"}

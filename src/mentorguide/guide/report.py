@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from mentorguide.profile import Profile
-from mentorguide.trace import TraceEvent, timed
+from mentorguide.trace import HEADER, TOUR_EVENT_KINDS, TraceEvent, timed
 
 __all__ = [
     "TOUR_EVENTS",
@@ -28,20 +28,8 @@ __all__ = [
     "write_tour_timelines",
 ]
 
-TOUR_EVENTS: frozenset[str] = frozenset(
-    {
-        "header",
-        "tour_start",
-        "nav_start",
-        "nav_progress",
-        "nav_done",
-        "nav_fail",
-        "exhibit_start",
-        "exhibit_done",
-        "operator",
-        "tour_done",
-    }
-)
+TOUR_EVENTS: frozenset[str] = TOUR_EVENT_KINDS | {HEADER}
+"""Events of no one scenario: the header and the tour's own (SPEC §10)."""
 
 
 @dataclass(frozen=True)
