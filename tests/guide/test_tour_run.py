@@ -472,7 +472,7 @@ def test_a_robot_lost_in_the_outro_ends_the_tour_robot_lost() -> None:
 # --------------------------------------------------------------------------- cut short (QA)
 
 
-def _run_cut(at: float, exhibits: list[str]) -> tuple[list[dict[str, Any]], SimRobot]:
+def _run_cut(at: float, exhibits: list[str], *script: str) -> tuple[list[dict[str, Any]], SimRobot]:
     """A tour cancelled at tour time ``at`` (what SIGTERM and Ctrl-C do)."""
     import asyncio
 
@@ -492,6 +492,7 @@ def _run_cut(at: float, exhibits: list[str]) -> tuple[list[dict[str, Any]], SimR
             speech=TimingModel(clock, words=False),
             words=True,
             exhibits=exhibits,
+            script=[parse_script_entry(s) for s in script],
             header={"schema": 2, "tour": tour.name},
         )
         task = asyncio.ensure_future(runner.run())
@@ -540,3 +541,100 @@ def test_skip_during_navigation_ends_the_move_in_the_trace() -> None:
     result, _ = run_tour("16 skip", exhibits=["quadruped_robot", "soft_gripper"])
     _outcomes_closed(result.trace.events)
     assert tour_metrics(result.trace.events, PROFILE)["tour"]["navigation_failures"] == 0
+
+
+def _causal_visits(events: list[dict[str, Any]]) -> None:
+    """Every move ends before its visit ends, and a visit ends before the next begins;
+    each exhibit_start records the pose the last move ended at."""
+    open_nav: dict[str, Any] | None = None
+    visit: str | None = None
+    pose = None
+    for e in events:
+        kind = e["event"]
+        if kind == "tour_start":
+            pose = e["pose"]
+        elif kind == "tour_done":
+            assert open_nav is None and visit is None and e["pose"] == pose, e
+        elif kind == "nav_start":
+            assert open_nav is None, e
+            assert e["start"] == pose, e
+            open_nav = e
+        elif kind in ("nav_done", "nav_fail"):
+            assert open_nav is not None and open_nav["exhibit"] == e["exhibit"], e
+            open_nav, pose = None, e["pose"]
+        elif kind == "exhibit_done":
+            assert open_nav is None, f"{e} while {open_nav} is still under way"
+            assert visit == e["exhibit"], e
+            visit = None
+        elif kind == "exhibit_start":
+            assert open_nav is None and visit is None, e
+            assert e["pose"] == pose, e
+            visit = e["exhibit"]
+
+
+@pytest.mark.parametrize(
+    ("command", "outcomes"),
+    [
+        (
+            "skip",
+            [("quadruped_robot", "skipped", "operator skip"), ("soft_gripper", "presented", None)],
+        ),
+        (
+            "goto soft_gripper",
+            [
+                ("quadruped_robot", "skipped", "operator goto soft_gripper"),
+                ("soft_gripper", "presented", None),
+            ],
+        ),
+        ("stop", [("quadruped_robot", "skipped", "operator stop")]),
+    ],
+)
+def test_a_move_cut_by_the_operator_ends_before_the_next_exhibit_starts(
+    command: str, outcomes: list[tuple[str, str, str | None]]
+) -> None:
+    """Session 3: after a skip mid-move the cut move's nav_fail came after the next
+    exhibit_start, and that exhibit_start recorded the pose before the move."""
+    order = ["quadruped_robot", "soft_gripper"]
+    if command.startswith("goto"):
+        order.insert(1, "mentor1_robot")
+    result, robot = run_tour(f"16 {command}", exhibits=order)
+    events = result.trace.events
+    _causal_visits(events)
+    assert [(r.exhibit, r.outcome, r.reason) for r in result.records] == outcomes
+    (cut,) = ev(result, "nav_fail", exhibit="quadruped_robot")
+    assert cut["reason"] == "cancelled" and cut["by"] == command.split()[0]
+    assert cut["t"] == pytest.approx(16.0)
+    assert robot.nav_log[0].outcome == "cancelled"
+    assert math.dist(cut["pose"][:2], (0.0, 0.0)) > 0.1  # it had left its start
+    # the cut goal is not driven to again (the move was not taken for a pause)
+    assert [n.goal for n in robot.nav_log].count((2.6, 1.8, 0.0)) == 1
+    assert tour_metrics(events, PROFILE)["tour"]["navigation_failures"] == 0
+
+
+def test_a_move_halted_by_a_pause_then_skipped_is_not_driven_again() -> None:
+    result, robot = run_tour("16 pause", "20 skip", exhibits=["quadruped_robot", "soft_gripper"])
+    _causal_visits(result.trace.events)
+    (cut,) = ev(result, "nav_fail", exhibit="quadruped_robot")
+    assert (cut["t"], cut["reason"], cut["by"]) == (pytest.approx(20.0), "cancelled", "skip")
+    assert [n.goal for n in robot.nav_log].count((2.6, 1.8, 0.0)) == 1
+
+
+def test_a_tour_cut_while_a_paused_move_waits_records_the_move_ending() -> None:
+    events, _ = _run_cut(20.0, ["quadruped_robot"], "16 pause")
+    _causal_visits(events)
+    cut = [e for e in events if e["event"] == "nav_fail"]
+    assert [(e["t"], e["by"]) for e in cut] == [(pytest.approx(20.0), "interrupted")]
+
+
+@pytest.mark.parametrize(
+    ("script", "faults"),
+    [
+        ((), ()),
+        ((), ("nav-once:quadruped_robot", "nav:soft_gripper")),
+        (("30 repeat", "120 goto mentor1_robot"), ()),
+        ((), ("robot-lost:16:3",)),
+    ],
+)
+def test_every_tour_trace_is_causal(script: tuple[str, ...], faults: tuple[str, ...]) -> None:
+    result, _ = run_tour(*script, faults=list(faults))
+    _causal_visits(result.trace.events)

@@ -277,6 +277,7 @@ class TourRunner:
         self._unpaused.set()
         self._jump_taken = asyncio.Event()
         self._tasks: set[asyncio.Task[Any]] = set()
+        self._cut: set[asyncio.Task[Any]] = set()
         self._parts = 0
         self._t0 = 0.0
         self._speaking: tuple[str, str, str] = ("", "en", "")
@@ -378,6 +379,16 @@ class TourRunner:
 
         task.add_done_callback(done)
         return task
+
+    def cut(self, task: asyncio.Task[Any]) -> None:
+        """A leaf's task was cancelled by the tree (a jump): it is still unwinding."""
+        self._cut.add(task)
+
+    def unwinding(self) -> bool:
+        """Whether a cancelled leaf has not finished yet: the trace must record its end
+        (a cut move's ``nav_fail``) before the visit ends and the next one starts."""
+        self._cut = {t for t in self._cut if not t.done()}
+        return bool(self._cut)
 
     def held(self, for_jump: bool = True) -> bool:
         """Whether a new step must wait: the tour is paused, or a jump is pending."""
@@ -608,7 +619,14 @@ class TourRunner:
 
         navigator = self.navigator
         while True:
-            await self._unpaused.wait()
+            try:
+                await self._unpaused.wait()  # a move halted by a pause drives on at resume
+            except asyncio.CancelledError:
+                self._nav_fail(ex, attempt, t0, "cancelled", by=self._cut_by())
+                raise
+            if self.jump is not None:  # cut while halted: the move ends here
+                self._nav_fail(ex, attempt, t0, "cancelled", by=self.jump[0])
+                return False
             task = asyncio.get_running_loop().create_task(
                 navigator.navigate(
                     goal.x,
@@ -624,14 +642,18 @@ class TourRunner:
                 x, y, heading = await task
             except asyncio.CancelledError:
                 current = asyncio.current_task()
-                if task.cancelled() and current is not None and not current.cancelling():
-                    self._pose_from_navigator()
-                    continue  # paused: the base halted; drive on after resume
+                cut = current is not None and current.cancelling() > 0
                 task.cancel()
+                with contextlib.suppress(asyncio.CancelledError, Exception):
+                    await task  # the backend halts the base and reads its pose back
                 self._pose_from_navigator()
+                if not cut and self.nav_paused:
+                    continue  # paused: the base halted; drive on after resume
                 # the move ends in the trace too (skip, goto, stop, SIGTERM): not a failure
-                self._nav_fail(ex, attempt, t0, "cancelled")
-                raise
+                self._nav_fail(ex, attempt, t0, "cancelled", by=self._cut_by())
+                if cut:
+                    raise
+                return False  # a jump cut the move: the exhibit loop moves on
             except NavigationFailed as exc:
                 if exc.pose is not None:
                     self.pose = RobotPose(x=exc.pose[0], y=exc.pose[1], heading=exc.pose[2])
@@ -660,10 +682,17 @@ class TourRunner:
             )
             return True
 
-    def _nav_fail(self, ex: Exhibit, attempt: int, t0: float, reason: str) -> None:
+    def _cut_by(self) -> str:
+        """What cut a move: the operator's jump verb, else the run's end (SIGTERM)."""
+        return self.jump[0] if self.jump is not None else "interrupted"
+
+    def _nav_fail(
+        self, ex: Exhibit, attempt: int, t0: float, reason: str, *, by: str | None = None
+    ) -> None:
         seconds = self.tour_time() - t0
         if self.current is not None:
             self.current.nav_seconds += seconds
+        extra: dict[str, Any] = {"by": by} if by is not None else {}
         self.trace.emit(
             "nav_fail",
             exhibit=ex.id,
@@ -671,6 +700,7 @@ class TourRunner:
             pose=self.pose.as_list(),
             duration=round(seconds, 6),
             reason=reason,
+            **extra,
         )
 
     def _pose_from_navigator(self) -> None:

@@ -97,6 +97,7 @@ class AsyncLeaf(py_trees.behaviour.Behaviour):
         """Cancelling a leaf cancels its task (a jump, or the tour ending)."""
         if new_status == Status.INVALID and self.task is not None and not self.task.done():
             self.task.cancel()
+            self.runner.cut(self.task)  # it records its own end (a move's nav_fail) first
         if new_status == Status.INVALID:
             self.task = None
 
@@ -167,6 +168,8 @@ class ExhibitLoop(py_trees.decorators.Decorator):
         runner = self.runner
         if runner.jump is not None:
             self.decorated.stop(Status.INVALID)
+            if runner.unwinding():  # a cut move records its end before the visit ends
+                return Status.RUNNING
             return Status.SUCCESS if runner.take_jump() else Status.RUNNING
         status = self.decorated.status
         if status == Status.RUNNING:
