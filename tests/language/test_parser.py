@@ -154,3 +154,43 @@ def test_spans_read_like_a_tuple_of_pairs() -> None:
     assert Spans(pairs) == s.spans and s.spans != ((2, 14),)
     with pytest.raises(IndexError):
         s.spans[2]
+
+
+def test_tags_read_like_a_tuple_of_tags() -> None:
+    """Tags are stored compact (issue 15: memory) but read, compare, hash, pickle and
+    copy like the tuple of Tag they were."""
+    import copy
+    import pickle
+
+    from mentorguide.language.parser import Tag, Tags
+
+    s = parse("a <facial:joy> b <eyes:warm> c <facial:joy>\nd <pause:1>")
+    as_tuple = tuple(s.tags)
+    assert isinstance(s.tags, Tags) and len(s.tags) == len(as_tuple) == 4
+    assert all(isinstance(t, Tag) for t in as_tuple)
+    assert [t.index for t in s.tags] == [0, 1, 2, 3]
+    assert [(t.offset, t.line, t.col) for t in s.tags] == [
+        (2, 1, 3),
+        (5, 1, 18),
+        (8, 1, 32),
+        (11, 2, 3),
+    ]
+    assert s.tags[0].raw == "<facial:joy>" and s.tags[-1].canonical == "<pause:1>"
+    assert s.tags[0].action is s.tags[2].action  # one action object per reading, shared
+    assert s.tags == as_tuple and as_tuple == s.tags and s.tags == list(as_tuple)
+    assert s.tags != as_tuple[:3] and s.tags != () and parse("no tags").tags == ()
+    assert s.tags[1:3] == as_tuple[1:3] and s.tags[::-1] == as_tuple[::-1]
+    assert s.tags[-4] == as_tuple[0] and s.tags.index(as_tuple[2]) == 2
+    assert as_tuple[1] in s.tags and s.tags.count(as_tuple[0]) == 1
+    assert hash(s.tags) == hash(as_tuple) and repr(s.tags) == repr(as_tuple)
+    assert s.tags + as_tuple[:1] == (*as_tuple, as_tuple[0])
+    assert as_tuple[:1] + s.tags == (as_tuple[0], *as_tuple)
+    assert Tags(as_tuple) == s.tags and Tags() == () and not Tags()
+    for copied in (pickle.loads(pickle.dumps(s)).tags, copy.copy(s.tags), copy.deepcopy(s.tags)):
+        assert isinstance(copied, Tags) and copied == s.tags
+    with pytest.raises(IndexError):
+        s.tags[4]
+    with pytest.raises(IndexError):
+        s.tags[-5]
+    with pytest.raises(ValueError, match="numbered"):
+        Tags(as_tuple[1:])

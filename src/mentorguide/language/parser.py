@@ -20,7 +20,7 @@ from __future__ import annotations
 import re
 from array import array
 from bisect import bisect_right
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from functools import cache
 from typing import NamedTuple, cast, overload
@@ -44,7 +44,7 @@ from mentorguide.profile.model import Profile
 from mentorguide.protocols import SpeechMark, Utterance
 from mentorguide.tour import Tour
 
-__all__ = ["Scenario", "Spans", "Tag", "grammar", "parse", "parse_action", "read_tag"]
+__all__ = ["Scenario", "Spans", "Tag", "Tags", "grammar", "parse", "parse_action", "read_tag"]
 
 
 @cache
@@ -66,8 +66,6 @@ _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*:[^;<>\s\\]+(?:;[^;<>\s\\]+)*")
 
 _SPACE = re.compile(r"\s")
 _NEWLINE = re.compile("\n")
-_CHUNK = 512
-"""Spoken pieces joined into one string every this many (bounds the pieces' overhead)."""
 
 _WRAPPER_LAST_CHARS = frozenset(opening[-1] for opening, _, _ in WRAPPERS)
 
@@ -156,6 +154,117 @@ class Spans(Sequence[tuple[int, int]]):
         return repr(tuple(self))
 
 
+class Tags(Sequence[Tag]):
+    """A scenario's valid tags, kept compact; reads like the tuple of :class:`Tag` it was.
+
+    Indexing, iteration, slicing (a tuple), ``len``, ``==`` with a tuple or list of tags,
+    hashing (as the tuple's), ``+`` (a tuple), pickling and copying behave as for
+    ``tuple[Tag, ...]``; each access builds the :class:`Tag` afresh (equal, not the same
+    object; its ``action`` *is* the same object). A 1 MB scenario has ten thousand tags:
+    a named tuple each cost about 130 bytes with its integers, against 32 here (issue 15).
+    """
+
+    __slots__ = ("_actions", "_ints", "_raws", "_refs")
+
+    def __init__(self, tags: Iterable[Tag] = ()) -> None:
+        self._ints = array("q")  # offset, line, col of each tag
+        self._refs = array("I")  # index into _actions, index into _raws
+        actions: list[Action] = []
+        raws: list[str] = []
+        by_id: dict[int, int] = {}
+        by_raw: dict[str, int] = {}
+        for position, tag in enumerate(tags):
+            if tag.index != position:
+                raise ValueError(
+                    f"tag {tag.index} at position {position}: tags are numbered 0, 1, …"
+                )
+            action_ix = by_id.setdefault(id(tag.action), len(actions))
+            if action_ix == len(actions):
+                actions.append(tag.action)
+            raw_ix = by_raw.setdefault(tag.raw, len(raws))
+            if raw_ix == len(raws):
+                raws.append(tag.raw)
+            self._ints.extend((tag.offset, tag.line, tag.col))
+            self._refs.extend((action_ix, raw_ix))
+        self._actions = tuple(actions)
+        self._raws = tuple(raws)
+
+    @classmethod
+    def _packed(
+        cls, ints: array[int], refs: array[int], actions: tuple[Action, ...], raws: tuple[str, ...]
+    ) -> Tags:
+        """The parser's way in: the columns already built (no :class:`Tag` objects)."""
+        tags = cls.__new__(cls)
+        tags._ints, tags._refs, tags._actions, tags._raws = ints, refs, actions, raws
+        return tags
+
+    def __len__(self) -> int:
+        return len(self._refs) // 2
+
+    def _tag(self, i: int) -> Tag:
+        ints, refs = self._ints, self._refs
+        return Tag(
+            i,
+            self._actions[refs[2 * i]],
+            ints[3 * i],
+            ints[3 * i + 1],
+            ints[3 * i + 2],
+            self._raws[refs[2 * i + 1]],
+        )
+
+    @overload
+    def __getitem__(self, index: int) -> Tag: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> tuple[Tag, ...]: ...
+
+    def __getitem__(self, index: int | slice) -> Tag | tuple[Tag, ...]:
+        if isinstance(index, slice):
+            return tuple(self._tag(i) for i in range(*index.indices(len(self))))
+        n = len(self)
+        if index < 0:
+            index += n
+        if not 0 <= index < n:
+            raise IndexError("tag index out of range")
+        return self._tag(index)
+
+    def __iter__(self) -> Iterator[Tag]:
+        ints, refs, actions, raws = self._ints, self._refs, self._actions, self._raws
+        for i in range(len(refs) // 2):
+            yield Tag(
+                i,
+                actions[refs[2 * i]],
+                ints[3 * i],
+                ints[3 * i + 1],
+                ints[3 * i + 2],
+                raws[refs[2 * i + 1]],
+            )
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Tags | tuple | list):
+            return len(other) == len(self) and all(a == b for a, b in zip(self, other, strict=True))
+        return NotImplemented
+
+    def __hash__(self) -> int:
+        return hash(tuple(self))
+
+    def __add__(self, other: object) -> tuple[Tag, ...]:
+        if isinstance(other, Tags | tuple):
+            return (*self, *other)
+        return NotImplemented
+
+    def __radd__(self, other: object) -> tuple[Tag, ...]:
+        if isinstance(other, tuple):
+            return (*other, *self)
+        return NotImplemented
+
+    def __reduce__(self) -> tuple[type[Tags], tuple[tuple[Tag, ...]]]:
+        return (Tags, (tuple(self),))
+
+    def __repr__(self) -> str:
+        return repr(tuple(self))
+
+
 @dataclass(frozen=True, slots=True)
 class Scenario:
     """A parsed scenario: spoken text, valid tags in order, and diagnostics.
@@ -167,7 +276,8 @@ class Scenario:
 
     source: str
     text: str
-    tags: tuple[Tag, ...]
+    tags: Sequence[Tag]
+    """A :class:`Tags` from :func:`parse` (reads like a tuple of :class:`Tag`, compact)."""
     diagnostics: tuple[Diagnostic, ...]
     spans: Sequence[tuple[int, int]] = ()
     """A :class:`Spans` from :func:`parse` (a sequence of pairs, compact)."""
@@ -327,15 +437,20 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
     def to_src_end(i: int) -> int:
         return to_src(i - 1) + 1 if shifts and i > 0 else i
 
-    pieces: list[str] = []
-    tags: list[Tag] = []
+    # The spoken text grows in place (``+=`` on the only reference resizes the string, in
+    # CPython): joining pieces needed the pieces and the result at once, 2x the text.
+    spoken = ""
+    tag_ints = array("q")  # offset, line, col of each valid tag (see Tags)
+    tag_refs = array("I")  # its action's and its raw text's index
+    actions: list[Action] = []
+    action_ix: dict[int, int] = {}  # id(action) -> index (the readings cache shares them)
     diagnostics: list[Diagnostic] = []
     spans = array("q")  # flat start, end pairs
-    numbers: dict[int, int] = {}  # one int object per line and column number (shared by tags)
+    numbers: dict[int, int] = {}  # one int object per line and column number
     line_starts: list[int] | None = None
     raws: dict[str, str] = {}
+    raw_ix: dict[str, int] = {}
     prev = 0
-    out_len = 0
     for m in _CANDIDATE.finditer(scan):
         start, end = m.span()
         closed = scan[end - 1] == ">"
@@ -345,11 +460,7 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
             wrapper = None
         span_start, span_end = (wrapper[0], wrapper[1]) if wrapper else (start, end)
         if span_start > prev:
-            piece = cleaned[prev:span_start]
-            pieces.append(piece)
-            out_len += len(piece)
-            if len(pieces) >= _CHUNK:  # join as we go: a 1 MB scenario has 10 000s of pieces
-                pieces[:] = ["".join(pieces)]
+            spoken += cleaned[prev:span_start]
         prev = span_end
         src_start, src_end, src_tag = to_src(span_start), to_src_end(span_end), to_src(start)
         spans.append(src_start)
@@ -415,15 +526,19 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
             continue
         if wrapper is not None or outcome.notes:
             _report(diagnostics, outcome, reading, wrapper, raw, line, col, tag_col)
-        tags.append(Tag(len(tags), outcome.action, out_len, line, col, raw))
+        ix = action_ix.setdefault(id(outcome.action), len(actions))
+        if ix == len(actions):
+            actions.append(outcome.action)
+        tag_ints.extend((len(spoken), line, col))
+        tag_refs.extend((ix, raw_ix.setdefault(raw, len(raw_ix))))
     if prev == 0:
         spoken = cleaned
     else:
-        pieces.append(cleaned[prev:])
-        spoken = "".join(pieces)
+        spoken += cleaned[prev:]
     if removed:
         diagnostics = sorted([*_bidi_warnings(source, removed), *diagnostics], key=_where)
-    return Scenario(source, spoken, tuple(tags), tuple(diagnostics), Spans(spans))
+    tags = Tags._packed(tag_ints, tag_refs, tuple(actions), tuple(raw_ix))
+    return Scenario(source, spoken, tags, tuple(diagnostics), Spans(spans))
 
 
 def _where(d: Diagnostic) -> tuple[int, int]:
