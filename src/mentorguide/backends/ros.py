@@ -31,7 +31,7 @@ import math
 import os
 import sys
 import xmlrpc.client
-from collections.abc import MutableMapping
+from collections.abc import Callable, MutableMapping
 from typing import Any
 
 from mentorguide.backends._bridge import LoopBridge
@@ -354,27 +354,11 @@ class RosRobot:
         if self._closed:
             raise BackendUnavailable(f"{where}: the backend was closed")
         goal = action_types(ACTION_TYPES[action]).goal(**fields)
-        queue: asyncio.Queue[tuple[str, Any]] = asyncio.Queue()
-        bridge = self._bridge
-
-        def on_transition(gh: Any) -> None:
-            bridge.call(queue.put_nowait, ("transition", gh))
-
-        def on_feedback(gh: Any, feedback: Any) -> None:
-            bridge.call(queue.put_nowait, ("feedback", _fields(feedback)))
-
-        gh = self.clients[action].send_goal(goal, on_transition, on_feedback)
+        gh, queue = self._send_goal(self.clients[action], goal, _fields)
         try:
             await self._follow(command, action, gh, queue, on_progress, where)
         except asyncio.CancelledError:
-            with contextlib.suppress(Exception):
-                gh.cancel()
-            with contextlib.suppress(TimeoutError, asyncio.CancelledError, ActuatorFailed):
-                async with asyncio.timeout(self.cancel_timeout):
-                    while True:
-                        what, _ = await queue.get()
-                        if what == "transition" and self._done_state(gh) is not None:
-                            break
+            await self._cancel_goal(gh, queue)
             raise
 
     def _done_state(self, gh: Any) -> int | None:
@@ -383,6 +367,57 @@ class RosRobot:
         if gh.get_comm_state() != actionlib.CommState.DONE:
             return None
         return int(gh.get_goal_status())
+
+    def _send_goal(
+        self, client: Any, goal: Any, feedback: Callable[[Any], Any]
+    ) -> tuple[Any, asyncio.Queue[tuple[str, Any]]]:
+        """Send ``goal``; its transitions and its feedback (read by ``feedback``) come
+        through the queue on the loop, since actionlib calls back on its own threads."""
+        queue: asyncio.Queue[tuple[str, Any]] = asyncio.Queue()
+        bridge = self._bridge
+
+        def on_transition(gh: Any) -> None:
+            bridge.call(queue.put_nowait, ("transition", gh))
+
+        def on_feedback(gh: Any, msg: Any) -> None:
+            bridge.call(queue.put_nowait, ("feedback", feedback(msg)))
+
+        return client.send_goal(goal, on_transition, on_feedback), queue
+
+    async def _next(
+        self,
+        gh: Any,
+        queue: asyncio.Queue[tuple[str, Any]],
+        action: str,
+        lost: Callable[[], Exception],
+    ) -> tuple[str, Any]:
+        """The goal's next ``("feedback", fields)`` or its end ``("done", status)``;
+        ``lost()`` is raised once ``action`` has published no status for ``dead_after``."""
+        loop = self._bridge.loop
+        while True:
+            try:
+                what, data = await _get(queue, self.dead_after / 2)
+            except TimeoutError:
+                if loop.time() - self._last_status[action] > self.dead_after:
+                    raise lost() from None
+                continue
+            if what == "feedback":
+                return what, data
+            status = self._done_state(gh)
+            if status is not None:
+                return "done", status
+
+    async def _cancel_goal(self, gh: Any, queue: asyncio.Queue[tuple[str, Any]]) -> None:
+        """Cancel the goal and give the robot ``cancel_timeout`` to settle it, so that the
+        body is free when the caller's cancel goes on."""
+        with contextlib.suppress(Exception):
+            gh.cancel()
+        with contextlib.suppress(TimeoutError, asyncio.CancelledError, ActuatorFailed):
+            async with asyncio.timeout(self.cancel_timeout):
+                while True:
+                    what, _ = await queue.get()
+                    if what == "transition" and self._done_state(gh) is not None:
+                        break
 
     async def _follow(
         self,
@@ -393,25 +428,20 @@ class RosRobot:
         on_progress: ProgressCallback,
         where: str,
     ) -> None:
-        loop = self._bridge.loop
+        def lost() -> Exception:
+            return ActuatorFailed(
+                f"{where}: the robot went away mid-command (no action status for "
+                f"{self.dead_after:g} s); " + _ROBOT_HINT
+            )
+
         last = 0.0
         while True:
-            try:
-                what, data = await _get(queue, self.dead_after / 2)
-            except TimeoutError:
-                if loop.time() - self._last_status[action] > self.dead_after:
-                    raise ActuatorFailed(
-                        f"{where}: the robot went away mid-command (no action status for "
-                        f"{self.dead_after:g} s); " + _ROBOT_HINT
-                    ) from None
-                continue
+            what, data = await self._next(gh, queue, action, lost)
             if what == "feedback":
                 last = progress_from_feedback(action, data, command.duration)
                 on_progress(last)
                 continue
-            status = self._done_state(gh)
-            if status is None:
-                continue
+            status = data
             if status == 3:
                 if last < 1.0:  # the result can overtake the last feedback (two topics)
                     on_progress(1.0)
@@ -448,29 +478,18 @@ class RosRobot:
                 f"{where}: the robot serves no {self.namespace}{MOVE_BASE} action"
             )
         goal = _fill(MoveBaseGoal(), to_move_base_goal(x, y, heading_deg))
-        queue: asyncio.Queue[tuple[str, Any]] = asyncio.Queue()
-        bridge = self._bridge
+        gh, queue = self._send_goal(self.move_base, goal, _msg_dict)
 
-        def on_transition(gh: Any) -> None:
-            bridge.call(queue.put_nowait, ("transition", gh))
+        def lost() -> Exception:
+            return BackendUnavailable(
+                f"{where}: the robot went away (no action status for "
+                f"{self.dead_after:g} s); " + _ROBOT_HINT
+            )
 
-        def on_feedback(gh: Any, feedback: Any) -> None:
-            bridge.call(queue.put_nowait, ("feedback", _msg_dict(feedback)))
-
-        gh = self.move_base.send_goal(goal, on_transition, on_feedback)
-        loop = self._bridge.loop
         start: tuple[float, float, float] | None = None
         try:
             while True:
-                try:
-                    what, data = await _get(queue, self.dead_after / 2)
-                except TimeoutError:
-                    if loop.time() - self._last_status[MOVE_BASE] > self.dead_after:
-                        raise BackendUnavailable(
-                            f"{where}: the robot went away (no action status for "
-                            f"{self.dead_after:g} s); " + _ROBOT_HINT
-                        ) from None
-                    continue
+                what, data = await self._next(gh, queue, MOVE_BASE, lost)
                 if what == "feedback":
                     pose = from_move_base_feedback(data)
                     start = start or pose
@@ -478,9 +497,7 @@ class RosRobot:
                     left = math.hypot(x - pose[0], y - pose[1])
                     on_progress(1.0 - left / total if total > 1e-6 else 0.0)
                     continue
-                status = self._done_state(gh)
-                if status is None:
-                    continue
+                status = data
                 if status == 3:
                     on_progress(1.0)
                     return (x, y, heading_deg)
@@ -490,14 +507,7 @@ class RosRobot:
                     + (f": {text}" if text else "")
                 )
         except asyncio.CancelledError:
-            with contextlib.suppress(Exception):
-                gh.cancel()
-            with contextlib.suppress(TimeoutError, asyncio.CancelledError):
-                async with asyncio.timeout(self.cancel_timeout):
-                    while True:
-                        what, _ = await queue.get()
-                        if what == "transition" and self._done_state(gh) is not None:
-                            break
+            await self._cancel_goal(gh, queue)
             raise
 
     async def state(self, timeout: float = 3.0) -> dict[str, Any]:
@@ -577,34 +587,18 @@ class RosSpeech:
         r = self.robot
         types = action_types(ACTION_TYPES["sol"])
         goal = types.goal(text=to_sol_text(utterance), language=utterance.language)
-        queue: asyncio.Queue[tuple[str, Any]] = asyncio.Queue()
-        bridge = r._bridge
-
-        def on_transition(gh: Any) -> None:
-            bridge.call(queue.put_nowait, ("transition", gh))
-
-        def on_feedback(gh: Any, feedback: Any) -> None:
-            bridge.call(queue.put_nowait, ("feedback", _fields(feedback)))
-
-        gh = r.clients["sol"].send_goal(goal, on_transition, on_feedback)
+        gh, queue = r._send_goal(r.clients["sol"], goal, _fields)
         ended = False
-        loop = bridge.loop
         try:
             while True:
-                try:
-                    what, data = await _get(queue, r.dead_after / 2)
-                except TimeoutError:
-                    if loop.time() - r._last_status["sol"] > r.dead_after:
-                        raise r.lost_error() from None  # went away while speaking
-                    continue
+                # went away while speaking: the robot is lost
+                what, data = await r._next(gh, queue, "sol", r.lost_error)
                 if what == "feedback":
                     ev = from_sol_feedback(data)
                     listener(SpeechEvent(ev.kind, self.clock.now(), ev.name, ev.offset, ev.length))
                     ended = ended or ev.kind == "end"
                     continue
-                status = r._done_state(gh)
-                if status is None:
-                    continue
+                status = data
                 if status != 3:
                     raise SpeechError(
                         f"ROS {r.namespace}sol: speech {_DONE_STATES.get(status, status)} by the robot"

@@ -16,6 +16,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+from collections.abc import Awaitable
 from typing import Any
 
 from mentorguide.backends._bridge import LoopBridge
@@ -294,7 +295,8 @@ class RosRobotServer:
 
     async def _run_goal(self, action: str, gh: Any, goal_id: str) -> None:
         types = action_types(ACTION_TYPES[action])
-        try:
+
+        async def perform() -> None:
             commands = self._commands(action, _fields(gh.get_goal()), goal_id)
             duration = max((c.duration for c in commands), default=0.0)
 
@@ -305,13 +307,9 @@ class RosRobotServer:
                     gh.publish_feedback(types.feedback(fraction=f))
 
             await asyncio.gather(*(self.robot.perform(c, progress) for c in commands))
-            gh.set_succeeded(types.result(success=True, message=""))
-        except asyncio.CancelledError:
-            with contextlib.suppress(Exception):
-                gh.set_canceled(types.result(success=False, message="cancelled"))
-        except Exception as exc:
-            with contextlib.suppress(Exception):
-                gh.set_aborted(types.result(success=False, message=str(exc)), text=str(exc)[:200])
+
+        try:
+            await _settle(gh, types, perform())
         finally:
             self._tasks.pop(goal_id, None)
             self._publish_state()
@@ -324,17 +322,13 @@ class RosRobotServer:
         def listener(event: SpeechEvent) -> None:
             gh.publish_feedback(types.feedback(**to_sol_feedback(event)))
 
-        try:
+        async def speak() -> None:
             if self.speech is None:
                 raise RuntimeError("this robot was started without a speech engine")
             await self.speech.speak(from_sol_text(goal.text, goal.language or None), listener)
-            gh.set_succeeded(types.result(success=True, message=""))
-        except asyncio.CancelledError:
-            with contextlib.suppress(Exception):
-                gh.set_canceled(types.result(success=False, message="cancelled"))
-        except Exception as exc:
-            with contextlib.suppress(Exception):
-                gh.set_aborted(types.result(success=False, message=str(exc)), text=str(exc)[:200])
+
+        try:
+            await _settle(gh, types, speak())
         finally:
             self._tasks.pop(goal_id, None)
 
@@ -358,6 +352,20 @@ class RosRobotServer:
         }
         with contextlib.suppress(Exception):
             self._state_pub.publish(String(data=json.dumps(body)))
+
+
+async def _settle(gh: Any, types: Any, work: Awaitable[None]) -> None:
+    """Run a goal's ``work`` and end the goal as the work ended: succeeded, preempted
+    (the controller cancelled it) or aborted with the robot's message."""
+    try:
+        await work
+        gh.set_succeeded(types.result(success=True, message=""))
+    except asyncio.CancelledError:
+        with contextlib.suppress(Exception):
+            gh.set_canceled(types.result(success=False, message="cancelled"))
+    except Exception as exc:
+        with contextlib.suppress(Exception):
+            gh.set_aborted(types.result(success=False, message=str(exc)), text=str(exc)[:200])
 
 
 def _goal_node(goal_id: str) -> str | None:

@@ -180,17 +180,13 @@ class ZenohRobotServer:
         assert self._bridge is not None
         self._bridge.call(fn, *args)
 
-    # ------------------------------------------------------------------ actions
-
     # ------------------------------------------------------------------ ownership
 
     def _on_claim(self, query: Any) -> None:  # zenoh thread
         try:
             controller, name = from_claim(query.payload.to_bytes() if query.payload else b"")
         except BackendError as exc:
-            with contextlib.suppress(Exception):
-                query.reply_err(str(exc))
-            query.drop()
+            _refuse(query, str(exc))
             return
         self._post(self._claim, query, controller, name)
 
@@ -247,9 +243,7 @@ class ZenohRobotServer:
             command = from_command(data)
             owner = command_controller(data)
         except BackendError as exc:
-            with contextlib.suppress(Exception):
-                query.reply_err(str(exc))
-            query.drop()
+            _refuse(query, str(exc))
             return
         self._post(self._start_act, query, command, owner)
 
@@ -377,9 +371,7 @@ class ZenohRobotServer:
             request_id, utterance = from_speech_request(data)
             controller = message_controller(data, "speech request")
         except BackendError as exc:
-            with contextlib.suppress(Exception):
-                query.reply_err(str(exc))
-            query.drop()
+            _refuse(query, str(exc))
             return
         self._post(self._start_say, query, request_id, utterance, controller)
 
@@ -388,9 +380,7 @@ class ZenohRobotServer:
     ) -> None:
         refused = self.refusal(controller)
         if refused is not None:
-            with contextlib.suppress(Exception):
-                query.reply_err(refused)
-            query.drop()
+            _refuse(query, refused)
             return
         task = asyncio.create_task(
             self._run_say(query, request_id, utterance), name=f"speech {request_id}"
@@ -427,9 +417,7 @@ class ZenohRobotServer:
         try:
             utterance = from_utterance(query.payload.to_bytes() if query.payload else b"")
         except BackendError as exc:
-            with contextlib.suppress(Exception):
-                query.reply_err(str(exc))
-            query.drop()
+            _refuse(query, str(exc))
             return
         self._post(self._start_plan, query, utterance)
 
@@ -470,6 +458,13 @@ def _reply(query: Any, payload: bytes) -> None:
     """Reply on the query's own key; a query the controller gave up on is ignored."""
     with contextlib.suppress(Exception):
         query.reply(query.key_expr, payload)
+
+
+def _refuse(query: Any, message: str) -> None:
+    """Answer a query with an error (a bad request, or not the owner's) and end it."""
+    with contextlib.suppress(Exception):
+        query.reply_err(message)
+    query.drop()
 
 
 def _default_id(robot: SimRobot) -> str:
