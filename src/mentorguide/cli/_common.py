@@ -16,24 +16,36 @@ Exit codes of the commands that drive a robot (``play``, ``demo``; docs/backends
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from collections.abc import Coroutine
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from mentorguide._files import MAX_LINE_CHARS, MAX_SCENARIO_BYTES, read_stdin, read_text_file
-from mentorguide._secrets import scrub
-from mentorguide.errors import MentorguideError, RobotBusy, RobotLost, ScenarioError
+from mentorguide._secrets import scrub, url_has_userinfo
+from mentorguide.errors import (
+    GenerationError,
+    MentorguideError,
+    RobotBusy,
+    RobotLost,
+    ScenarioError,
+)
 from mentorguide.profile import Profile, load_profile
 from mentorguide.tour import Tour, bundled_corpus_path, load_tour
+
+if TYPE_CHECKING:
+    from mentorguide.generation.llm import OpenAIChatClient
 
 __all__ = [
     "EXIT_ROBOT_BUSY",
     "EXIT_ROBOT_LOST",
     "EXIT_TERMINATED",
     "Terminated",
+    "add_backend_args",
     "add_limit_args",
+    "add_llm_args",
     "add_profile_args",
     "add_same_instant_arg",
     "add_zenoh_security_args",
@@ -42,8 +54,11 @@ __all__ = [
     "fail",
     "fail_robot",
     "fail_terminated",
+    "llm_client",
+    "llm_url_refusal",
     "load_profile_and_tour",
     "read_scenario",
+    "robot_backend_options",
     "scenario_tour",
     "seconds",
     "until_terminated",
@@ -234,6 +249,107 @@ def fail(exc: MentorguideError | OSError) -> int:
         text = str(exc)
     print(f"mentorguide: error: {scrub(text)}", file=sys.stderr)
     return 2
+
+
+def add_backend_args(parser: argparse.ArgumentParser, robot_default: str) -> None:
+    """``--backend``, ``--zenoh-endpoint`` and ``--robot ID`` (``robot_default`` says what
+    no ``--robot`` means): which robot a command drives (:func:`robot_backend_options`)."""
+    parser.add_argument(
+        "--backend",
+        default="sim",
+        choices=("sim", "zenoh", "ros"),
+        help="robot backend (default: sim, the in-process simulated robot)",
+    )
+    parser.add_argument(
+        "--zenoh-endpoint", default=None, help="Zenoh endpoint, e.g. tcp/127.0.0.1:7447"
+    )
+    parser.add_argument(
+        "--robot",
+        default=None,
+        metavar="ID",
+        help="robot id: its Zenoh key prefix mentorguide/ID, or its ROS namespace "
+        f"(default: {robot_default})",
+    )
+
+
+def robot_backend_options(
+    args: argparse.Namespace, command: str, zenoh_robot: str | None = None
+) -> dict[str, Any]:
+    """``open_backend``'s options for ``--backend zenoh`` or ``ros`` (none for ``sim``):
+    the endpoint, the robot's key (``zenoh_robot`` without ``--robot``; None: the
+    profile's) or ROS namespace, the controller's name in another's refusal (``command``
+    unless ``args.command`` says), the security flags."""
+    options: dict[str, Any] = {}
+    robot = getattr(args, "robot", None)
+    if args.backend == "zenoh":
+        from mentorguide.backends.zenoh import DEFAULT_ENDPOINT
+
+        endpoint = args.zenoh_endpoint or DEFAULT_ENDPOINT
+        options["endpoint"] = endpoint
+        options["controller_name"] = (
+            f"mentorguide {getattr(args, 'command', None) or command} (pid {os.getpid()})"
+        )
+        options.update(zenoh_security_options(args))
+        warn_remote(args, endpoint)
+        if robot or zenoh_robot:
+            options["robot"] = robot or zenoh_robot
+    elif args.backend == "ros":
+        options["allow_remote"] = bool(getattr(args, "allow_remote", False))
+        if robot:
+            options["namespace"] = robot
+    return options
+
+
+def add_llm_args(parser: argparse._ActionsContainer) -> None:
+    """``--model``, ``--base-url``, ``--api-key-env``, ``--timeout`` and ``--retries``: the
+    OpenAI-compatible LLM that generates scenarios (:func:`llm_client`)."""
+    from mentorguide.generation.llm import DEFAULT_BASE_URL, DEFAULT_MODEL
+
+    parser.add_argument(
+        "--model", default=DEFAULT_MODEL, help=f"LLM model (default {DEFAULT_MODEL})"
+    )
+    parser.add_argument(
+        "--base-url",
+        default=os.environ.get("OPENAI_BASE_URL", DEFAULT_BASE_URL),
+        help="OpenAI-compatible API root, e.g. http://127.0.0.1:11434/v1 (Ollama)",
+    )
+    parser.add_argument(
+        "--api-key-env",
+        default="OPENAI_API_KEY",
+        help="environment variable holding the API key (default OPENAI_API_KEY)",
+    )
+    parser.add_argument("--timeout", type=float, default=60.0, help="seconds per LLM request")
+    parser.add_argument("--retries", type=int, default=3, help="retries on 429/5xx/timeouts")
+
+
+def llm_url_refusal(args: argparse.Namespace) -> GenerationError | None:
+    """Why ``--base-url`` is refused: a user name or password in it would go out as Basic
+    auth instead of the key (None: it is fine)."""
+    if not url_has_userinfo(args.base_url):
+        return None
+    from mentorguide.generation.llm import public_url
+
+    return GenerationError(
+        f"--base-url {public_url(args.base_url)}: a user name or password in the URL "
+        f"(user:pass@host) is refused: it would be sent as Basic auth instead of the "
+        f"API key. Give the URL without it and put the key in the environment "
+        f"variable {args.api_key_env} (--api-key-env)"
+    )
+
+
+def llm_client(args: argparse.Namespace, **options: Any) -> OpenAIChatClient:
+    """The client of the :func:`add_llm_args` flags (``options``: more of its own)."""
+    from mentorguide.generation.llm import OpenAIChatClient
+
+    return OpenAIChatClient(
+        args.base_url,
+        args.model,
+        api_key_env=args.api_key_env,
+        timeout=args.timeout,
+        max_retries=args.retries,
+        backoff=0.5,
+        **options,
+    )
 
 
 def add_zenoh_security_args(parser: argparse.ArgumentParser) -> None:

@@ -5,15 +5,20 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import os
 import sys
 from pathlib import Path
 from typing import Any
 
-from mentorguide._secrets import scrub, url_has_userinfo
-from mentorguide.cli._common import add_same_instant_arg, apply_same_instant, fail
-from mentorguide.errors import GenerationError, MentorguideError
-from mentorguide.generation.llm import DEFAULT_BASE_URL, DEFAULT_MODEL, public_url
+from mentorguide._secrets import scrub
+from mentorguide.cli._common import (
+    add_llm_args,
+    add_same_instant_arg,
+    apply_same_instant,
+    fail,
+    llm_client,
+    llm_url_refusal,
+)
+from mentorguide.errors import MentorguideError
 
 __all__ = ["register"]
 
@@ -81,19 +86,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="scenario store for --generate (default: CORPUS_DIR/generated); a rerun with "
         "the same parameters reads it back and asks nothing",
     )
-    gen.add_argument("--model", default=DEFAULT_MODEL, help=f"LLM model (default {DEFAULT_MODEL})")
-    gen.add_argument(
-        "--base-url",
-        default=os.environ.get("OPENAI_BASE_URL", DEFAULT_BASE_URL),
-        help="OpenAI-compatible API root, e.g. http://127.0.0.1:11434/v1",
-    )
-    gen.add_argument(
-        "--api-key-env",
-        default="OPENAI_API_KEY",
-        help="environment variable holding the API key (default OPENAI_API_KEY)",
-    )
-    gen.add_argument("--timeout", type=float, default=60.0, help="seconds per LLM request")
-    gen.add_argument("--retries", type=int, default=3, help="retries on 429/5xx/timeouts")
+    add_llm_args(gen)
     gen.add_argument(
         "--max-conflicts",
         type=int,
@@ -136,13 +129,9 @@ def _run(args: argparse.Namespace) -> int:
         else:
             print(line, file=sys.stderr)
 
-    if args.generate == "openai" and url_has_userinfo(args.base_url):
-        return fail(
-            GenerationError(
-                f"--base-url {public_url(args.base_url)}: a user name or password in the URL is "
-                f"refused; give the URL without it and the key in {args.api_key_env}"
-            )
-        )
+    refused = llm_url_refusal(args) if args.generate == "openai" else None
+    if refused is not None:
+        return fail(refused)
     if args.max_conflicts < 0:
         print("mentorguide: error: --max-conflicts must be >= 0", file=sys.stderr)
         return 2
@@ -210,7 +199,6 @@ def _sources(args: argparse.Namespace, corpus: Any, profile: Any) -> Any:
     """The scenarios to play: the corpus files, or generated from the descriptions."""
     from mentorguide.experiment.sources import corpus_scenarios, prepare_scenarios
     from mentorguide.generation import ScenarioStore
-    from mentorguide.generation.llm import OpenAIChatClient
 
     if args.generate is None:
         return corpus_scenarios(corpus)
@@ -225,14 +213,7 @@ def _sources(args: argparse.Namespace, corpus: Any, profile: Any) -> Any:
             return await prepare_scenarios(
                 corpus, profile, store, max_conflicts=args.max_conflicts, progress=say
             )
-        async with OpenAIChatClient(
-            args.base_url,
-            args.model,
-            api_key_env=args.api_key_env,
-            timeout=args.timeout,
-            max_retries=args.retries,
-            backoff=0.5,
-        ) as client:
+        async with llm_client(args) as client:
             return await prepare_scenarios(
                 corpus, profile, store, client=client, max_conflicts=args.max_conflicts,
                 progress=say,

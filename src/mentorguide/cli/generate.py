@@ -29,15 +29,19 @@ from mentorguide._files import (
     decode_utf8,
     read_text_file,
 )
-from mentorguide._secrets import scrub, url_has_userinfo
-from mentorguide.cli._common import add_profile_args, fail, scenario_tour
-from mentorguide.errors import GenerationError, MentorguideError, ProfileError
+from mentorguide._secrets import scrub
+from mentorguide.cli._common import (
+    add_llm_args,
+    add_profile_args,
+    fail,
+    llm_client,
+    llm_url_refusal,
+    scenario_tour,
+)
+from mentorguide.errors import MentorguideError, ProfileError
 from mentorguide.generation.fallback import GenerationOutcome, generate_or_fallback
 from mentorguide.generation.llm import (
-    DEFAULT_BASE_URL,
-    DEFAULT_MODEL,
     OpenAIChatClient,
-    public_url,
 )
 from mentorguide.generation.prompts import PromptSet
 from mentorguide.generation.store import ScenarioStore
@@ -79,19 +83,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument(
         "--llm", choices=("offline", "openai"), default="offline", help="default: offline"
     )
-    parser.add_argument("--model", default=DEFAULT_MODEL, help=f"default: {DEFAULT_MODEL}")
-    parser.add_argument(
-        "--base-url",
-        default=os.environ.get("OPENAI_BASE_URL", DEFAULT_BASE_URL),
-        help="OpenAI-compatible API root, e.g. http://127.0.0.1:11434/v1 (Ollama)",
-    )
-    parser.add_argument(
-        "--api-key-env",
-        default="OPENAI_API_KEY",
-        help="environment variable holding the API key (default OPENAI_API_KEY)",
-    )
-    parser.add_argument("--timeout", type=float, default=60.0, help="seconds per request")
-    parser.add_argument("--retries", type=int, default=3, help="retries on 429/5xx/timeouts")
+    add_llm_args(parser)
     parser.add_argument("--stream", action="store_true", help="stream the LLM's answers")
     parser.add_argument("--repair-rounds", type=int, default=2, help="LLM repair rounds (2)")
     parser.add_argument(
@@ -220,15 +212,9 @@ def _progress(line: str) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    if args.llm == "openai" and url_has_userinfo(args.base_url):
-        return fail(
-            GenerationError(
-                f"--base-url {public_url(args.base_url)}: a user name or password in the URL "
-                f"(user:pass@host) is refused: it would be sent as Basic auth instead of the "
-                f"API key. Give the URL without it and put the key in the environment "
-                f"variable {args.api_key_env} (--api-key-env)"
-            )
-        )
+    refused = llm_url_refusal(args) if args.llm == "openai" else None
+    if refused is not None:
+        return fail(refused)
     try:
         source, corpus_tour = resolve_source(args.source)
         profile = load_profile(args.profile)
@@ -282,17 +268,7 @@ async def _generate(
         if args.llm == "openai":
             if not os.environ.get(args.api_key_env) and "api.openai.com" in args.base_url:
                 _progress(f"note: {args.api_key_env} is not set; api.openai.com will refuse")
-            client = await stack.enter_async_context(
-                OpenAIChatClient(
-                    args.base_url,
-                    args.model,
-                    api_key_env=args.api_key_env,
-                    timeout=args.timeout,
-                    max_retries=args.retries,
-                    backoff=0.5,
-                    stream=args.stream,
-                )
-            )
+            client = await stack.enter_async_context(llm_client(args, stream=args.stream))
             _progress(f"llm: {client!r}")
         return await generate_or_fallback(
             source,

@@ -22,6 +22,7 @@ from typing import Any
 from mentorguide.audience import load_people
 from mentorguide.cli._common import (
     Terminated,
+    add_backend_args,
     add_limit_args,
     add_profile_args,
     add_same_instant_arg,
@@ -32,9 +33,9 @@ from mentorguide.cli._common import (
     fail_terminated,
     load_profile_and_tour,
     read_scenario,
+    robot_backend_options,
     seconds,
     until_terminated,
-    warn_remote,
     zenoh_security_options,
 )
 from mentorguide.cli._live import add_foxglove_arg, open_foxglove
@@ -118,22 +119,7 @@ def add_run_args(parser: argparse.ArgumentParser) -> None:
         default=0.0,
         help="send long actions (anim, exh) this many seconds before their word",
     )
-    parser.add_argument(
-        "--backend",
-        default="sim",
-        choices=("sim", "zenoh", "ros"),
-        help="robot backend (default: sim, the in-process simulated robot)",
-    )
-    parser.add_argument(
-        "--zenoh-endpoint", default=None, help="Zenoh endpoint, e.g. tcp/127.0.0.1:7447"
-    )
-    parser.add_argument(
-        "--robot",
-        default=None,
-        metavar="ID",
-        help="robot id: its Zenoh key prefix mentorguide/ID, or its ROS namespace "
-        "(default: from the profile on Zenoh, the root namespace on ROS)",
-    )
+    add_backend_args(parser, "from the profile on Zenoh, the root namespace on ROS")
     add_zenoh_security_args(parser)
     parser.add_argument("--wav", type=Path, default=None, help="write espeak-ng audio to FILE")
     parser.add_argument("--quiet", action="store_true", help="no live view, only the summary")
@@ -310,27 +296,6 @@ def _say(text: str) -> None:
     print(text, file=sys.stderr)
 
 
-def _backend_options(args: argparse.Namespace) -> dict[str, Any]:
-    options: dict[str, Any] = {}
-    if args.backend == "zenoh":
-        from mentorguide.backends.zenoh import DEFAULT_ENDPOINT
-
-        endpoint = args.zenoh_endpoint or DEFAULT_ENDPOINT
-        options["endpoint"] = endpoint
-        options["controller_name"] = (
-            f"mentorguide {getattr(args, 'command', None) or 'play'} (pid {os.getpid()})"
-        )
-        options.update(zenoh_security_options(args))
-        warn_remote(args, endpoint)
-        if getattr(args, "robot", None):
-            options["robot"] = args.robot
-    elif args.backend == "ros":
-        options["allow_remote"] = bool(getattr(args, "allow_remote", False))
-        if getattr(args, "robot", None):
-            options["namespace"] = args.robot
-    return options
-
-
 def _check_clock_args(args: argparse.Namespace) -> None:
     scale = getattr(args, "time_scale", None)
     if scale is None:
@@ -401,7 +366,7 @@ async def _play_items(
     try:
         async with (
             open_foxglove(args.foxglove, profile, tour) as foxglove,
-            open_backend(args.backend, profile, **_backend_options(args)) as actuator,
+            open_backend(args.backend, profile, **robot_backend_options(args, "play")) as actuator,
             open_people(args, profile) as people,
             open_answer_llm(args) as llm,
         ):
@@ -469,24 +434,12 @@ async def _play_all(
             trace.add_sink(view.on_trace)
         elif item.title:
             out(item.title)
+        # the live view (when there is one) is on screen while the scenario plays
+        shown: contextlib.AbstractAsyncContextManager[Any] = (
+            view if view is not None else contextlib.nullcontext()
+        )
         try:
-            if view is not None:
-                async with view:
-                    result = await _play_one(
-                        actuator,
-                        item,
-                        profile,
-                        tour,
-                        args,
-                        trace,
-                        clock,
-                        speech,
-                        view,
-                        people,
-                        llm,
-                        link,
-                    )
-            else:
+            async with shown:
                 result = await _play_one(
                     actuator,
                     item,
@@ -496,7 +449,7 @@ async def _play_all(
                     trace,
                     clock,
                     speech,
-                    None,
+                    view,
                     people,
                     llm,
                     link,

@@ -24,16 +24,16 @@ from typing import Any
 from mentorguide.cli._common import (
     EXIT_ROBOT_LOST,
     Terminated,
+    add_backend_args,
     add_same_instant_arg,
     add_zenoh_security_args,
     apply_same_instant,
     fail,
     fail_robot,
     fail_terminated,
+    robot_backend_options,
     seconds,
     until_terminated,
-    warn_remote,
-    zenoh_security_options,
 )
 from mentorguide.cli._live import add_foxglove_arg, open_foxglove
 from mentorguide.cli.play import add_people_arg, open_people, reader_gone
@@ -93,17 +93,7 @@ def add_tour_args(parser: argparse.ArgumentParser) -> None:
     """Flags shared by ``tour`` and ``demo``."""
     parser.add_argument("--fast", action="store_true", help="virtual time: run at once")
     parser.add_argument("--profile", default="mentor1", help="robot profile (default mentor1)")
-    parser.add_argument(
-        "--backend", default="sim", choices=("sim", "zenoh", "ros"), help="robot backend"
-    )
-    parser.add_argument(
-        "--zenoh-endpoint", default=None, help="Zenoh endpoint, e.g. tcp/127.0.0.1:7447"
-    )
-    parser.add_argument(
-        "--robot",
-        default=None,
-        help="robot id: the Zenoh key's (default mentor_1), the ROS namespace (default none)",
-    )
+    add_backend_args(parser, "mentor_1 on Zenoh, the root namespace on ROS")
     parser.add_argument(
         "--speech", choices=(*SPEECH_ENGINES, "robot"), default="model", help="speech engine"
     )
@@ -364,7 +354,7 @@ def _header(args: argparse.Namespace, profile: Profile, corpus: Corpus) -> dict[
 def _backend_options(
     args: argparse.Namespace, corpus: Corpus, faults: TourFaults
 ) -> dict[str, Any]:
-    options: dict[str, Any] = {}
+    options = robot_backend_options(args, "tour", zenoh_robot="mentor_1")
     tour = corpus.tour
     if args.backend == "sim":
         options.update(
@@ -373,21 +363,6 @@ def _backend_options(
             base_speed=tour.base_speed,
             base_turn_rate=tour.base_turn_rate,
         )
-    elif args.backend == "zenoh":
-        from mentorguide.backends.zenoh import DEFAULT_ENDPOINT
-
-        endpoint = args.zenoh_endpoint or DEFAULT_ENDPOINT
-        options["endpoint"] = endpoint
-        options["robot"] = args.robot or "mentor_1"
-        options["controller_name"] = (
-            f"mentorguide {getattr(args, 'command', None) or 'tour'} (pid {os.getpid()})"
-        )
-        options.update(zenoh_security_options(args))
-        warn_remote(args, endpoint)
-    elif args.backend == "ros":
-        options["allow_remote"] = bool(getattr(args, "allow_remote", False))
-        if args.robot:
-            options["namespace"] = args.robot
     return options
 
 
