@@ -24,6 +24,7 @@ from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from mentorguide.generation.catalog import INSTANT_SECONDS, action_duration
 from mentorguide.generation.prompts import bundled_prompts_path, parse_words
@@ -448,6 +449,16 @@ class OfflineStages:
     def _words(self, ctx: StageContext) -> OfflineWords:
         return OfflineWords.load(ctx.params.language, self.folder)
 
+    def _tagging(self, ctx: StageContext) -> dict[str, Any]:
+        """What both offline taggers read of the context (multi-agent and baseline): the
+        exhibits a tag may point at are the tour's only when there is a tour."""
+        return {
+            "profile": ctx.profile,
+            "exhibit_id": ctx.exhibit_id,
+            "exhibit_ids": ctx.exhibit_ids if ctx.tour is not None else (),
+            "words": self._words(ctx),
+        }
+
     def prompt_hashes(self, ctx: StageContext) -> dict[str, str]:
         """The offline generator's "prompt": its words file."""
         words = self._words(ctx)
@@ -467,13 +478,7 @@ class OfflineStages:
         return await self.narrate(ctx)  # the extract already aims at the tolerance
 
     async def tag(self, ctx: StageContext, narrative: str) -> str:
-        return tag_narrative(
-            narrative,
-            profile=ctx.profile,
-            exhibit_id=ctx.exhibit_id,
-            exhibit_ids=ctx.exhibit_ids if ctx.tour is not None else (),
-            words=self._words(ctx),
-        )
+        return tag_narrative(narrative, **self._tagging(ctx))
 
     async def repair(
         self, ctx: StageContext, narrative: str, previous: str, problems: Sequence[str]
@@ -484,13 +489,7 @@ class OfflineStages:
         """The baseline annotation stage, offline (one emotion, one other tag a sentence)."""
         from mentorguide.generation.baseline import tag_baseline_narrative
 
-        return tag_baseline_narrative(
-            narrative,
-            profile=ctx.profile,
-            exhibit_id=ctx.exhibit_id,
-            exhibit_ids=ctx.exhibit_ids if ctx.tour is not None else (),
-            words=self._words(ctx),
-        )
+        return tag_baseline_narrative(narrative, **self._tagging(ctx))
 
     async def repair_baseline(
         self, ctx: StageContext, narrative: str, previous: str, problems: Sequence[str]
