@@ -103,12 +103,7 @@ class Room:
 
     @property
     def audience_centre(self) -> Vec3:
-        n = len(self.audience) or 1
-        return (
-            sum(p[0] for p in self.audience) / n,
-            sum(p[1] for p in self.audience) / n,
-            sum(p[2] for p in self.audience) / n,
-        )
+        return _centre(self.audience)
 
 
 def room_from_tour(tour: Any) -> Room:
@@ -335,6 +330,28 @@ def event_time(event: Mapping[str, Any], default: float = 0.0) -> float:
     return default
 
 
+def _centre(points: tuple[Vec3, ...]) -> Vec3:
+    """The mean of ``points`` (the origin for none): where "the audience" is."""
+    n = len(points) or 1
+    return (
+        sum(p[0] for p in points) / n,
+        sum(p[1] for p in points) / n,
+        sum(p[2] for p in points) / n,
+    )
+
+
+def _str_field(event: Mapping[str, Any], key: str) -> str | None:
+    """``event[key]`` when it is a string (a trace may omit it or hold anything there)."""
+    value = event.get(key)
+    return value if isinstance(value, str) else None
+
+
+def _int_field(event: Mapping[str, Any], key: str) -> int | None:
+    """``event[key]`` as an int when it is a number (a priority)."""
+    value = event.get(key)
+    return int(value) if isinstance(value, int | float) else None
+
+
 def _vec3(value: Any) -> Vec3 | None:
     if isinstance(value, list | tuple) and len(value) == 3:
         try:
@@ -469,12 +486,7 @@ class RecordingBuilder:
         )
 
     def _audience_centre(self) -> Vec3:
-        n = len(self.audience) or 1
-        return (
-            sum(p[0] for p in self.audience) / n,
-            sum(p[1] for p in self.audience) / n,
-            sum(p[2] for p in self.audience) / n,
-        )
+        return _centre(self.audience)
 
     def _move_audience(self, t: float, exhibit: str | None) -> list[Change]:
         """The listeners follow the robot to where it now stands."""
@@ -553,7 +565,7 @@ class RecordingBuilder:
                 self._scope += 1
             return []
         key = (self._scope, str(aid))
-        exhibit = event.get("exhibit") if isinstance(event.get("exhibit"), str) else None
+        exhibit = _str_field(event, "exhibit")
         if exhibit is None and self._exhibit_open is not None:
             exhibit = self._exhibit_open[1] or None
         if kind == "request":
@@ -577,9 +589,9 @@ class RecordingBuilder:
             agent=str(e.get("agent", "")),
             action=str(e.get("action", "")),
             source=str(e.get("source", "scenario")),
-            reason=e.get("reason") if isinstance(e.get("reason"), str) else None,
-            waits_for=e.get("waits_for") if isinstance(e.get("waits_for"), str) else None,
-            delegate=e.get("delegate") if isinstance(e.get("delegate"), str) else None,
+            reason=_str_field(e, "reason"),
+            waits_for=_str_field(e, "waits_for"),
+            delegate=_str_field(e, "delegate"),
             exhibit=exhibit,
         )
         if kind == "delay":
@@ -669,21 +681,20 @@ class RecordingBuilder:
         self, op: _Open, t: float, outcome: str, end: Mapping[str, Any]
     ) -> ActionInterval:
         s = op.start
-        priority = s.get("priority")
         return ActionInterval(
             scope=op.scope,
             action_id=str(s.get("action_id")),
             agent=str(s.get("agent", "")),
             action=str(s.get("action", "")),
             source=str(s.get("source", "scenario")),
-            priority=int(priority) if isinstance(priority, int | float) else None,
+            priority=_int_field(s, "priority"),
             start=op.t,
             end=max(op.t, t),
             outcome=outcome,
-            parent=s.get("parent") if isinstance(s.get("parent"), str) else None,
+            parent=_str_field(s, "parent"),
             exhibit=op.exhibit,
-            by=end.get("by") if isinstance(end.get("by"), str) else None,
-            reason=end.get("reason") if isinstance(end.get("reason"), str) else None,
+            by=_str_field(end, "by"),
+            reason=_str_field(end, "reason"),
             request_t=op.request_t,
             planned_t=op.planned_t,
             resources=tuple(str(r) for r in s.get("resources", []) if isinstance(r, str)),
@@ -692,15 +703,14 @@ class RecordingBuilder:
     def _agent_sample(
         self, t: float, e: Mapping[str, Any], state: str, progress: float
     ) -> AgentSample:
-        priority = e.get("priority")
         sample = AgentSample(
             t=t,
             agent=str(e.get("agent", "")),
             state=state,
             action=str(e.get("action", "")),
             action_id=str(e.get("action_id")),
-            source=e.get("source") if isinstance(e.get("source"), str) else None,
-            priority=int(priority) if isinstance(priority, int | float) else None,
+            source=_str_field(e, "source"),
+            priority=_int_field(e, "priority"),
             progress=progress,
         )
         self.agent_samples.append(sample)
@@ -742,7 +752,7 @@ class RecordingBuilder:
             self._word_open = None
 
     def _speech(self, kind: str, t: float, e: TraceEvent) -> None:
-        exhibit = e.get("exhibit") if isinstance(e.get("exhibit"), str) else None
+        exhibit = _str_field(e, "exhibit")
         if kind == "speech_mark" and e.get("mark") == "word":
             self._close_word(t)
             offset = e.get("offset")
@@ -775,7 +785,7 @@ class RecordingBuilder:
             if pose is not None:
                 heading = pose[2] if pose[2] is not None else self.pose.heading
                 changes.extend(self._set_pose(t, pose[0], pose[1], heading))
-                exhibit = e.get("exhibit") if isinstance(e.get("exhibit"), str) else None
+                exhibit = _str_field(e, "exhibit")
                 changes.extend(self._move_audience(t, exhibit))
         if kind == "exhibit_start":
             self._close_exhibit(t, "presented", None, changes)
@@ -797,7 +807,7 @@ class RecordingBuilder:
             changes.extend(self._nav_pose(t, e, final=False))
         elif kind in ("nav_done", "nav_fail"):
             changes.extend(self._nav_pose(t, e, final=kind == "nav_done"))
-            exhibit = e.get("exhibit") if isinstance(e.get("exhibit"), str) else None
+            exhibit = _str_field(e, "exhibit")
             changes.extend(self._move_audience(t, exhibit if kind == "nav_done" else None))
             if self._nav is not None:
                 span = Span(
@@ -806,7 +816,7 @@ class RecordingBuilder:
                     self._nav.t,
                     t,
                     "done" if kind == "nav_done" else "fail",
-                    e.get("reason") if isinstance(e.get("reason"), str) else None,
+                    _str_field(e, "reason"),
                 )
                 self.spans.append(span)
                 changes.append(span)
@@ -824,7 +834,7 @@ class RecordingBuilder:
             self._question_open = (t, f"{person}: {text}" if person is not None else text)
         elif kind == "answer":
             text = str(e.get("text", ""))
-            reason = e.get("reason") if isinstance(e.get("reason"), str) else None
+            reason = _str_field(e, "reason")
             if self._question_open is not None:
                 qt, label = self._question_open
                 outcome = "answered" if text else "not answered"
