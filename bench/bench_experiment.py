@@ -24,52 +24,23 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_player import NullController  # bench/ is on sys.path (run directly or by run_all)
+
 from mentorguide.clock import VirtualClock
 from mentorguide.control import check_trace
 from mentorguide.experiment.metrics import compute_metrics
 from mentorguide.experiment.report import render_report, write_report
 from mentorguide.experiment.runner import SYSTEMS, run_experiment
-from mentorguide.language import Action, parse
+from mentorguide.language import parse
 from mentorguide.player.player import Player
 from mentorguide.player.speech import TimingModel
 from mentorguide.profile import load_profile
-from mentorguide.protocols import Source
 from mentorguide.tour import Corpus, bundled_corpus_path, load_corpus
 from mentorguide.trace import Trace
 
 __all__ = ["main"]
 
 TARGET_S = 5.0
-
-
-class _NullController:
-    """Accepts every tag and does nothing (the reference: player and speech alone)."""
-
-    def __init__(self) -> None:
-        self.n = 0
-
-    def activate(self) -> None:
-        return None
-
-    def request(
-        self,
-        action: Action,
-        *,
-        source: Source = "scenario",
-        offset: int | None = None,
-        planned_t: float | None = None,
-    ) -> str:
-        self.n += 1
-        return f"a{self.n}"
-
-    async def settle(self) -> None:
-        return None
-
-    async def stop(self) -> None:
-        return None
-
-    async def preempt(self) -> None:
-        return None
 
 
 def _reference(corpus: Corpus, seeds: int) -> float:
@@ -86,7 +57,7 @@ def _reference(corpus: Corpus, seeds: int) -> float:
         for _ in range(seeds):
             for scenario, language in scenarios:
                 trace = Trace(clock.now)
-                player = Player(_NullController(), TimingModel(clock), clock=clock, trace=trace)
+                player = Player(NullController(), TimingModel(clock), clock=clock, trace=trace)
                 await player.play(scenario, language=language)
 
     t = time.perf_counter()

@@ -43,8 +43,9 @@ __all__ = ["main"]
 _SHARED = Path(__file__).resolve().parents[2] / "shared" / "corpus"
 
 
-class _NullController:
-    """Accepts every request and does nothing: isolates the player's own cost."""
+class NullController:
+    """Accepts every request and does nothing: isolates the player's own cost (and the
+    player and speech alone, in bench_experiment's reference)."""
 
     def __init__(self) -> None:
         self.n = 0
@@ -106,7 +107,7 @@ def _virtual(profile: Profile, scenario: Scenario, tour: Tour, runs: int) -> dic
             clock = LoopClock()
             trace = Trace(clock.now)
             speech = TimingModel(clock, words=False)
-            player = Player(_NullController(), speech, clock=clock, trace=trace, words=False)
+            player = Player(NullController(), speech, clock=clock, trace=trace, words=False)
             await player.play(scenario)
 
         VirtualClock().run(go())
