@@ -11,7 +11,6 @@ Room frame, metres: the robot starts at the origin facing +x, +y is its left, z 
 
 from __future__ import annotations
 
-import difflib
 import math
 import re
 from importlib import resources
@@ -60,7 +59,7 @@ write outside the output folder.
 
 
 class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="ignore", allow_inf_nan=False)
+    model_config = ConfigDict(frozen=True, extra="ignore", allow_inf_nan=False, defer_build=True)
 
 
 def _id_fix(value: str) -> str:
@@ -313,6 +312,8 @@ def _validate(model: type[_Frozen], data: dict[str, Any], path: Path) -> Any:
         key = ".".join(str(p) for p in first["loc"])
         if unknown:
             known = _fields_at(model, first["loc"][:-1])
+            import difflib  # a misspelt key only
+
             guess = difflib.get_close_matches(str(first["loc"][-1]), known, n=1)
             hint = f"did you mean '{guess[0]}'?" if guess else f"known keys: {', '.join(known)}"
             raise ProfileError(f"{path}: unknown key '{key}'; {hint}") from exc

@@ -204,3 +204,25 @@ def test_lint_offers_every_player_system() -> None:
     from mentorguide.player import SYSTEMS
 
     assert tuple(SYSTEMS) == SYSTEM_NAMES
+
+
+def test_a_clean_lint_loads_only_what_it_uses(tmp_path: Path) -> None:
+    """Issue 15: a lint of plain tags never builds the lark grammar (plain tags take the
+    shortcut), and leaves the speech protocols, secret scrubbing (errors only), difflib
+    (a misspelt tour key only) and json (``--json`` only) unimported."""
+    scenario = tmp_path / "s.txt"
+    scenario.write_text("Hello <facial:joy> there <anim:head;nodding;1>.", encoding="utf-8")
+    probe = (
+        "import runpy, sys\n"
+        "sys.argv = ['mentorguide', 'lint', sys.argv[1]]\n"
+        "try:\n    runpy.run_module('mentorguide', run_name='__main__')\n"
+        "except SystemExit:\n    pass\n"
+        "from mentorguide.language.parser import grammar\n"
+        "unused = ('mentorguide.protocols', 'mentorguide._secrets', 'difflib', 'json')\n"
+        "print([m for m in unused if m in sys.modules], grammar.cache_info().currsize)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", probe, str(scenario)], capture_output=True, text=True, check=True
+    ).stdout.splitlines()
+    assert "2 valid tags, 0 errors" in out[-2]
+    assert out[-1] == "[] 0"

@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from mentorguide._files import MAX_LINE_CHARS, MAX_SCENARIO_BYTES, read_stdin, read_text_file
-from mentorguide._secrets import scrub, url_has_userinfo
 from mentorguide.errors import (
     GenerationError,
     MentorguideError,
@@ -242,6 +241,8 @@ def scenario_tour(args: argparse.Namespace) -> Tour:
 
 def fail(exc: MentorguideError | OSError) -> int:
     """Print an error for a person (secrets scrubbed) and return exit code 2."""
+    from mentorguide._secrets import scrub  # on error only: a clean lint never needs it
+
     if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
         # `[Errno 2] No such file or directory: 'x'` reads like a crash; name the path first
         text = f"{exc.filename}: {exc.strerror.lower()}"
@@ -325,6 +326,8 @@ def add_llm_args(parser: argparse._ActionsContainer) -> None:
 def llm_url_refusal(args: argparse.Namespace) -> GenerationError | None:
     """Why ``--base-url`` is refused: a user name or password in it would go out as Basic
     auth instead of the key (None: it is fine)."""
+    from mentorguide._secrets import url_has_userinfo  # LLM commands only
+
     if not url_has_userinfo(args.base_url):
         return None
     from mentorguide.generation.llm import public_url
@@ -402,6 +405,8 @@ def fail_terminated(command: str, kept: Path | str | None = None) -> int:
 
 def fail_robot(command: str, exc: RobotLost | RobotBusy, trace: Path | None = None) -> int:
     """One line for a lost or busy robot, and its exit code (3 or 4)."""
+    from mentorguide._secrets import scrub
+
     if isinstance(exc, RobotLost):
         kept = f"; the trace is in {trace}" if trace is not None else ""
         print(

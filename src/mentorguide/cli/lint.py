@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 from typing import Any
 
 from mentorguide.cli._common import (
@@ -134,6 +133,8 @@ def _run(args: argparse.Namespace) -> int:
                 "tags": simulation.tags,
                 **simulation.counts(),
             }
+        import json  # --json only
+
         print(json.dumps(obj, ensure_ascii=False, indent=2))
     else:
         lines = source.split("\n")

@@ -53,7 +53,7 @@ def format_number(value: float) -> str:
 
 
 class _Tag(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", defer_build=True)
 
     def params(self) -> tuple[str, ...]:
         """The tag's positional parameters as canonical text."""
@@ -210,8 +210,9 @@ Action = Annotated[
 ]
 """Any action; pydantic picks the model by ``type``."""
 
-action_adapter: TypeAdapter[Action] = TypeAdapter(Action)
-"""Validate/serialise an :data:`Action` from/to dicts and JSON."""
+action_adapter: TypeAdapter[Action] = TypeAdapter(Action, config=ConfigDict(defer_build=True))
+"""Validate/serialise an :data:`Action` from/to dicts and JSON (its validator is built on
+first use: a lint never uses it)."""
 
 TAG_TYPES: tuple[str, ...] = (
     "pose",

@@ -23,7 +23,7 @@ from bisect import bisect_right
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from functools import cache
-from typing import NamedTuple, cast, overload
+from typing import TYPE_CHECKING, NamedTuple, cast, overload
 
 from lark import Lark, LarkError, UnexpectedInput
 
@@ -37,12 +37,13 @@ from mentorguide.language.repair import (
     strip_bidi,
     unescape_latex,
 )
-from mentorguide.language.ssml import break_element, mark_element, render_ssml
 from mentorguide.language.transform import RawTag, TagTransformer
 from mentorguide.language.validate import Note, Outcome, Validator, validator_for
 from mentorguide.profile.model import Profile
-from mentorguide.protocols import SpeechMark, Utterance
 from mentorguide.tour import Tour
+
+if TYPE_CHECKING:
+    from mentorguide.protocols import Utterance
 
 __all__ = ["Scenario", "Spans", "Tag", "Tags", "grammar", "parse", "parse_action", "read_tag"]
 
@@ -307,6 +308,8 @@ class Scenario:
 
     def utterance(self, language: str = "en") -> Utterance:
         """What a speech engine says: marks ``t<index>`` at tags, pauses as silences."""
+        from mentorguide.protocols import SpeechMark, Utterance  # not on a lint's path
+
         marks = tuple(
             SpeechMark(f"t{t.index}", t.offset)
             for t in self.tags
@@ -319,6 +322,8 @@ class Scenario:
 
     def to_ssml(self, language: str = "en") -> str:
         """SSML with ``<mark name="t<index>"/>`` before each tag's word, breaks for pauses."""
+        from mentorguide.language.ssml import break_element, mark_element, render_ssml
+
         items = [
             (
                 t.offset,

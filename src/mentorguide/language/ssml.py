@@ -9,8 +9,10 @@ Pauses become ``<break time="…ms"/>`` at the same kind of position.
 from __future__ import annotations
 
 from html import escape as _html_escape
+from typing import TYPE_CHECKING
 
-from mentorguide.protocols import Utterance
+if TYPE_CHECKING:
+    from mentorguide.protocols import Utterance
 
 
 def escape(text: str) -> str:

@@ -31,7 +31,7 @@ _Seconds = Annotated[float, Field(gt=0.0, le=MAX_SECONDS)]
 
 class _Frozen(BaseModel):
     # inf and nan are refused in every float (was: duration = inf loaded, then OverflowError)
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, defer_build=True)
 
 
 class Priorities(_Frozen):
