@@ -115,6 +115,8 @@ class Navigator(Protocol):
     where it stopped) and :class:`~mentorguide.errors.BackendUnavailable` when the robot
     is gone; cancelling it halts the base. ``speed`` (m/s) and ``turn_rate`` (deg/s) are
     the tour's speeds, which a simulated base follows and a real planner may ignore.
+    A remote backend keeps the pose it read back after a move that did not arrive in
+    ``base_pose`` (the tour computes its next bearings from it).
     """
 
     async def navigate(

@@ -255,8 +255,10 @@ async def test_move_base_navigates_the_base_and_cancels(
         with pytest.raises(asyncio.CancelledError):
             await task
         await asyncio.sleep(0.5)
-        y = (await robot.state())["state"]["base"][1]  # type: ignore[attr-defined]
-        assert 1.5 < y < 6.0  # halted on the way
+        base = (await robot.state())["state"]["base"]  # type: ignore[attr-defined]
+        assert 1.5 < base[1] < 6.0  # halted on the way
+        # read back from the feedback the halting base sent (the tour's next bearings)
+        assert robot.base_pose == pytest.approx(base, abs=1e-6)  # type: ignore[attr-defined]
 
 
 def test_one_controller_node_at_a_time(sim_robot_process: StartRobot, tmp_path: object) -> None:

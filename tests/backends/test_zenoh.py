@@ -339,5 +339,6 @@ async def test_navigation_over_zenoh_moves_the_base_and_cancels(
         with pytest.raises(asyncio.CancelledError):
             await task
         await asyncio.sleep(0.3)
-        x = (await robot.state())["state"]["base"][0]  # type: ignore[attr-defined]
-        assert 1.3 < x < 3.5  # halted on the way
+        base = (await robot.state())["state"]["base"]  # type: ignore[attr-defined]
+        assert 1.3 < base[0] < 3.5  # halted on the way
+        assert robot.base_pose == pytest.approx(base)  # type: ignore[attr-defined]  # read back

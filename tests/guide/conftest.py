@@ -37,12 +37,25 @@ SCENARIOS = {
 }
 
 
-def short_corpus(root: Path) -> Path:
-    """Write the short corpus under ``root`` and return its folder."""
+THIRD = """
+[[exhibit]]
+id = "third"
+title = "The third exhibit"
+position = [2.0, 1.5, 1.0]
+"""
+
+
+def short_corpus(root: Path, *, third: bool = False, base_speed: float = 1.0) -> Path:
+    """Write the short corpus under ``root`` and return its folder; ``third`` adds an
+    exhibit without a stand (presented from wherever the robot is then)."""
     folder = root / "short"
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "tour.toml").write_text(SHORT_TOUR, encoding="utf-8")
-    for exhibit_id, text in SCENARIOS.items():
+    text = SHORT_TOUR.replace("base_speed = 1.0", f"base_speed = {base_speed}")
+    (folder / "tour.toml").write_text(text + (THIRD if third else ""), encoding="utf-8")
+    scenarios = {**SCENARIOS, "third": "Over there <exh:third> is the third."}
+    for exhibit_id, text in scenarios.items():
+        if exhibit_id == "third" and not third:
+            continue
         sub = folder / exhibit_id
         sub.mkdir(exist_ok=True)
         (sub / "meta.toml").write_text(

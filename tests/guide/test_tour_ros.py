@@ -88,3 +88,40 @@ def test_a_two_process_tour_over_ros_with_move_base(
     assert [e["result"] for e in events if e["event"] == "operator"] == ["accepted", "accepted"]
     starts = [e for e in events if e["event"] == "start"]
     assert starts and not [e for e in events if e["event"] == "fail"]
+
+
+def test_a_cut_move_over_ros_reads_the_pose_back_from_move_base(
+    tmp_path: Path,
+    sim_robot_process: Callable[..., RobotProcess],  # noqa: F811
+) -> None:
+    """Session 3: after a cancelled move_base goal the next bearings came from the pose
+    before it; now from the goal's last feedback (its base_position)."""
+    import asyncio
+
+    from mentorguide.backends import open_backend
+    from mentorguide.profile import load_profile
+
+    from .test_tour_zenoh import _cut_move_checks
+
+    ns = f"t{uuid.uuid4().hex[:8]}"
+    corpus = short_corpus(tmp_path, third=True, base_speed=0.2)  # 1 m in 5 s from ~7 s
+    sim_robot_process("--ros", "--robot", ns, "--tour", str(corpus / "tour.toml"), env=_ENV)
+    trace = tmp_path / "tour.jsonl"
+    proc = subprocess.run(
+        [
+            *(sys.executable, "-c", _MAIN, "tour", str(corpus), "--backend", "ros"),
+            *("--robot", ns, "--quiet", "--trace", str(trace), "--operator", "9.8 skip"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, **_ENV},
+    )
+    assert proc.returncode == 0, proc.stderr
+
+    async def robot_base() -> list[float]:
+        async with open_backend("ros", load_profile("mentor1"), namespace=ns) as robot:
+            state = await robot.state()  # type: ignore[attr-defined]
+        return list(state["state"]["base"])
+
+    _cut_move_checks(read_trace(trace), asyncio.run(robot_base()))

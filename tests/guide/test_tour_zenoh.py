@@ -115,3 +115,49 @@ def test_a_two_process_tour_over_zenoh_with_operator_commands(
     assert [e["event"] for e in events if e["event"] in ("pause", "resume")] == ["pause", "resume"]
     codes = [r["result"] for r in results]
     assert "invalid" in codes and codes.count("accepted") == 2 and "not_paused" in codes
+
+
+def _cut_move_checks(events: list[dict[str, Any]], robot_base: list[float]) -> None:
+    """A skip cut the move to ``second``: the controller's pose after it is where the robot
+    reports its base, and ``third`` (no stand) is presented from there."""
+    (cut,) = [e for e in events if e["event"] == "nav_fail"]
+    assert (cut["exhibit"], cut["reason"], cut["by"]) == ("second", "cancelled", "skip")
+    assert 0.05 < cut["pose"][0] < 0.95, cut  # halted on the way
+    assert cut["pose"] == pytest.approx(robot_base, abs=1e-3)
+    third = next(e for e in events if e["event"] == "exhibit_start" and e["exhibit"] == "third")
+    assert third["pose"] == cut["pose"]
+    assert events[-1]["event"] == "tour_done" and events[-1]["pose"] == cut["pose"]
+    outcomes = [(e["exhibit"], e["outcome"]) for e in events if e["event"] == "exhibit_done"]
+    assert outcomes == [("first", "presented"), ("second", "skipped"), ("third", "presented")]
+
+
+def test_a_cut_move_over_zenoh_reads_the_robots_pose_back(
+    tmp_path: Path,
+    sim_robot_process: Callable[..., RobotProcess],  # noqa: F811
+) -> None:
+    """Session 3: after a cancelled move the next bearings came from the pose before it."""
+    from mentorguide.backends.zenoh import _get_one
+
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    sim_robot_process("--zenoh", endpoint)
+    corpus = short_corpus(tmp_path, third=True, base_speed=0.2)  # 1 m in 5 s from ~7 s
+    trace = tmp_path / "tour.jsonl"
+    proc = subprocess.run(
+        [
+            *(sys.executable, "-c", _MAIN, "tour", str(corpus), "--backend", "zenoh"),
+            *("--zenoh-endpoint", endpoint, "--quiet", "--trace", str(trace)),
+            *("--operator", "9.8 skip"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=90,
+    )
+    assert proc.returncode == 0, proc.stderr
+    zenoh = import_zenoh()
+    session = zenoh.open(zenoh_config(mode="client", connect=[endpoint]))
+    try:
+        state = _get_one(session, "mentorguide/mentor_1/state", None, 5.0)
+    finally:
+        session.close()
+    assert state is not None
+    _cut_move_checks(read_trace(trace), json.loads(state)["state"]["base"])

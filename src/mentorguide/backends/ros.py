@@ -48,6 +48,7 @@ from mentorguide.backends.conversions.ros import (
 from mentorguide.backends.ros_msgs import action_types
 from mentorguide.errors import (
     ActuatorFailed,
+    BackendError,
     BackendUnavailable,
     NavigationFailed,
     RobotBusy,
@@ -84,6 +85,10 @@ INSTALL_HINT = (
 )
 _ROBOT_HINT = "start the robot first: mentorguide sim-robot --ros"
 _DONE_STATES = {2: "preempted", 3: "succeeded", 4: "aborted", 5: "rejected", 8: "recalled"}
+_HALTING = frozenset({2, 6, 7, 8})  # GoalStatus PREEMPTED, PREEMPTING, RECALLING, RECALLED
+HALT_FEEDBACK_WAIT = 0.25
+"""Seconds a cancelled ``move_base`` goal waits, after its end, for the feedback its
+halting base sends (the pose it stopped at); without one, its last feedback counts."""
 
 
 def import_rospy() -> Any:
@@ -251,6 +256,11 @@ class RosRobot:
         self._nominal_pose = float(pose.duration) if pose is not None and pose.duration else 1.0
         self.move_base: Any = None
         """The ``move_base`` action client, when the robot serves one (navigation)."""
+        self.base_pose: tuple[float, float, float] | None = None
+        """The base's pose from the last ``move_base`` feedback of our goal
+        (``base_position``): where a cancelled or aborted move stopped (tour bearings)."""
+        self._nav_goal: str | None = None
+        self._nav_halted = asyncio.Event()
 
     @property
     def can_navigate(self) -> bool:
@@ -336,6 +346,33 @@ class RosRobot:
             self._subs.append(
                 rospy.Subscriber(self.namespace + action + "/status", GoalStatusArray, on_status)
             )
+        if self.move_base is not None:
+            self._watch_base_feedback()
+
+    def _watch_base_feedback(self) -> None:
+        """Every ``move_base`` feedback, straight from its topic: actionlib's client drops
+        a feedback that arrives after the goal's result (two topics, no order between
+        them), and the one a halting base sends last is the pose it stopped at."""
+        rospy = import_rospy()
+        from move_base_msgs.msg import MoveBaseActionFeedback
+
+        def on_feedback(msg: Any) -> None:
+            fields = _msg_dict(msg.feedback)
+            self._bridge.call(self._base_feedback, msg.status.goal_id.id, msg.status.status, fields)
+
+        self._subs.append(
+            rospy.Subscriber(
+                self.namespace + MOVE_BASE + "/feedback", MoveBaseActionFeedback, on_feedback
+            )
+        )
+
+    def _base_feedback(self, goal_id: str, status: int, fields: dict[str, Any]) -> None:
+        if goal_id != self._nav_goal:
+            return
+        with contextlib.suppress(BackendError):
+            self.base_pose = from_move_base_feedback(fields)
+        if status in _HALTING:  # sent after our cancel was accepted: where the base stopped
+            self._nav_halted.set()
 
     def _stamp(self, action: str) -> None:
         self._last_status[action] = self._bridge.loop.time()
@@ -478,7 +515,10 @@ class RosRobot:
                 f"{where}: the robot serves no {self.namespace}{MOVE_BASE} action"
             )
         goal = _fill(MoveBaseGoal(), to_move_base_goal(x, y, heading_deg))
+        self._nav_halted.clear()
         gh, queue = self._send_goal(self.move_base, goal, _msg_dict)
+        with contextlib.suppress(AttributeError):
+            self._nav_goal = str(gh.comm_state_machine.action_goal.goal_id.id)
 
         def lost() -> Exception:
             return BackendUnavailable(
@@ -500,15 +540,24 @@ class RosRobot:
                 status = data
                 if status == 3:
                     on_progress(1.0)
+                    self.base_pose = (x, y, heading_deg)
                     return (x, y, heading_deg)
                 text = gh.get_goal_status_text() or ""
                 raise NavigationFailed(
                     f"{where}: {_DONE_STATES.get(status, status)} by the robot"
-                    + (f": {text}" if text else "")
+                    + (f": {text}" if text else ""),
+                    pose=self.base_pose,  # its last feedback (one feedback period old at most)
                 )
         except asyncio.CancelledError:
             await self._cancel_goal(gh, queue)
+            # the base's pose once it halted: a feedback sent while the goal was being
+            # preempted (bounded: a move_base that sends none leaves its last feedback)
+            with contextlib.suppress(TimeoutError, asyncio.CancelledError):
+                async with asyncio.timeout(HALT_FEEDBACK_WAIT):
+                    await self._nav_halted.wait()
             raise
+        finally:
+            self._nav_goal = None
 
     async def state(self, timeout: float = 3.0) -> dict[str, Any]:
         """The simulated robot's body and log, from its latched state topic."""

@@ -252,8 +252,12 @@ class RosRobotServer:
             gh.set_succeeded(MoveBaseResult())
         except asyncio.CancelledError:
             with contextlib.suppress(Exception):
+                progress(0.0)  # where the base halted (the controller reads its pose back)
+            with contextlib.suppress(Exception):
                 gh.set_canceled(MoveBaseResult(), text="cancelled")
         except Exception as exc:
+            with contextlib.suppress(Exception):
+                progress(0.0)
             with contextlib.suppress(Exception):
                 gh.set_aborted(MoveBaseResult(), text=str(exc)[:200])
         finally:

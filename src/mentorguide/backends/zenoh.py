@@ -40,6 +40,7 @@ import asyncio
 import contextlib
 import ipaddress
 import json
+import math
 import os
 import re
 import socket
@@ -330,6 +331,9 @@ class ZenohRobot:
         self._claimed = False
         self._trace_sinks: list[tuple[Trace, Any]] = []
         self._nav_count = 0
+        self.base_pose: tuple[float, float, float] | None = None
+        """The base's pose as the robot last reported it (read back after every move
+        that did not reach its goal), for the tour's bearings."""
         self._lost = asyncio.Event()
         self._back = asyncio.Event()
         self._back.set()
@@ -585,15 +589,11 @@ class ZenohRobot:
         """Drive the robot's base (SPEC §10): a ``navigate`` command like the others."""
         self._nav_count += 1
         duration = 120.0
-        with contextlib.suppress(Exception):  # the expected time, for the deadline
-            base = (await self.state()).get("state", {}).get("base")
-            if isinstance(base, list) and len(base) == 3:
-                duration = expected_navigation_seconds(
-                    (float(base[0]), float(base[1]), float(base[2])),
-                    (x, y, heading_deg),
-                    speed or 0.4,
-                    turn_rate or 45.0,
-                )
+        base = await self.read_pose()
+        if base is not None:  # the expected time, for the deadline
+            duration = expected_navigation_seconds(
+                base, (x, y, heading_deg), speed or 0.4, turn_rate or 45.0
+            )
         command = navigate_command(
             f"nav{self._nav_count}-{self.controller_id[:8]}",
             x,
@@ -605,11 +605,28 @@ class ZenohRobot:
         )
         try:
             await self.perform(command, on_progress)
+        except asyncio.CancelledError:
+            await self.read_pose()  # the robot confirmed the halt: where did it stop?
+            raise
         except ActuatorFailed as exc:
             if not self.alive:
                 raise self.lost_error() from exc
-            raise NavigationFailed(str(exc)) from exc
+            raise NavigationFailed(str(exc), pose=await self.read_pose()) from exc
+        self.base_pose = (x, y, heading_deg)
         return (x, y, heading_deg)
+
+    async def read_pose(self, timeout: float = 1.0) -> tuple[float, float, float] | None:
+        """The base's pose as the robot reports it on its ``state`` key (None: no answer
+        within ``timeout``, or a robot that reports no base); kept in :attr:`base_pose`."""
+        try:
+            base = (await self.state(timeout)).get("state", {}).get("base")
+            pose = (float(base[0]), float(base[1]), float(base[2]))
+        except Exception:  # best effort: a gone or silent robot, a malformed state
+            return None
+        if not all(math.isfinite(v) for v in pose):
+            return None
+        self.base_pose = pose
+        return pose
 
     async def state(self, timeout: float = 2.0) -> dict[str, Any]:
         """The remote robot's body and command log (``SimState.to_dict()`` and ``log``)."""

@@ -335,7 +335,8 @@ class TourRunner:
             self._jump_taken.set()
             self.root.stop(py_trees.common.Status.INVALID)
             for task in list(self._tasks):
-                task.cancel()
+                if not task.cancelling():  # once: a leaf the tree cut is unwinding
+                    task.cancel()
             for task in list(self._tasks):
                 with contextlib.suppress(asyncio.CancelledError, Exception):
                     await task
@@ -704,8 +705,12 @@ class TourRunner:
         )
 
     def _pose_from_navigator(self) -> None:
-        state = getattr(self.navigator, "state", None)
-        base = getattr(state, "base", None)
+        """Where a halted move left the base: a remote backend's read-back ``base_pose``
+        (Zenoh: the robot's reported state; ROS: the last ``move_base`` feedback), the
+        simulated robot's own state."""
+        base = getattr(self.navigator, "base_pose", None)
+        if base is None:
+            base = getattr(getattr(self.navigator, "state", None), "base", None)
         if isinstance(base, tuple) and len(base) == 3:
             self.pose = RobotPose(x=base[0], y=base[1], heading=base[2])
 
@@ -906,8 +911,7 @@ class TourRunner:
         player = self.player
         if player is not None:
             await player.preempt()
-        nav = self.nav_task
-        if nav is not None and not nav.done():
-            nav.cancel()
+        # a move under way is cut by the tree (its leaf cancelled once, at the next tick):
+        # a second cancel would cut the backend's halt handshake short
         self._wake.set()
         await self._jump_taken.wait()
