@@ -99,12 +99,13 @@ def test_a_question_mid_sentence_pauses_at_its_end_thinks_answers_and_resumes(
     first_sentence = [w for w in words if w["offset"] < second]
     assert max(w["t"] for w in first_sentence) < pause["t"]
     assert all(w["t"] >= resume["t"] for w in words if w["offset"] >= second)
-    # gaze to the person and the thinking gesture start in the pause's own tick
+    # gaze to the person in the pause's own tick; an offline answer is made by then, so
+    # no thinking gesture (it would be started and cut off in one instant)
     (look,) = [e for e in _starts(events, "look:listener") if e["source"] == "scenario"]
     assert look["person"] == 2 and tuple(look["target"]) == tour.audience[2]
+    assert abs(look["t"] - pause["t"]) <= TICK
     for tag in THINKING:
-        (start,) = _starts(events, tag)
-        assert abs(start["t"] - pause["t"]) <= TICK
+        assert _starts(events, tag) == []
     # the answer: offline, the best sentence, at once; then speech resumes where it paused
     assert answer["source"] == "offline" and answer["text"] == "It weighs two hundred grams."
     assert answer["latency"] == pytest.approx(answer["t"] - question["t"])
@@ -257,3 +258,59 @@ async def test_interject_is_refused_unless_speech_is_paused(profile: Profile, to
     with pytest.raises(RuntimeError, match="not paused"):
         await player.interject(parse("Hello.", profile, tour))
     assert not player.can_pause and player.spoken_text() == ""
+
+
+class _SlowLLM:
+    """A chat client that answers after ``seconds`` of the run's clock (virtual time)."""
+
+    def __init__(self, clock: LoopClock, seconds: float) -> None:
+        self.clock, self.seconds = clock, seconds
+
+    async def complete(self, messages: Sequence[Any], *, temperature: float = 0.0) -> str:
+        await self.clock.sleep(self.seconds)
+        return "<facial:joy> It weighs two hundred grams."
+
+
+def _no_twitch(events: list[dict[str, Any]]) -> None:
+    """No background action is started and ended (cancelled) in one instant."""
+    started = {e["action_id"]: e["t"] for e in events if e["event"] == "start"}
+    for e in events:
+        if e["event"] == "cancel" and e.get("source") == "background":
+            assert e["t"] - started.get(e["action_id"], -1.0) > TICK, e
+
+
+@pytest.mark.parametrize("after_pause", [None, -0.5, 0.1, 2.0])
+def test_the_thinking_gesture_shows_only_while_an_answer_is_awaited_and_is_seen(
+    profile: Profile, tour: Tour, after_pause: float | None
+) -> None:
+    """Session 3: an offline answer started and cancelled the gesture at one t. Offline
+    (None), an LLM answer made before the pause, just after it and well after it."""
+    from mentorguide.questions.flow import THINKING_MIN_SECONDS
+
+    offline = _virtual(profile, tour, ["1.0 question How heavy?"])
+    t_pause = _one(offline, "pause")["t"]
+
+    async def run(seconds: float) -> list[dict[str, Any]]:
+        client = _SlowLLM(LoopClock(), seconds)
+        return await _run(profile, tour, ["1.0 question How heavy?"], client=client, timeout=20)
+
+    events = offline
+    if after_pause is not None:
+        events = VirtualClock().run(run(t_pause - 1.0 + after_pause))
+    _no_twitch(events)
+    pause, answer = _one(events, "pause"), _one(events, "answer")
+    assert pause["t"] == pytest.approx(t_pause)
+    thinking = [s for tag in THINKING for s in _starts(events, tag)]
+    if after_pause is None or after_pause < 0:  # made by the pause: spoken, no gesture
+        assert thinking == [] and answer["t"] == pytest.approx(pause["t"])
+    else:
+        assert answer["source"] == "llm"
+        assert len(thinking) == 2 and all(s["t"] == pytest.approx(pause["t"]) for s in thinking)
+        ready = pause["t"] + after_pause
+        spoken = max(ready, pause["t"] + THINKING_MIN_SECONDS)
+        assert answer["t"] == pytest.approx(spoken, abs=TICK)
+        arm = next(s for s in thinking if s["action"].startswith("pose:"))
+        ended = [e for e in events if e.get("action_id") == arm["action_id"]]
+        assert ended[-1]["event"] in ("cancel", "complete")
+        assert ended[-1]["t"] >= arm["t"] + THINKING_MIN_SECONDS - TICK
+    assert check_trace(events, profile) == []

@@ -10,14 +10,15 @@ playing :class:`~mentorguide.player.Player`:
 3. In the same tick the robot turns its gaze to the person (``look:listener`` resolved
    to that person: a tracked id, or the index of a tour listener; without a person,
    eye contact's usual choice; if the head is still busy with a running gesture, which
-   a pause lets finish, as soon as it is free) and shows it is thinking: :data:`THINKING`
-   (a thinking pose and a questioning face) as a filler (source ``background``) that
-   the answer's own tags pre-empt at once. While the question lasts, eye contact stays
+   a pause lets finish, as soon as it is free) and, unless the answer is already made
+   (offline), shows it is thinking: :data:`THINKING` (a thinking pose and a questioning
+   face) as a filler (source ``background``) that the answer's own tags pre-empt, shown
+   at least :data:`THINKING_MIN_SECONDS`. While the question lasts, eye contact stays
    on the person.
-4. When the answer is ready, the arm goes back to neutral (unless the answer's first
-   tags use that arm themselves) and the answer is spoken as a short scenario whose
-   tags fire on its words; ``answer`` is traced at its first word (text, source,
-   latency from the question).
+4. When the answer is ready, the arm goes back to neutral after a thinking gesture
+   (unless the answer's first tags use that arm themselves) and the answer is spoken as
+   a short scenario whose tags fire on its words; ``answer`` is traced at its first word
+   (text, source, latency from the question).
 5. Speech resumes with the next sentence, unless the operator had paused it before.
 """
 
@@ -42,6 +43,11 @@ __all__ = ["THINKING", "QuestionFlow", "apply_commands"]
 
 THINKING: tuple[str, ...] = ("pose:right_arm;thinking", "facial:question")
 """The thinking gesture and expression shown while the answer is made."""
+
+THINKING_MIN_SECONDS = 0.3
+"""Once shown, the thinking gesture stays at least this long before the answer is spoken
+(an answer made a moment after the pause would otherwise cut it off as a twitch); an
+answer already made when speech pauses (offline) is spoken without it."""
 
 _AFTER_THINKING = "pose:right_arm;neutral"
 
@@ -123,12 +129,19 @@ class QuestionFlow:
         gaze: asyncio.Future[None] | None = None
         try:
             gaze = asyncio.ensure_future(self._look_at_asker())
-            self._request(THINKING, source="background")
+            if not q.answer.done():
+                await asyncio.sleep(0)  # an answer made at once (offline) is ready now
+            thinking = not q.answer.done()
+            if thinking:  # shown only while there is an answer to wait for
+                shown = self.clock.now()
+                self._request(THINKING, source="background")
             answer = await q.answer
             self.answers.append(answer)
             scenario: Scenario = answer.scenario
-            if not self._first_instant_moves_the_arm(scenario):
-                self._request((_AFTER_THINKING,))
+            if thinking:
+                await self.clock.sleep_until(shown + THINKING_MIN_SECONDS)
+                if not self._first_instant_moves_the_arm(scenario):
+                    self._request((_AFTER_THINKING,))
 
             def first_word(at: float) -> None:
                 self.trace.emit(
