@@ -95,7 +95,11 @@ def test_a_question_mid_sentence_pauses_at_its_end_thinks_answers_and_resumes(
     assert question["t"] == 1.0 and question["person"] == 2
     # the pause comes at the end of the first sentence: no word of the second before it
     assert pause["offset"] == second and pause["t"] > 1.0
-    words = [e for e in events if e["event"] == "speech_mark" and e.get("mark") == "word"]
+    words = [
+        e
+        for e in events
+        if e["event"] == "speech_mark" and e.get("mark") == "word" and not e.get("interjection")
+    ]
     first_sentence = [w for w in words if w["offset"] < second]
     assert max(w["t"] for w in first_sentence) < pause["t"]
     assert all(w["t"] >= resume["t"] for w in words if w["offset"] >= second)
@@ -313,4 +317,90 @@ def test_the_thinking_gesture_shows_only_while_an_answer_is_awaited_and_is_seen(
         ended = [e for e in events if e.get("action_id") == arm["action_id"]]
         assert ended[-1]["event"] in ("cancel", "complete")
         assert ended[-1]["t"] >= arm["t"] + THINKING_MIN_SECONDS - TICK
+    assert check_trace(events, profile) == []
+
+
+def _answer_words(events: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [
+        e
+        for e in events
+        if e["event"] == "speech_mark" and e.get("mark") == "word" and e.get("interjection")
+    ]
+
+
+def test_the_answers_words_are_recorded_like_narration(profile: Profile, tour: Tour) -> None:
+    """Session 3: the answer's words were not in the trace (only its text on ``answer``)."""
+    events = _virtual(profile, tour, ["1.0 question How much does it weigh?"])
+    answer, resume = _one(events, "answer"), _one(events, "resume")
+    words = _answer_words(events)
+    assert [w["text"] for w in words] == ["It", "weighs", "two", "hundred", "grams"]
+    assert words[0]["t"] == answer["t"] and events.index(answer) < events.index(words[0])
+    assert all(answer["t"] <= w["t"] < resume["t"] for w in words)
+    assert [w["t"] for w in words] == sorted(w["t"] for w in words)
+    # the narrative's own words are those of a run without the question, shifted in time
+    plain = _virtual(profile, tour, [])
+    narrative = [
+        (e["offset"], e["text"])
+        for e in events
+        if e["event"] == "speech_mark" and e.get("mark") == "word" and not e.get("interjection")
+    ]
+    assert narrative == [
+        (e["offset"], e["text"])
+        for e in plain
+        if e["event"] == "speech_mark" and e.get("mark") == "word"
+    ]
+    assert check_trace(events, profile) == []
+
+
+def test_metrics_export_and_console_read_the_answers_speech(profile: Profile, tour: Tour) -> None:
+    from mentorguide.console import state_at
+    from mentorguide.experiment.lifecycle import speech_intervals
+    from mentorguide.experiment.metrics import compute_metrics
+    from mentorguide.export.model import build_recording
+
+    async def run() -> list[dict[str, Any]]:  # an LLM that takes 2 s past the pause
+        offline = await _run(profile, tour, ["1.0 question How heavy?"])
+        t_pause = _one(offline, "pause")["t"]
+        client = _SlowLLM(LoopClock(), t_pause - 1.0 + 2.0)
+        return await _run(profile, tour, ["1.0 question How heavy?"], client=client, timeout=20)
+
+    events = VirtualClock().run(run())
+    pause, answer, resume = _one(events, "pause"), _one(events, "answer"), _one(events, "resume")
+    # the wait for the answer is a recorded silence (written when it ends, begun at the pause)
+    silence = next(
+        e for e in events if e["event"] == "speech_mark" and e.get("since") == pause["t"]
+    )
+    assert silence["t"] == answer["t"] and silence["pause"] == pytest.approx(2.0, abs=TICK)
+    spans = speech_intervals(events)
+    assert not any(a < pause["t"] + 1.0 < b for a, b in spans)  # silent while thinking
+    assert any(a <= answer["t"] + 0.1 < b for a, b in spans)  # speaking the answer
+    m = compute_metrics(events, profile)
+    assert m.silent_animation_s >= 2.0 - TICK  # the thinking gesture moves in that silence
+    words = [w.text for w in build_recording(events).words]
+    assert words[words.index("It") : words.index("It") + 5] == [
+        "It",
+        "weighs",
+        "two",
+        "hundred",
+        "grams",
+    ]
+    for w in _answer_words(events):
+        shown = state_at(events, w["t"])["sentence"]
+        assert shown["word"] == w["text"] and shown["text"] == answer["text"]
+    after = state_at(events, resume["t"] + 0.01)["sentence"]
+    assert after["text"] != answer["text"]
+
+
+def test_an_operator_pause_is_a_recorded_silence(profile: Profile, tour: Tour) -> None:
+    """The metrics took a paused narrative for speech (nothing recorded its silence)."""
+    from mentorguide.experiment.lifecycle import speech_intervals
+
+    events = _virtual(profile, tour, ["1.0 pause", "6.0 resume"])
+    pause, resume = _one(events, "pause"), _one(events, "resume")
+    silence = next(
+        e for e in events if e["event"] == "speech_mark" and e.get("since") == pause["t"]
+    )
+    assert silence["t"] == resume["t"]
+    assert silence["pause"] == pytest.approx(resume["t"] - pause["t"])
+    assert not any(a < (pause["t"] + resume["t"]) / 2 < b for a, b in speech_intervals(events))
     assert check_trace(events, profile) == []

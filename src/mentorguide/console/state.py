@@ -142,6 +142,8 @@ class TraceIndex:
         self.texts: list[tuple[float, str, str | None]] = []  # (t, speech text, exhibit)
         self.words: list[tuple[float, int, int]] = []
         self.speech: list[tuple[float, str]] = []  # (t, start|end)
+        answer: list[Any] | None = None  # [text, where its next word is looked for]
+        narrative: tuple[str, Any] = ("", None)
         for e in self.events:
             kind = e.get("event")
             t = float(e["t"])
@@ -153,7 +155,24 @@ class TraceIndex:
                 self.speech.append((t, "end"))  # a pause stops speech at its sentence end
             elif kind == "resume" and self.speech:
                 self.speech.append((t, "start"))
+                if answer is not None:  # back to the narrative's text
+                    self.texts.append((t, narrative[0], narrative[1]))
+                    answer = None
+            elif kind == "answer":  # an answer is spoken while the narrative is paused
+                if self.texts:
+                    narrative = self.texts[-1][1:]
+                answer = [str(e.get("text", "")), 0]
+                self.texts.append((t, answer[0], e.get("exhibit")))
+                self.speech.append((t, "start"))
             elif kind == "speech_mark" and e.get("mark") == "word":
+                if e.get("interjection"):
+                    if answer is not None:  # its words, found in order in the answer's text
+                        word = str(e.get("text", ""))
+                        at = answer[0].find(word, answer[1]) if word else -1
+                        if at >= 0:
+                            answer[1] = at + len(word)
+                            self.words.append((t, at, at + len(word)))
+                    continue
                 off = int(e.get("offset", 0))
                 self.words.append((t, off, off + int(e.get("length", 0))))
             elif kind == "start":

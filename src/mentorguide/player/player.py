@@ -343,6 +343,7 @@ class _Run:
         self.live_offset: int | None = None  # last live word offset (engines without a plan)
         self.paused_event = asyncio.Event()  # set while speech is stopped for a pause
         self.interjections: set[asyncio.Future[float]] = set()  # answers spoken while paused
+        self.silent_since: float | None = None  # speech stopped for a pause (not recorded yet)
         self.lost: RobotLost | None = None  # the robot went away during the run
 
     # ------------------------------------------------------------------ the run
@@ -523,6 +524,26 @@ class _Run:
         sent: set[str] = set()
         first_word = plan.words[0].t if plan is not None and plan.words else 0.0
         started: list[float] = []
+        recorder: list[asyncio.Task[None]] = []
+        # recorded as narration is (its pauses and words), marked ``interjection`` (its
+        # offsets are in its own text), after the silence since speech stopped
+        items = speech_items(plan, utterance.text, utterance.language) if plan else []
+
+        async def record(t0: float) -> None:
+            for at, fields in items:
+                await p.clock.sleep_until(t0 + at)
+                p.trace.emit("speech_mark", t=t0 + at, **fields, interjection=True)
+
+        def word_mark(t: float, w: SpeechEvent) -> None:
+            p.trace.emit(
+                "speech_mark",
+                t=t,
+                mark="word",
+                offset=w.offset or 0,
+                length=w.length,
+                text=_word_text(utterance.text, w),
+                interjection=True,
+            )
 
         def send(names: list[str], t: float) -> None:
             group = [cues[n] for n in names if n in cues and n not in sent]
@@ -542,8 +563,13 @@ class _Run:
         def on_event(event: SpeechEvent) -> None:
             if event.kind == "start":
                 started.append(event.t + first_word)
+                self._silence_until(event.t + first_word)
                 if on_first_word is not None:
                     on_first_word(event.t + first_word)
+                if items:
+                    recorder.append(asyncio.ensure_future(record(event.t)))
+            elif event.kind == "word" and p.words and plan is None:
+                word_mark(event.t, event)  # a live engine's word
             elif event.kind == "mark":
                 name = event.name or ""
                 cue = cues.get(name)
@@ -552,10 +578,27 @@ class _Run:
             if p.on_speech is not None and event.kind in ("mark", "word"):
                 p.on_speech(event)
 
-        await p.speech.speak(utterance, on_event)
+        try:
+            await p.speech.speak(utterance, on_event)
+            for task in recorder:
+                await task  # (its last words are due by the speech's end)
+        finally:
+            for task in recorder:
+                task.cancel()
         now = p.clock.now()
+        self.silent_since = now  # silent again until resume or the next interjection
         send([c.mark for c in timeline if c.mark not in sent], now)
         return started[0] if started else now
+
+    def _silence_until(self, t: float) -> None:
+        """Record the silence since speech stopped for a pause (or since the last
+        interjection ended), now that it ends at ``t``: written at ``t``, begun at
+        ``since`` (the trace never goes back, SPEC §7)."""
+        since, self.silent_since = self.silent_since, None
+        if since is not None and t - since > PAUSE_THRESHOLD:
+            self.p.trace.emit(
+                "speech_mark", t=t, mark="pause", pause=round(t - since, 6), since=round(since, 6)
+            )
 
     def _word_index_at_or_after(self, offset: int) -> int:
         return bisect_left([w.start for w in self.words], offset)
@@ -639,6 +682,7 @@ class _Run:
             return
         self.paused = True
         self.paused_event.set()
+        self.silent_since = at
         if nothing_left:
             self.resume_word = len(self.words)
         k = self.resume_word
@@ -678,6 +722,7 @@ class _Run:
                 p.controller.activate()
             else:
                 p.trace.emit("resume", t=event.t, offset=self.base)
+                self._silence_until(event.t)  # the pause's silence, now that it is over
             if self.group is not None:
                 for early in self.timeline.early_cues:
                     if early.mark not in self.sent:
@@ -716,30 +761,9 @@ class _Run:
 
     def _speech_items(self, plan: SpeechPlan) -> list[tuple[float, dict[str, Any]]]:
         """The plan's pauses (and words) as (seconds from speech start, trace fields)."""
-        text = self.segment.text
-        words = plan.words
-        pauses: tuple[Pause, ...] | None = plan.pauses
-        if pauses is None:
-            onsets = [(w.t, _word_text(text, w)) for w in words]
-            pauses = pauses_from_onsets(onsets, plan.duration, self.segment.language)
-        items: list[tuple[float, dict[str, Any]]] = [
-            (at, {"mark": "pause", "pause": seconds}) for at, seconds in pauses
-        ]
-        if self.p.words:
-            items += [
-                (
-                    w.t,
-                    {
-                        "mark": "word",
-                        "offset": (w.offset or 0) + self.base,
-                        "length": w.length,
-                        "text": _word_text(text, w),
-                    },
-                )
-                for w in words
-            ]
-            items.sort(key=lambda item: item[0])  # stable: a pause before a word at one time
-        return items
+        return speech_items(
+            plan, self.segment.text, self.segment.language, base=self.base, words=self.p.words
+        )
 
     def _live_word(self, event: SpeechEvent) -> None:
         """A live word (engine without a plan): record it, and the pause before it."""
@@ -859,6 +883,35 @@ class _Recorder:
                 return  # the pause point: the rest is recorded after resume
             trace.emit("speech_mark", t=t, **fields)
             self._i += 1
+
+
+def speech_items(
+    plan: SpeechPlan, text: str, language: str, *, base: int = 0, words: bool = True
+) -> list[tuple[float, dict[str, Any]]]:
+    """A plan's pauses (estimated from word onsets if it has none) and, with ``words``,
+    its words, as (seconds from speech start, ``speech_mark`` fields); offsets + ``base``."""
+    pauses: tuple[Pause, ...] | None = plan.pauses
+    if pauses is None:
+        onsets = [(w.t, _word_text(text, w)) for w in plan.words]
+        pauses = pauses_from_onsets(onsets, plan.duration, language)
+    items: list[tuple[float, dict[str, Any]]] = [
+        (at, {"mark": "pause", "pause": seconds}) for at, seconds in pauses
+    ]
+    if words:
+        items += [
+            (
+                w.t,
+                {
+                    "mark": "word",
+                    "offset": (w.offset or 0) + base,
+                    "length": w.length,
+                    "text": _word_text(text, w),
+                },
+            )
+            for w in plan.words
+        ]
+        items.sort(key=lambda item: item[0])  # stable: a pause before a word at one time
+    return items
 
 
 def _word_text(text: str, event: SpeechEvent) -> str:
