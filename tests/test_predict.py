@@ -71,7 +71,11 @@ def test_every_corpus_scenario_is_predicted_exactly(
             _same(path, tour_path, corpus.tour, system, seed)
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# 100 random scenarios, each on both systems (200 play-vs-simulate comparisons; 300 took
+# ~16 s a Python in CI): the prediction reads the run that play records (the bodies are
+# compared whole), every corpus scenario and baseline is checked above on 3 seeds, and the
+# same generator drives 180 more runs through the player in tests/player/test_same_instant.
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(text=scenario_texts(MENTOR1, TOUR, max_words=30), seed=st.integers(0, 2))
 def test_hypothesis_scenarios_are_predicted_exactly_on_both_systems(text: str, seed: int) -> None:
     tour_path = bundled_corpus_path() / "tour.toml"

@@ -6,28 +6,10 @@ from __future__ import annotations
 import time
 import uuid
 
-import pytest
-
-from mentorguide.errors import BackendUnavailable
+from _support import ros_marks
 from mentorguide.protocols import Person
 
-
-def _ros_ready() -> str | None:
-    try:
-        from mentorguide.backends.ros import check_master
-
-        check_master(1.0)
-    except BackendUnavailable as exc:
-        return str(exc)
-    return None
-
-
-_why = _ros_ready()
-pytestmark = [
-    pytest.mark.ros,
-    pytest.mark.skipif(_why is not None, reason=f"ROS: {_why}"),
-    pytest.mark.filterwarnings("ignore::DeprecationWarning"),
-]
+pytestmark = ros_marks()
 
 
 def test_generated_types_have_the_real_packages_md5_sums() -> None:

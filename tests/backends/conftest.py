@@ -2,21 +2,18 @@
 
 from __future__ import annotations
 
-import os
-import select
 import signal
-import socket
 import subprocess
-import sys
-import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import pytest
 
+from _support import MAIN as _MAIN
+from _support import free_port, spawn, wait_for_line
 from mentorguide.protocols import Command
 
-_MAIN = "import sys; from mentorguide.cli import main; sys.exit(main())"
+__all__ = ["_MAIN", "RobotProcess", "command", "free_port", "start_sim_robot"]
 
 
 def command(action_id: str = "a1", **fields: object) -> Command:
@@ -26,12 +23,6 @@ def command(action_id: str = "a1", **fields: object) -> Command:
     base.update(fields)
     base.setdefault("resources", (base["agent"],))
     return Command(action_id=action_id, **base)  # type: ignore[arg-type]
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @dataclass
@@ -58,26 +49,8 @@ def start_sim_robot(
     *args: str, timeout: float = 40.0, env: dict[str, str] | None = None
 ) -> RobotProcess:
     """Start ``mentorguide sim-robot ARGS`` and wait for its ``ready:`` line."""
-    proc = subprocess.Popen(
-        [sys.executable, "-c", _MAIN, "sim-robot", *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, **(env or {})},
-    )
-    assert proc.stdout is not None
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([proc.stdout], [], [], 0.2)
-        if ready:
-            line = proc.stdout.readline()
-            if line.startswith("ready:"):
-                return RobotProcess(proc, line)
-            if not line and proc.poll() is not None:
-                break
-    proc.kill()
-    _, err = proc.communicate()
-    raise AssertionError(f"sim-robot {' '.join(args)} never became ready; stderr:\n{err}")
+    proc = spawn("sim-robot", *args, env=env)
+    return RobotProcess(proc, wait_for_line(proc, "ready:", timeout))
 
 
 @pytest.fixture

@@ -7,31 +7,21 @@ A backend that is not available here is skipped with its reason.
 from __future__ import annotations
 
 import asyncio
-import os
 import uuid
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator, Callable, Iterator
 from contextlib import AsyncExitStack
 
 import pytest
 
+from _support import ROS_ENV, free_port, ros_unavailable
 from mentorguide.backends import open_backend
-from mentorguide.errors import ActuatorFailed, BackendUnavailable
+from mentorguide.errors import ActuatorFailed
 from mentorguide.profile import Profile
 from mentorguide.protocols import Actuator
 
-from .conftest import RobotProcess, command, free_port
+from .conftest import RobotProcess, command, start_sim_robot
 
 StartRobot = Callable[..., RobotProcess]
-
-
-def _ros_reason() -> str | None:
-    try:
-        from mentorguide.backends.ros import check_master
-
-        check_master(1.0)
-    except BackendUnavailable as exc:
-        return str(exc)
-    return None
 
 
 def _zenoh_reason() -> str | None:
@@ -40,6 +30,20 @@ def _zenoh_reason() -> str | None:
     except ImportError:
         return "eclipse-zenoh is not installed"
     return None
+
+
+@pytest.fixture(scope="module")
+def ros_robot() -> Iterator[str]:
+    """One ``sim-robot --ros`` for this module's ROS cases (each starts a ROS node: ~2 s);
+    the namespace it serves. Each case opens and closes its own controller on it, as the
+    same ROS node, so it is the owner every time; their action ids differ."""
+    ns = f"c{uuid.uuid4().hex[:8]}"
+    robot = start_sim_robot("--ros", "--robot", ns, env=ROS_ENV)
+    try:
+        yield ns
+    finally:
+        robot.proc.kill()
+        robot.proc.communicate()
 
 
 @pytest.fixture(
@@ -63,16 +67,9 @@ async def actuator(
         sim_robot_process("--zenoh", ep)
         options = {"endpoint": ep}
     elif name == "ros":
-        if (why := _ros_reason()) is not None:
+        if (why := ros_unavailable()) is not None:
             pytest.skip(f"ROS: {why}")
-        ns = f"c{uuid.uuid4().hex[:8]}"
-        sim_robot_process(
-            "--ros",
-            "--robot",
-            ns,
-            env={"ROS_HOME": os.environ.get("ROS_HOME", "/tmp/mentorguide-ros")},
-        )
-        options = {"namespace": ns}
+        options = {"namespace": request.getfixturevalue("ros_robot")}
     else:
         options = {"progress_interval": 0.1}
     async with AsyncExitStack() as stack:

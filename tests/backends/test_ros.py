@@ -18,36 +18,17 @@ from pathlib import Path
 
 import pytest
 
+from _support import ROS_ENV, ros_marks, spawn, wait_for_line
 from mentorguide.errors import ActuatorFailed, BackendUnavailable
 from mentorguide.profile import Profile
 from mentorguide.protocols import SpeechEvent, SpeechMark, Utterance
 from mentorguide.tour import Corpus
 
-from .conftest import _MAIN, RobotProcess, command
+from .conftest import RobotProcess, command
 
-
-def _ros_ready() -> str | None:
-    try:
-        from mentorguide.backends.ros import check_master
-
-        check_master(1.0)
-    except BackendUnavailable as exc:
-        return str(exc)
-    return None
-
-
-_why = _ros_ready()
-pytestmark = [
-    pytest.mark.ros,
-    pytest.mark.skipif(_why is not None, reason=f"ROS: {_why}"),
-    pytest.mark.filterwarnings("ignore::DeprecationWarning"),  # rospy uses notifyAll
-]
-
+pytestmark = ros_marks()
 StartRobot = Callable[..., RobotProcess]
-_ENV = {
-    "ROS_HOME": os.environ.get("ROS_HOME", "/tmp/mentorguide-ros"),
-    "ROS_LOG_DIR": os.environ.get("ROS_LOG_DIR", "/tmp/mentorguide-ros/log"),
-}
+_ENV = ROS_ENV
 
 
 def _ns() -> str:
@@ -179,8 +160,6 @@ async def test_a_dead_controllers_goals_are_stopped_on_the_robot(
     profile: Profile, sim_robot_process: StartRobot
 ) -> None:
     """Safety: a controller node killed mid-goal does not leave the robot moving."""
-    import subprocess
-    import sys
 
     from mentorguide.backends import open_backend
 
@@ -264,8 +243,6 @@ async def test_move_base_navigates_the_base_and_cancels(
 def test_one_controller_node_at_a_time(sim_robot_process: StartRobot, tmp_path: object) -> None:
     """SPEC §12 on ROS: a second controller is refused naming the owner node (at connect,
     and its goals); after the owner exits, a new controller is served."""
-    import subprocess
-    import sys
 
     ns = _ns()
     sim_robot_process("--ros", "--robot", ns, env=_ENV)
@@ -341,29 +318,18 @@ def test_killing_the_robot_mid_play_ends_robot_lost(
 ) -> None:
     """SPEC §12 on ROS: no action status for dead_after (2 s) → the run ends robot_lost."""
     import json
-    import select
-    import subprocess
-    import sys
 
     from mentorguide.tour import bundled_corpus_path
 
     ns = _ns()
     robot = sim_robot_process("--ros", "--robot", ns, env=_ENV)
     out = tmp_path / "run.jsonl"
-    play = subprocess.Popen(
-        [sys.executable, "-c", "import sys; from mentorguide.cli import main; sys.exit(main())",
-         "play", str(bundled_corpus_path() / "soft_gripper" / "scenario.txt"), "--backend",
-         "ros", "--robot", ns, "--quiet", "--trace", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env={**os.environ, **_ENV, "PYTHONUNBUFFERED": "1"},
+    play = spawn(
+        "play", str(bundled_corpus_path() / "soft_gripper" / "scenario.txt"), "--backend",
+        "ros", "--robot", ns, "--quiet", "--trace", str(out), env=_ENV,
     )  # fmt: skip
     try:
-        assert play.stdout is not None
-        deadline = time.monotonic() + 40
-        while time.monotonic() < deadline:
-            ready, _, _ = select.select([play.stdout], [], [], 0.2)
-            if ready and play.stdout.readline().startswith("▶"):
-                break
+        wait_for_line(play, "▶", 40)
         time.sleep(3.0)
         robot.proc.kill()
         t0 = time.monotonic()
@@ -402,13 +368,7 @@ def test_the_ros_robot_listens_on_loopback_without_ros_ip() -> None:
     0.0.0.0, so `sim-robot --ros` took unauthenticated goals from any interface."""
     env = {k: v for k, v in os.environ.items() if k not in ("ROS_IP", "ROS_HOSTNAME")}
     env.update(_ENV)
-    proc = subprocess.Popen(
-        [sys.executable, "-c", _MAIN, "sim-robot", "--ros", "--robot", _ns()],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
+    proc = spawn("sim-robot", "--ros", "--robot", _ns(), env=env, inherit_env=False)
     try:
         assert proc.stdout is not None
         line = proc.stdout.readline()

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import os
-import select
 import subprocess
 import sys
 import time
@@ -22,53 +20,22 @@ pytest.importorskip(
     "zenoh", reason="eclipse-zenoh is not installed (pip install 'mentorguide[zenoh]')"
 )
 
+from _support import MAIN as _MAIN
+from _support import free_port, spawn, wait_for_line
+from _support import jsonl as _events
+from _support import zenoh_endpoint as _endpoint
 from mentorguide.backends import open_backend
 from mentorguide.backends.zenoh import ZenohRobot, is_loopback, remote_warning, zenoh_config
 from mentorguide.errors import BackendUnavailable, RobotBusy, RobotLost
 from mentorguide.profile import Profile
 from mentorguide.tour import Corpus, bundled_corpus_path
 
-from .conftest import RobotProcess, command, free_port
+from .conftest import RobotProcess, command
 
 pytestmark = pytest.mark.zenoh
 
 StartRobot = Callable[..., RobotProcess]
-_MAIN = "import sys; from mentorguide.cli import main; sys.exit(main())"
 _SHORT = "Hello <facial:joy> there, <look:listener> and welcome."
-
-
-def _endpoint() -> str:
-    return f"tcp/127.0.0.1:{free_port()}"
-
-
-def _mentorguide(*args: str) -> subprocess.Popen[str]:
-    return subprocess.Popen(
-        [sys.executable, "-c", _MAIN, *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
-
-
-def _wait_for_line(proc: subprocess.Popen[str], prefix: str, timeout: float = 30.0) -> str:
-    assert proc.stdout is not None
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([proc.stdout], [], [], 0.2)
-        if ready:
-            line = proc.stdout.readline()
-            if line.startswith(prefix):
-                return line
-            if not line and proc.poll() is not None:
-                break
-    proc.kill()
-    _, err = proc.communicate()
-    raise AssertionError(f"never printed {prefix!r}; stderr:\n{err}")
-
-
-def _events(path: Path) -> list[dict[str, object]]:
-    return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
 
 
 # --------------------------------------------------------------------------- robot lost
@@ -82,12 +49,12 @@ def test_killing_the_robot_mid_play_ends_robot_lost_at_once(
     robot = sim_robot_process("--zenoh", ep)
     scenario = bundled_corpus_path() / "soft_gripper" / "scenario.txt"
     out = tmp_path / "run.jsonl"
-    play = _mentorguide(
+    play = spawn(
         "play", str(scenario), "--backend", "zenoh", "--zenoh-endpoint", ep, "--quiet",
         "--trace", str(out),
     )  # fmt: skip
     try:
-        _wait_for_line(play, "▶")
+        wait_for_line(play, "▶")
         time.sleep(3.0)
         robot.proc.kill()
         t0 = time.monotonic()

@@ -3,64 +3,26 @@ preempt, safe state, the trace flushed and closed, exit 143."""
 
 from __future__ import annotations
 
-import json
-import os
-import select
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
+from _support import finish
+from _support import jsonl as _events
+from _support import spawn as _start
+from _support import wait_for_line as _wait_for_line
 from mentorguide.control import check_trace
 from mentorguide.profile import load_profile
 from mentorguide.tour import bundled_corpus_path
-
-_MAIN = "import sys; from mentorguide.cli import main; sys.exit(main())"
-
-
-def _start(*args: str, cwd: Path | None = None) -> subprocess.Popen[str]:
-    return subprocess.Popen(
-        [sys.executable, "-c", _MAIN, *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        cwd=cwd,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
-
-
-def _wait_for_line(proc: subprocess.Popen[str], prefix: str, timeout: float = 30.0) -> None:
-    assert proc.stdout is not None
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([proc.stdout], [], [], 0.2)
-        if ready:
-            line = proc.stdout.readline()
-            if line.startswith(prefix):
-                return
-            if not line and proc.poll() is not None:
-                break
-    proc.kill()
-    _, err = proc.communicate()
-    raise AssertionError(f"never printed {prefix!r}; stderr:\n{err}")
 
 
 def _terminate(proc: subprocess.Popen[str], after: float) -> tuple[str, float]:
     time.sleep(after)
     proc.send_signal(signal.SIGTERM)
     t0 = time.monotonic()
-    try:
-        _, err = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+    _, err = finish(proc, 20)
     return err, time.monotonic() - t0
-
-
-def _events(path: Path) -> list[dict[str, object]]:
-    return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
 
 
 def test_sigterm_to_play_preempts_to_the_safe_state_and_writes_the_trace(tmp_path: Path) -> None:

@@ -2,22 +2,18 @@
 
 from __future__ import annotations
 
-import socket
 from pathlib import Path
 
 import pytest
 
+from _support import free_port
 from mentorguide.player.session import default_tour, run
 from mentorguide.tour import bundled_corpus_path
 from mentorguide.trace import TraceEvent
 
+__all__ = ["SCENARIO", "free_port", "played", "trace_file"]
+
 SCENARIO = bundled_corpus_path() / "mentor1_robot" / "scenario.txt"
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.fixture(scope="session")

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -14,6 +13,8 @@ from pathlib import Path
 import httpx
 import pytest
 
+from _support import spawn
+from mentorguide.cli import main
 from mentorguide.trace import read_trace
 
 from .conftest import SCENARIO, free_port
@@ -39,28 +40,10 @@ class LiveRun:
 def start_play(tmp_path: Path, *extra: str, scale: str = "4") -> LiveRun:
     port = free_port()
     trace = tmp_path / "live.jsonl"
-    env = {**os.environ, "MENTORGUIDE_TOKEN": TOKEN}
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "mentorguide",
-            "play",
-            str(SCENARIO),
-            "--quiet",
-            "--time-scale",
-            scale,
-            "--console",
-            str(port),
-            "--trace",
-            str(trace),
-            *extra,
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
+    proc = spawn(
+        "play", str(SCENARIO), "--quiet", "--time-scale", scale, "--console", str(port),
+        "--trace", str(trace), *extra, env={"MENTORGUIDE_TOKEN": TOKEN},
+    )  # fmt: skip
     assert proc.stdout is not None
     first = proc.stdout.readline()
     assert first.startswith("console: "), first + (proc.stderr.read() if proc.stderr else "")
@@ -128,7 +111,9 @@ def test_the_stream_starts_with_the_header_then_history_then_live(live: LiveRun)
 
     time.sleep(1.0)  # some history first
     ws_url = live.url.replace("http", "ws") + f"api/events?token={TOKEN}"
-    with connect(ws_url, open_timeout=10) as ws:
+    # close_timeout: the server answers a client's close only when it next sends (it never
+    # reads the socket), up to 10 s later in a quiet stretch; what is asserted is the stream
+    with connect(ws_url, open_timeout=10, close_timeout=1) as ws:
         first = json.loads(ws.recv(timeout=10))
         assert first["event"] == "header" and first["schema"] == 2 and first["robot"] == "mentor_1"
         assert "t" not in first
@@ -159,24 +144,10 @@ def test_a_wrong_token_gets_nothing_from_the_stream(live: LiveRun) -> None:
 def test_a_random_token_is_printed_once_with_the_url(tmp_path: Path) -> None:
     port = free_port()
     env = {k: v for k, v in os.environ.items() if k != "MENTORGUIDE_TOKEN"}
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "mentorguide",
-            "play",
-            str(SCENARIO),
-            "--quiet",
-            "--time-scale",
-            "20",
-            "--console",
-            str(port),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
+    proc = spawn(
+        "play", str(SCENARIO), "--quiet", "--time-scale", "20", "--console", str(port),
+        env=env, inherit_env=False,
+    )  # fmt: skip
     try:
         assert proc.stdout is not None
         line = proc.stdout.readline()
@@ -191,47 +162,17 @@ def test_a_random_token_is_printed_once_with_the_url(tmp_path: Path) -> None:
     assert token not in out + err  # printed once, never again
 
 
-def test_a_non_loopback_console_needs_allow_remote() -> None:
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "mentorguide",
-            "play",
-            str(SCENARIO),
-            "--fast",
-            "--quiet",
-            "--console",
-            "0.0.0.0:0",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert proc.returncode == 2
-    assert "--allow-remote" in proc.stderr
+def test_a_non_loopback_console_needs_allow_remote(capsys: pytest.CaptureFixture[str]) -> None:
+    # in process: refused while the arguments are checked, before anything listens
+    argv = ["play", str(SCENARIO), "--fast", "--quiet", "--console", "0.0.0.0:0"]
+    assert main(argv) == 2
+    assert "--allow-remote" in capsys.readouterr().err
 
 
-def test_time_scale_refuses_fast_and_real_audio() -> None:
+def test_time_scale_refuses_fast_and_real_audio(capsys: pytest.CaptureFixture[str]) -> None:
     for extra in (["--fast"], ["--speech", "espeak"]):
-        proc = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "mentorguide",
-                "play",
-                str(SCENARIO),
-                "--quiet",
-                "--time-scale",
-                "4",
-                *extra,
-            ],
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
-        assert proc.returncode == 2, proc.stderr
-        assert "--time-scale" in proc.stderr
+        assert main(["play", str(SCENARIO), "--quiet", "--time-scale", "4", *extra]) == 2
+        assert "--time-scale" in capsys.readouterr().err
 
 
 def test_pause_then_resume_from_the_console(live: LiveRun) -> None:
@@ -264,28 +205,10 @@ def test_pause_then_resume_from_the_console(live: LiveRun) -> None:
 def test_a_tour_takes_the_console_commands_through_its_channel(tmp_path: Path) -> None:
     port = free_port()
     trace = tmp_path / "tour.jsonl"
-    env = {**os.environ, "MENTORGUIDE_TOKEN": TOKEN}
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "mentorguide",
-            "tour",
-            "--quiet",
-            "--time-scale",
-            "8",
-            "--exhibits",
-            "mentor1_robot,soft_gripper",
-            "--console",
-            str(port),
-            "--trace",
-            str(trace),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
+    proc = spawn(
+        "tour", "--quiet", "--time-scale", "8", "--exhibits", "mentor1_robot,soft_gripper",
+        "--console", str(port), "--trace", str(trace), env={"MENTORGUIDE_TOKEN": TOKEN},
+    )  # fmt: skip
     try:
         assert proc.stdout is not None
         line = ""
@@ -332,24 +255,10 @@ def test_replay_serves_its_audio_to_the_token_only(tmp_path: Path, trace_file: P
         w.setframerate(22050)
         w.writeframes(b"\0\0" * 2205)
     port = free_port()
-    env = {**os.environ, "MENTORGUIDE_TOKEN": TOKEN}
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "mentorguide",
-            "replay",
-            str(trace_file),
-            "--wav",
-            str(wav),
-            "--console",
-            str(port),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
+    proc = spawn(
+        "replay", str(trace_file), "--wav", str(wav), "--console", str(port),
+        env={"MENTORGUIDE_TOKEN": TOKEN},
+    )  # fmt: skip
     try:
         assert proc.stdout is not None
         assert proc.stdout.readline().startswith("mentorguide replay:")

@@ -9,7 +9,6 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -17,9 +16,8 @@ from typing import Any
 
 import pytest
 
+from _support import free_port, spawn, wait_for_line
 from mentorguide.trace import TraceEvent, read_trace
-
-from .conftest import free_port
 
 pytestmark = pytest.mark.browser
 webdriver = pytest.importorskip("selenium.webdriver")
@@ -65,13 +63,24 @@ def _driver(tmp_path: Path) -> Any:
     return webdriver.Chrome(service=Service(DRIVER), options=options)
 
 
-@pytest.fixture()
-def browser(tmp_path: Path) -> Iterator[Any]:
-    driver = _driver(tmp_path)
+@pytest.fixture(scope="module")
+def _shared_browser(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
+    """One Chromium for this module's tests (starting one took 2-4 s a test)."""
+    driver = _driver(tmp_path_factory.mktemp("browser"))
     try:
         yield driver
     finally:
         driver.quit()
+
+
+@pytest.fixture()
+def browser(_shared_browser: Any) -> Any:
+    """The shared browser on a blank page, its console log emptied: nothing of the last
+    test's page is left to see (each test's server has its own port, hence its own
+    localStorage)."""
+    _shared_browser.get("about:blank")
+    _shared_browser.get_log("browser")
+    return _shared_browser
 
 
 def _errors(driver: Any) -> list[dict[str, Any]]:
@@ -88,21 +97,9 @@ def _wait(predicate: Any, timeout: float = 20.0, what: str = "") -> Any:
     raise AssertionError(f"timed out waiting for {what}")
 
 
-def _start(args: list[str], env_token: bool = True) -> tuple[subprocess.Popen[str], str]:
-    env = {**os.environ, "MENTORGUIDE_TOKEN": TOKEN}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "mentorguide", *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
-    assert proc.stdout is not None
-    line = ""
-    while not line.startswith("console: "):
-        line = proc.stdout.readline()
-        if not line:
-            raise AssertionError(proc.stderr.read() if proc.stderr else "no console line")
+def _start(args: list[str]) -> tuple[subprocess.Popen[str], str]:
+    proc = spawn(*args, env={"MENTORGUIDE_TOKEN": TOKEN})
+    line = wait_for_line(proc, "console: ")
     url = line.split()[1].split("?")[0]
     return proc, url
 

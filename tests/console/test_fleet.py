@@ -3,11 +3,8 @@ console that lists all three and pauses one of them — only that one pauses."""
 
 from __future__ import annotations
 
-import os
-import select
 import signal
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -16,9 +13,8 @@ from typing import Any
 import httpx
 import pytest
 
+from _support import free_port, spawn, wait_for_line
 from mentorguide.trace import read_trace
-
-from .conftest import free_port
 
 pytestmark = pytest.mark.zenoh
 pytest.importorskip("zenoh")
@@ -37,29 +33,11 @@ class _Procs:
         self.procs: list[subprocess.Popen[str]] = []
 
     def start(self, *args: str, wait_for: str | None = None, timeout: float = 40.0) -> Any:
-        env = {**os.environ, "MENTORGUIDE_TOKEN": TOKEN}
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "mentorguide", *args],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-            env=env,
-        )
+        proc = spawn(*args, env={"MENTORGUIDE_TOKEN": TOKEN})
         self.procs.append(proc)
-        if wait_for is None:
-            return proc
-        assert proc.stdout is not None
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            ready, _, _ = select.select([proc.stdout], [], [], 0.2)
-            if ready:
-                line = proc.stdout.readline()
-                if line.startswith(wait_for):
-                    return proc
-                if not line and proc.poll() is not None:
-                    break
-        proc.kill()
-        raise AssertionError(f"{args} never printed {wait_for!r}: {proc.communicate()[1]}")
+        if wait_for is not None:
+            wait_for_line(proc, wait_for, timeout)
+        return proc
 
     def stop_all(self) -> None:
         for proc in reversed(self.procs):
@@ -86,8 +64,9 @@ def test_one_console_pauses_one_robot_of_three(tmp_path: Path, procs: _Procs) ->
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     procs.start("router", "--listen", endpoint, wait_for="ready:")
     robots = ("r1", "r2", "r3")
-    for r in robots:
-        procs.start("sim-robot", "--connect", endpoint, "--id", r, wait_for="ready:")
+    started = [procs.start("sim-robot", "--connect", endpoint, "--id", r) for r in robots]
+    for proc in started:  # the three start at once, each awaited
+        wait_for_line(proc, "ready:", 40.0)
     port = free_port()
     procs.start("console", "--zenoh", endpoint, "--console", str(port), wait_for="console:")
     url = f"http://127.0.0.1:{port}/"

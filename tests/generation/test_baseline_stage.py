@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -10,20 +9,14 @@ import pytest
 from mentorguide.cli import main
 from mentorguide.generation import ScenarioStore, generate_or_fallback, generate_scenario
 from mentorguide.generation.fake_server import FakeChatServer, FakeReply
-from mentorguide.generation.llm import OpenAIChatClient
 from mentorguide.generation.text import normalise
 from mentorguide.language import parse
 from mentorguide.language.baseline import check_baseline
 from mentorguide.profile import Profile
-from mentorguide.tour import Corpus, GenerationParams
+from mentorguide.tour import Corpus
 
-PARAMS = GenerationParams(length=300, style="humorous", audience="schoolchildren", language="en")
-NARRATIVE = (
-    "Good afternoon and welcome! In front of you is Pixel, our small four-legged robot. "
-    "It walks, trots and even jumps, and it keeps its balance on rough ground. Engineers use "
-    "it to study how legs absorb impacts. Would you like to see it walk? Then please step a "
-    "little closer and watch its feet."
-)
+from .conftest import NARRATIVE, PARAMS, stage_client
+
 GOOD = (
     "<facial:joy> <anim:right_arm;wave;1> Good afternoon and welcome! <facial:interest> "
     "<exh:quadruped_robot> In front of you is Pixel, our small four-legged robot. "
@@ -35,18 +28,6 @@ GOOD = (
 # sentence 3 has two emotions, sentence 4 none
 BAD = GOOD.replace("<facial:joy> <turn:audience>", "<facial:joy> <facial:sad> <turn:audience>")
 BAD = BAD.replace("<facial:neutral> <look:listener>", "<look:listener>")
-
-
-@pytest.fixture
-def key_env(monkeypatch: pytest.MonkeyPatch) -> Iterator[str]:
-    monkeypatch.setenv("MG_BASELINE_KEY", "sk-baseline-1")
-    yield "MG_BASELINE_KEY"
-
-
-def _client(server: FakeChatServer, env: str) -> OpenAIChatClient:
-    return OpenAIChatClient(
-        server.base_url, "fake-gpt", api_key_env=env, timeout=2.0, max_retries=1, backoff=0.01
-    )
 
 
 async def test_offline_baseline_scenarios_follow_the_format(
@@ -79,7 +60,7 @@ async def test_the_baseline_prompt_and_its_repair_round(
 ) -> None:
     replies = [FakeReply.answer(BAD), FakeReply.answer(GOOD)]
     with FakeChatServer(replies) as server:
-        async with _client(server, key_env) as llm:
+        async with stage_client(server, key_env) as llm:
             result = await generate_scenario(
                 corpus.get("quadruped_robot"), PARAMS, client=llm, profile=profile,
                 tour=corpus.tour, format="baseline", narrative=NARRATIVE,
@@ -103,7 +84,7 @@ async def test_a_server_that_never_fixes_the_format_gets_it_fixed_locally(
 ) -> None:
     replies = [FakeReply.answer(BAD)] * 3
     with FakeChatServer(replies) as server:
-        async with _client(server, key_env) as llm:
+        async with stage_client(server, key_env) as llm:
             result = await generate_scenario(
                 corpus.get("quadruped_robot"), PARAMS, client=llm, profile=profile,
                 tour=corpus.tour, format="baseline", narrative=NARRATIVE,
@@ -118,7 +99,7 @@ async def test_russian_baseline_prompt(profile: Profile, corpus: Corpus, key_env
     params = PARAMS.model_copy(update={"language": "ru"})
     replies = [FakeReply.answer("<facial:joy> <look:listener> Здравствуйте, друзья!")]
     with FakeChatServer(replies) as server:
-        async with _client(server, key_env) as llm:
+        async with stage_client(server, key_env) as llm:
             result = await generate_scenario(
                 corpus.get("exoskeleton"), params, client=llm, profile=profile,
                 tour=corpus.tour, format="baseline", narrative="Здравствуйте, друзья!",

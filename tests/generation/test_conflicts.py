@@ -8,27 +8,18 @@ the tag moved or dropped locally, and the metadata says so.
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
 from pathlib import Path
-
-import pytest
 
 from mentorguide.generation import ScenarioStore, generate_or_fallback, generate_scenario
 from mentorguide.generation.conflicts import repair_conflicts
 from mentorguide.generation.fake_server import FakeChatServer, FakeReply
-from mentorguide.generation.llm import OpenAIChatClient
 from mentorguide.language import parse
 from mentorguide.predict import simulate
 from mentorguide.profile import Profile
-from mentorguide.tour import Corpus, GenerationParams
+from mentorguide.tour import Corpus
 
-PARAMS = GenerationParams(length=300, style="humorous", audience="schoolchildren", language="en")
-NARRATIVE = (
-    "Good afternoon and welcome! In front of you is Pixel, our small four-legged robot. "
-    "It walks, trots and even jumps, and it keeps its balance on rough ground. Engineers use "
-    "it to study how legs absorb impacts. Would you like to see it walk? Then please step a "
-    "little closer and watch its feet."
-)
+from .conftest import NARRATIVE, PARAMS, stage_client
+
 GOOD = (
     "<anim:right_arm;wave;1> Good afternoon and welcome! <exh:quadruped_robot> In front of you "
     "is Pixel, our small four-legged robot. <anim:left_arm;count_on_fingers;1> It walks, trots "
@@ -40,18 +31,6 @@ GOOD = (
 CONFLICTING = GOOD.replace(
     "afternoon and welcome!", "afternoon <anim:right_arm;beckon;1> and welcome!"
 )
-
-
-@pytest.fixture
-def key_env(monkeypatch: pytest.MonkeyPatch) -> Iterator[str]:
-    monkeypatch.setenv("MG_CONFLICT_KEY", "sk-conflicts-123")
-    yield "MG_CONFLICT_KEY"
-
-
-def _client(server: FakeChatServer, env: str) -> OpenAIChatClient:
-    return OpenAIChatClient(
-        server.base_url, "fake-gpt", api_key_env=env, timeout=2.0, max_retries=1, backoff=0.01
-    )
 
 
 def test_the_conflicting_answer_is_predicted(profile: Profile, corpus: Corpus) -> None:
@@ -66,7 +45,7 @@ async def test_a_predicted_conflict_goes_back_to_the_llm_and_is_fixed(
     replies = [FakeReply.answer(NARRATIVE), FakeReply.answer(CONFLICTING), FakeReply.answer(GOOD)]
     store = ScenarioStore(tmp_path / "store")
     with FakeChatServer(replies) as server:
-        async with _client(server, key_env) as llm:
+        async with stage_client(server, key_env) as llm:
             outcome = await generate_or_fallback(
                 corpus.get("quadruped_robot"), PARAMS, client=llm, profile=profile,
                 tour=corpus.tour, store=store,
@@ -91,7 +70,7 @@ async def test_a_server_that_never_fixes_it_gets_a_local_repair(
 ) -> None:
     replies = [FakeReply.answer(NARRATIVE)] + [FakeReply.answer(CONFLICTING)] * 3
     with FakeChatServer(replies) as server:
-        async with _client(server, key_env) as llm:
+        async with stage_client(server, key_env) as llm:
             result = await generate_scenario(
                 corpus.get("quadruped_robot"), PARAMS, client=llm, profile=profile,
                 tour=corpus.tour, max_repair_rounds=2,
@@ -114,7 +93,7 @@ async def test_max_conflicts_keeps_that_many(
 ) -> None:
     replies = [FakeReply.answer(NARRATIVE), FakeReply.answer(CONFLICTING)]
     with FakeChatServer(replies) as server:
-        async with _client(server, key_env) as llm:
+        async with stage_client(server, key_env) as llm:
             result = await generate_scenario(
                 corpus.get("quadruped_robot"), PARAMS, client=llm, profile=profile,
                 tour=corpus.tour, max_conflicts=1,

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import asyncio
 import re
-from collections.abc import Iterator
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -12,21 +11,16 @@ from hypothesis import strategies as st
 
 from mentorguide.errors import LLMResponseError, LLMUnavailable
 from mentorguide.generation.fake_server import FakeChatServer, FakeReply, RecordedRequest
-from mentorguide.generation.llm import OpenAIChatClient, ScriptedChatClient
+from mentorguide.generation.llm import ScriptedChatClient
 from mentorguide.generation.repair_loop import generate_scenario, narrative_difference
 from mentorguide.generation.text import normalise
 from mentorguide.language import Anim, parse
 from mentorguide.profile import Profile
 from mentorguide.tour import Corpus, GenerationParams
 
-KEY = "sk-pipeline-SECRET-42"
-PARAMS = GenerationParams(length=300, style="humorous", audience="schoolchildren", language="en")
-NARRATIVE = (
-    "Good afternoon and welcome! In front of you is Pixel, our small four-legged robot. "
-    "It walks, trots and even jumps, and it keeps its balance on rough ground. Engineers use "
-    "it to study how legs absorb impacts. Would you like to see it walk? Then please step a "
-    "little closer and watch its feet."
-)
+from .conftest import NARRATIVE, PARAMS, STAGE_KEY, stage_client
+
+KEY = STAGE_KEY
 GOOD_TAGS = (
     "<anim:right_arm;wave;1> Good afternoon and welcome! <exh:quadruped_robot> In front of you "
     "is Pixel, our small four-legged robot. <anim:left_arm;count_on_fingers;1> It walks, trots "
@@ -37,18 +31,6 @@ GOOD_TAGS = (
 HALLUCINATED = GOOD_TAGS.replace("<facial:question>", "<facial:excited>").replace(
     "<exh:quadruped_robot>", "<exh:moon_rover>"
 )
-
-
-@pytest.fixture
-def key_env(monkeypatch: pytest.MonkeyPatch) -> Iterator[str]:
-    monkeypatch.setenv("MG_PIPE_KEY", KEY)
-    yield "MG_PIPE_KEY"
-
-
-def _client(server: FakeChatServer, env: str) -> OpenAIChatClient:
-    return OpenAIChatClient(
-        server.base_url, "fake-gpt", api_key_env=env, timeout=2.0, max_retries=1, backoff=0.01
-    )
 
 
 async def _run(
@@ -63,7 +45,7 @@ async def _run(
     lines: list[str] = []
     exhibit = corpus.get("quadruped_robot")
     with FakeChatServer(replies) as server:
-        async with _client(server, env) as llm:
+        async with stage_client(server, env) as llm:
             result = await generate_scenario(
                 description if description is not None else exhibit,
                 PARAMS,

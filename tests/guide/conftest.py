@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
+
+from _support import spawn
 
 SHORT_TOUR = """\
 name = "Short test tour"
@@ -66,3 +69,11 @@ def short_corpus(root: Path, *, third: bool = False, base_speed: float = 1.0) ->
         (sub / "description.txt").write_text(f"The {exhibit_id} exhibit.", encoding="utf-8")
         (sub / "scenario.txt").write_text(text, encoding="utf-8")
     return folder
+
+
+def start_tour_over_zenoh(corpus: Path, endpoint: str, trace: Path) -> subprocess.Popen[str]:
+    """``mentorguide tour CORPUS --backend zenoh`` against the robot at ``endpoint``."""
+    return spawn(
+        "tour", str(corpus), "--backend", "zenoh", "--zenoh-endpoint", endpoint, "--quiet",
+        "--trace", str(trace),
+    )  # fmt: skip

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from _support import MAIN, ROS_ENV, ros_marks
 from mentorguide.trace import read_trace
 
 from ..backends.conftest import RobotProcess, sim_robot_process  # noqa: F401
@@ -31,17 +32,7 @@ def _ros_ready() -> str | None:
     return None
 
 
-_why = _ros_ready()
-pytestmark = [
-    pytest.mark.ros,
-    pytest.mark.skipif(_why is not None, reason=_why or ""),
-    pytest.mark.filterwarnings("ignore::DeprecationWarning"),
-]
-_ENV = {
-    "ROS_HOME": os.environ.get("ROS_HOME", "/tmp/mentorguide-ros"),
-    "ROS_LOG_DIR": os.environ.get("ROS_LOG_DIR", "/tmp/mentorguide-ros/log"),
-}
-_MAIN = "import sys; from mentorguide.cli import main; sys.exit(main())"
+pytestmark = ros_marks(_ros_ready())
 
 
 def test_a_two_process_tour_over_ros_with_move_base(
@@ -50,13 +41,13 @@ def test_a_two_process_tour_over_ros_with_move_base(
 ) -> None:
     ns = f"t{uuid.uuid4().hex[:8]}"
     corpus = short_corpus(tmp_path)
-    sim_robot_process("--ros", "--robot", ns, "--tour", str(corpus / "tour.toml"), env=_ENV)
+    sim_robot_process("--ros", "--robot", ns, "--tour", str(corpus / "tour.toml"), env=ROS_ENV)
     trace = tmp_path / "tour.jsonl"
     proc = subprocess.run(
         [
             sys.executable,
             "-c",
-            _MAIN,
+            MAIN,
             "tour",
             str(corpus),
             "--backend",
@@ -74,7 +65,7 @@ def test_a_two_process_tour_over_ros_with_move_base(
         capture_output=True,
         text=True,
         timeout=120,
-        env={**os.environ, **_ENV},
+        env={**os.environ, **ROS_ENV},
     )
     assert proc.returncode == 0, proc.stderr
     assert "summary: tour completed" in proc.stdout

@@ -4,10 +4,7 @@ in real time, steered by operator commands on ``mentorguide/<robot>/operator``."
 from __future__ import annotations
 
 import json
-import os
-import select
-import subprocess
-import sys
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -19,82 +16,59 @@ pytest.importorskip(
     "zenoh", reason="eclipse-zenoh is not installed (pip install 'mentorguide[zenoh]')"
 )
 
+from _support import wait_for_line, zenoh_endpoint
 from mentorguide.backends.zenoh import import_zenoh, zenoh_config
 from mentorguide.trace import read_trace
 
-from ..backends.conftest import RobotProcess, free_port, sim_robot_process  # noqa: F401
-from .conftest import short_corpus
+from ..backends.conftest import RobotProcess, sim_robot_process  # noqa: F401
+from .conftest import short_corpus, start_tour_over_zenoh
 
 pytestmark = pytest.mark.zenoh
-
-_MAIN = "import sys; from mentorguide.cli import main; sys.exit(main())"
-
-
-def _wait_line(proc: subprocess.Popen[str], prefix: str, timeout: float) -> str:
-    assert proc.stdout is not None
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([proc.stdout], [], [], 0.2)
-        if ready:
-            line = proc.stdout.readline()
-            if line.startswith(prefix):
-                return line
-            if not line and proc.poll() is not None:
-                break
-    raise AssertionError(f"no line starting {prefix!r} within {timeout} s")
 
 
 def test_a_two_process_tour_over_zenoh_with_operator_commands(
     tmp_path: Path,
     sim_robot_process: Callable[..., RobotProcess],  # noqa: F811
 ) -> None:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = zenoh_endpoint()
     sim_robot_process("--zenoh", endpoint)
     corpus = short_corpus(tmp_path)
     trace = tmp_path / "tour.jsonl"
     zenoh = import_zenoh()
     session = zenoh.open(zenoh_config(mode="client", connect=[endpoint]))
     results: list[dict[str, Any]] = []
-    sub = session.declare_subscriber(
-        "mentorguide/mentor_1/operator/result",
-        lambda s: results.append(json.loads(s.payload.to_bytes())),
-    )
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-c",
-            _MAIN,
-            "tour",
-            str(corpus),
-            "--backend",
-            "zenoh",
-            "--zenoh-endpoint",
-            endpoint,
-            "--quiet",
-            "--trace",
-            str(trace),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=dict(os.environ),
-    )
+    paused = threading.Event()
+
+    def on_trace(sample: Any) -> None:
+        if json.loads(sample.payload.to_bytes()).get("event") == "pause":
+            paused.set()
+
+    subs = [
+        session.declare_subscriber(
+            "mentorguide/mentor_1/operator/result",
+            lambda s: results.append(json.loads(s.payload.to_bytes())),
+        ),
+        session.declare_subscriber("mentorguide/mentor_1/trace", on_trace),
+    ]
+    proc = start_tour_over_zenoh(corpus, endpoint, trace)
     try:
-        _wait_line(proc, "mentorguide tour:", 40)
+        wait_for_line(proc, "mentorguide tour:", 40)
         time.sleep(0.5)
         key = "mentorguide/mentor_1/operator"
         session.put(key, json.dumps({"command": "resume"}).encode())  # not paused
         session.put(key, b"not json")
         time.sleep(0.3)
         session.put(key, json.dumps({"command": "pause"}).encode())
-        time.sleep(2.5)
+        assert paused.wait(30), "the tour never paused"  # at its sentence end
+        time.sleep(0.5)  # paused for a while
         session.put(key, json.dumps({"command": "resume"}).encode())
         out, err = proc.communicate(timeout=90)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
-        sub.undeclare()
+        for sub in subs:
+            sub.undeclare()
         session.close()
     assert proc.returncode == 0, err
     assert "summary: tour completed" in out

@@ -4,9 +4,6 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 import threading
 import time
 from collections.abc import Callable
@@ -17,21 +14,21 @@ import pytest
 
 pytest.importorskip("zenoh", reason="eclipse-zenoh is not installed")
 
+from _support import zenoh_endpoint
 from mentorguide.backends.zenoh import import_zenoh, zenoh_config
 from mentorguide.trace import read_trace
 
-from ..backends.conftest import RobotProcess, free_port, sim_robot_process  # noqa: F401
-from ..guide.conftest import short_corpus
+from ..backends.conftest import RobotProcess, sim_robot_process  # noqa: F401
+from ..guide.conftest import short_corpus, start_tour_over_zenoh
 
 pytestmark = pytest.mark.zenoh
-_MAIN = "import sys; from mentorguide.cli import main; sys.exit(main())"
 
 
 def test_a_question_on_the_zenoh_key_is_answered_at_the_exhibit(
     tmp_path: Path,
     sim_robot_process: Callable[..., RobotProcess],  # noqa: F811
 ) -> None:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = zenoh_endpoint()
     sim_robot_process("--zenoh", endpoint)
     corpus = short_corpus(tmp_path)
     (corpus / "first" / "scenario.txt").write_text(
@@ -65,26 +62,7 @@ def test_a_question_on_the_zenoh_key_is_answered_at_the_exhibit(
             lambda s: results.append(json.loads(s.payload.to_bytes())),
         ),
     ]
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-c",
-            _MAIN,
-            "tour",
-            str(corpus),
-            "--backend",
-            "zenoh",
-            "--zenoh-endpoint",
-            endpoint,
-            "--quiet",
-            "--trace",
-            str(trace),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=dict(os.environ),
-    )
+    proc = start_tour_over_zenoh(corpus, endpoint, trace)
     try:
         _out, err = proc.communicate(timeout=90)
     finally:
