@@ -4,16 +4,21 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import pytest
 
 from _support import MAIN as _MAIN
-from _support import free_port, spawn, wait_for_line
+from _support import finish, free_port, spawn, wait_for_line
 from mentorguide.protocols import Command
+from mentorguide.tour import bundled_corpus_path
 
 __all__ = ["_MAIN", "RobotProcess", "command", "free_port", "start_sim_robot"]
+
+LONG_SCENARIO = bundled_corpus_path() / "soft_gripper" / "scenario.txt"
+"""A corpus scenario of about a minute: a robot killed 3 s in dies mid-play."""
 
 
 def command(action_id: str = "a1", **fields: object) -> Command:
@@ -51,6 +56,28 @@ def start_sim_robot(
     """Start ``mentorguide sim-robot ARGS`` and wait for its ``ready:`` line."""
     proc = spawn("sim-robot", *args, env=env)
     return RobotProcess(proc, wait_for_line(proc, "ready:", timeout))
+
+
+def kill_robot_mid_play(
+    robot: RobotProcess,
+    *backend: str,
+    trace: str,
+    timeout: float = 30.0,
+    env: dict[str, str] | None = None,
+) -> tuple[subprocess.Popen[str], str, float]:
+    """``play`` :data:`LONG_SCENARIO` on ``robot`` (``backend`` arguments), kill the robot 3 s
+    after play starts; the finished play process, its stderr, and how long it took to exit
+    after the kill."""
+    play = spawn("play", str(LONG_SCENARIO), *backend, "--quiet", "--trace", trace, env=env)
+    try:
+        wait_for_line(play, "▶", 40)
+        time.sleep(3.0)  # mid-play: actions and speech under way
+        robot.proc.kill()
+        t0 = time.monotonic()
+        _, err = play.communicate(timeout=timeout)
+        return play, err, time.monotonic() - t0
+    finally:
+        finish(play, 5)
 
 
 @pytest.fixture

@@ -18,13 +18,13 @@ from pathlib import Path
 
 import pytest
 
-from _support import ROS_ENV, ros_marks, spawn, wait_for_line
+from _support import ROS_ENV, jsonl, ros_marks, spawn
 from mentorguide.errors import ActuatorFailed, BackendUnavailable
 from mentorguide.profile import Profile
 from mentorguide.protocols import SpeechEvent, SpeechMark, Utterance
 from mentorguide.tour import Corpus
 
-from .conftest import RobotProcess, command
+from .conftest import RobotProcess, command, kill_robot_mid_play
 
 pytestmark = ros_marks()
 StartRobot = Callable[..., RobotProcess]
@@ -317,32 +317,16 @@ def test_killing_the_robot_mid_play_ends_robot_lost(
     sim_robot_process: StartRobot, tmp_path: Path
 ) -> None:
     """SPEC §12 on ROS: no action status for dead_after (2 s) → the run ends robot_lost."""
-    import json
-
-    from mentorguide.tour import bundled_corpus_path
-
     ns = _ns()
     robot = sim_robot_process("--ros", "--robot", ns, env=_ENV)
     out = tmp_path / "run.jsonl"
-    play = spawn(
-        "play", str(bundled_corpus_path() / "soft_gripper" / "scenario.txt"), "--backend",
-        "ros", "--robot", ns, "--quiet", "--trace", str(out), env=_ENV,
-    )  # fmt: skip
-    try:
-        wait_for_line(play, "▶", 40)
-        time.sleep(3.0)
-        robot.proc.kill()
-        t0 = time.monotonic()
-        _, err = play.communicate(timeout=30)
-        took = time.monotonic() - t0
-    finally:
-        if play.poll() is None:
-            play.kill()
-            play.communicate()
+    play, err, took = kill_robot_mid_play(
+        robot, "--backend", "ros", "--robot", ns, trace=str(out), env=_ENV
+    )
     assert play.returncode == 3, err
     assert "robot lost" in err and ns in err
     assert took < 8.0  # dead_after (2 s) + the safe-pose attempt + the interpreter's exit
-    events = [json.loads(line) for line in out.read_text(encoding="utf-8").splitlines()]
+    events = jsonl(out)
     assert events[-1]["event"] == "done" and events[-1]["reason"] == "robot_lost"
 
 

@@ -21,16 +21,16 @@ pytest.importorskip(
 )
 
 from _support import MAIN as _MAIN
-from _support import free_port, spawn, wait_for_line
+from _support import free_port
 from _support import jsonl as _events
 from _support import zenoh_endpoint as _endpoint
 from mentorguide.backends import open_backend
 from mentorguide.backends.zenoh import ZenohRobot, is_loopback, remote_warning, zenoh_config
 from mentorguide.errors import BackendUnavailable, RobotBusy, RobotLost
 from mentorguide.profile import Profile
-from mentorguide.tour import Corpus, bundled_corpus_path
+from mentorguide.tour import Corpus
 
-from .conftest import RobotProcess, command
+from .conftest import RobotProcess, command, kill_robot_mid_play
 
 pytestmark = pytest.mark.zenoh
 
@@ -47,23 +47,10 @@ def test_killing_the_robot_mid_play_ends_robot_lost_at_once(
     """Issue 10: the controller played on for 27 s, 30 actions failed, exit 0."""
     ep = _endpoint()
     robot = sim_robot_process("--zenoh", ep)
-    scenario = bundled_corpus_path() / "soft_gripper" / "scenario.txt"
     out = tmp_path / "run.jsonl"
-    play = spawn(
-        "play", str(scenario), "--backend", "zenoh", "--zenoh-endpoint", ep, "--quiet",
-        "--trace", str(out),
-    )  # fmt: skip
-    try:
-        wait_for_line(play, "▶")
-        time.sleep(3.0)
-        robot.proc.kill()
-        t0 = time.monotonic()
-        _, err = play.communicate(timeout=20)
-        took = time.monotonic() - t0
-    finally:
-        if play.poll() is None:
-            play.kill()
-            play.communicate()
+    play, err, took = kill_robot_mid_play(
+        robot, "--backend", "zenoh", "--zenoh-endpoint", ep, trace=str(out), timeout=20
+    )
     assert play.returncode == 3, err
     lines = [line for line in err.splitlines() if line.strip()]
     assert len(lines) == 1 and "robot lost" in lines[0] and ep in lines[0], err
