@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import json
 import os
-import select
+import queue
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -91,17 +92,33 @@ def spawn(
 
 def wait_for_line(proc: subprocess.Popen[str], prefix: str, timeout: float = 30.0) -> str:
     """The first stdout line of ``proc`` that starts with ``prefix``; on timeout or exit the
-    process is killed and the test fails with its stderr."""
+    process is killed and the test fails with its stderr.
+
+    The lines are read by a thread: ``select`` on the pipe would miss a line that an earlier
+    ``readline`` already took into the file's buffer (two lines printed at once). The
+    thread stops at the line it was waiting for, so what follows stays for the caller."""
     assert proc.stdout is not None
+    stdout = proc.stdout
+    lines: queue.Queue[str] = queue.Queue()
+
+    def read() -> None:
+        while True:
+            line = stdout.readline()
+            lines.put(line)
+            if not line or line.startswith(prefix):
+                return
+
+    threading.Thread(target=read, daemon=True).start()
     deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([proc.stdout], [], [], 0.2)
-        if ready:
-            line = proc.stdout.readline()
-            if line.startswith(prefix):
-                return line
-            if not line and proc.poll() is not None:
-                break
+    while True:
+        try:
+            line = lines.get(timeout=max(0.0, deadline - time.monotonic()))
+        except queue.Empty:
+            break
+        if line.startswith(prefix):
+            return line
+        if not line:
+            break
     proc.kill()
     _, err = proc.communicate()
     raise AssertionError(
