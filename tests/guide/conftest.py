@@ -71,9 +71,11 @@ def short_corpus(root: Path, *, third: bool = False, base_speed: float = 1.0) ->
     return folder
 
 
-def start_tour_over_zenoh(corpus: Path, endpoint: str, trace: Path) -> subprocess.Popen[str]:
-    """``mentorguide tour CORPUS --backend zenoh`` against the robot at ``endpoint``."""
+def start_tour_over_zenoh(
+    corpus: Path, endpoint: str, trace: Path, *extra: str
+) -> subprocess.Popen[str]:
+    """``mentorguide tour CORPUS --backend zenoh EXTRA`` against the robot at ``endpoint``."""
     return spawn(
         "tour", str(corpus), "--backend", "zenoh", "--zenoh-endpoint", endpoint, "--quiet",
-        "--trace", str(trace),
+        "--trace", str(trace), *extra,
     )  # fmt: skip

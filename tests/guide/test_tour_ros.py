@@ -96,17 +96,17 @@ def test_a_cut_move_over_ros_reads_the_pose_back_from_move_base(
 
     ns = f"t{uuid.uuid4().hex[:8]}"
     corpus = short_corpus(tmp_path, third=True, base_speed=0.2)  # 1 m in 5 s from ~7 s
-    sim_robot_process("--ros", "--robot", ns, "--tour", str(corpus / "tour.toml"), env=_ENV)
+    sim_robot_process("--ros", "--robot", ns, "--tour", str(corpus / "tour.toml"), env=ROS_ENV)
     trace = tmp_path / "tour.jsonl"
     proc = subprocess.run(
         [
-            *(sys.executable, "-c", _MAIN, "tour", str(corpus), "--backend", "ros"),
+            *(sys.executable, "-c", MAIN, "tour", str(corpus), "--backend", "ros"),
             *("--robot", ns, "--quiet", "--trace", str(trace), "--operator", "9.8 skip"),
         ],
         capture_output=True,
         text=True,
         timeout=120,
-        env={**os.environ, **_ENV},
+        env={**os.environ, **ROS_ENV},
     )
     assert proc.returncode == 0, proc.stderr
 

@@ -16,7 +16,7 @@ pytest.importorskip(
     "zenoh", reason="eclipse-zenoh is not installed (pip install 'mentorguide[zenoh]')"
 )
 
-from _support import wait_for_line, zenoh_endpoint
+from _support import finish, wait_for_line, zenoh_endpoint
 from mentorguide.backends.zenoh import import_zenoh, zenoh_config
 from mentorguide.trace import read_trace
 
@@ -112,21 +112,13 @@ def test_a_cut_move_over_zenoh_reads_the_robots_pose_back(
     """Session 3: after a cancelled move the next bearings came from the pose before it."""
     from mentorguide.backends.zenoh import _get_one
 
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = zenoh_endpoint()
     sim_robot_process("--zenoh", endpoint)
     corpus = short_corpus(tmp_path, third=True, base_speed=0.2)  # 1 m in 5 s from ~7 s
     trace = tmp_path / "tour.jsonl"
-    proc = subprocess.run(
-        [
-            *(sys.executable, "-c", _MAIN, "tour", str(corpus), "--backend", "zenoh"),
-            *("--zenoh-endpoint", endpoint, "--quiet", "--trace", str(trace)),
-            *("--operator", "9.8 skip"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=90,
-    )
-    assert proc.returncode == 0, proc.stderr
+    proc = start_tour_over_zenoh(corpus, endpoint, trace, "--operator", "9.8 skip")
+    _, err = finish(proc, 90)
+    assert proc.returncode == 0, err
     zenoh = import_zenoh()
     session = zenoh.open(zenoh_config(mode="client", connect=[endpoint]))
     try:
