@@ -212,3 +212,80 @@ def test_peek_reads_the_clock_from_another_thread() -> None:
     assert LoopClock().peek() == 0.0  # not started
     end = clock.run(main())
     assert 0.04 <= seen[0] <= end
+
+
+def _wakeup_program(lazy: bool, seed: int) -> tuple[list[tuple[float, str]], int]:
+    """Chains of steps each woken by a timer (as a sleeping task is), among plain timers
+    and queued callbacks at coinciding instants; returns what ran when, and the passes."""
+    import random
+
+    rng = random.Random(seed)
+    log: list[tuple[float, str]] = []
+    passes = [0]
+
+    async def main() -> None:
+        loop = asyncio.get_running_loop()
+        assert isinstance(loop, VirtualEventLoop)
+        run_once = loop._run_once  # type: ignore[attr-defined]
+
+        def counted() -> None:
+            passes[0] += 1
+            run_once()
+
+        loop._run_once = counted  # type: ignore[attr-defined]
+        done = loop.create_future()
+        left = [6]
+
+        def chain(name: str, steps: int) -> None:
+            def step() -> None:
+                log.append((loop.time(), f"{name} step"))
+                nonlocal steps
+                steps -= 1
+                if rng.random() < 0.3:
+                    loop.call_soon(lambda: log.append((loop.time(), f"{name} soon")))
+                if rng.random() < 0.2:
+                    loop.call_later(0.5, lambda: log.append((loop.time(), f"{name} timer")))
+                if steps == 0:
+                    left[0] -= 1
+                    if left[0] == 0:
+                        done.set_result(None)
+                    return
+                at = loop.time() + rng.choice([0.25, 0.25, 0.5, 0.125])
+
+                def wake() -> None:
+                    loop.call_soon(step)
+
+                if lazy:
+                    loop.call_lazy_at(at, wake)
+                else:
+                    loop.call_at(at, wake)
+
+            loop.call_soon(step)
+
+        for i in range(6):
+            chain(f"c{i}", rng.randint(3, 20))
+        await done
+
+    VirtualClock().run(main)
+    return log, passes[0]
+
+
+def test_lazy_timers_run_as_timers_would_in_fewer_passes() -> None:
+    for seed in range(20):
+        by_timers, passes = _wakeup_program(lazy=False, seed=seed)
+        by_lazy, lazy_passes = _wakeup_program(lazy=True, seed=seed)
+        assert by_lazy == by_timers
+        assert lazy_passes < passes
+
+
+def test_a_cancelled_lazy_timer_never_runs_nor_moves_the_clock() -> None:
+    async def main() -> float:
+        loop = asyncio.get_running_loop()
+        assert isinstance(loop, VirtualEventLoop)
+        ran: list[float] = []
+        loop.call_lazy_at(loop.time() + 100.0, lambda: ran.append(loop.time())).cancel()
+        await asyncio.sleep(1.0)
+        assert ran == []
+        return loop.time()
+
+    assert VirtualClock().run(main) == 1.0

@@ -38,6 +38,7 @@ __all__ = [
     "VirtualClock",
     "VirtualEventLoop",
     "VirtualEventLoopPolicy",
+    "sleep",
 ]
 
 T = TypeVar("T")
@@ -49,18 +50,26 @@ class _JumpingSelector(selectors.DefaultSelector):
     With nothing registered but the loop's own wake-up pipe, it polls that pipe only
     every ``_POLL_EVERY``-th pass: callbacks from threads are queued without it, and a
     poll per timer was a tenth of a virtual-time run. Real file descriptors (a socket,
-    a subprocess pipe) are polled on every pass.
+    a subprocess pipe) are polled on every pass. Before the clock moves, the loop's
+    lazy timers due before the next real one are settled (see
+    :meth:`VirtualEventLoop.call_lazy_at`).
     """
 
     _POLL_EVERY = 64
 
-    def __init__(self, loop_time: Callable[[float], None]) -> None:
+    def __init__(
+        self,
+        loop_time: Callable[[float], None],
+        settle: Callable[[float | None], float | None] | None = None,
+    ) -> None:
         super().__init__()
         self._advance = loop_time
+        self._settle = settle
         self._skipped = 0
+        self.lazy = False  # set while the loop holds lazy timers
 
     def select(self, timeout: float | None = None) -> list[tuple[selectors.SelectorKey, int]]:
-        if timeout is None:
+        if timeout is None and not self.lazy:
             # Nothing scheduled: only I/O (e.g. another thread) can wake us. Block for real.
             return super().select(None)
         if len(self._fd_to_key) <= 1 and self._skipped < self._POLL_EVERY:  # type: ignore[attr-defined]
@@ -69,7 +78,13 @@ class _JumpingSelector(selectors.DefaultSelector):
         else:
             self._skipped = 0
             ready = super().select(0)
-        if not ready and timeout > 0:
+        if ready:
+            return ready
+        if self.lazy and self._settle is not None:
+            timeout = self._settle(timeout)
+            if timeout is None:
+                return super().select(None)
+        if timeout is not None and timeout > 0:
             self._advance(timeout)
         return ready
 
@@ -101,13 +116,19 @@ class _FifoTimerHandle(asyncio.TimerHandle):
         return seq < other._seq  # type: ignore[attr-defined, no-any-return]
 
 
+_MAX_TIMEOUT = 24 * 3600.0
+"""asyncio's longest select timeout (``base_events.MAXIMUM_SELECT_TIMEOUT``)."""
+
+
 class VirtualEventLoop(asyncio.SelectorEventLoop):
     """An asyncio loop whose ``time()`` is virtual and jumps to the next timer."""
 
     def __init__(self, start: float = 0.0) -> None:
         self._virtual_now = _on_grid(start)
         self._timer_count = 0
-        super().__init__(_JumpingSelector(self._advance))
+        self._lazy: list[tuple[float, int, _FifoTimerHandle]] = []
+        self._jumper = _JumpingSelector(self._advance, self._settle_lazy)
+        super().__init__(self._jumper)
 
     def _advance(self, seconds: float) -> None:
         self._virtual_now = _on_grid(self._virtual_now + seconds)
@@ -152,6 +173,79 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         if delay is None:
             raise TypeError("delay must not be None")
         return self.call_at(self._virtual_now + delay, callback, *args, context=context)
+
+    def call_lazy_at(
+        self, when: float, callback: Callable[..., object], *args: Any
+    ) -> asyncio.TimerHandle:
+        """``call_at(when, callback, *args)`` for a wake-up: a callback that only queues
+        steps (``call_soon``), as the timer of a task's ``asyncio.sleep`` does.
+
+        It is ordered exactly as that timer (it takes its place in the order of
+        scheduling now). When its instant comes with nothing else due then (no other
+        timer, no callback queued), the loop runs the wake-ups due and then the steps
+        they queued right there, in the order the two loop passes would have run them,
+        without those passes (each costs more than a tick of the simulated robot or a
+        recorded word). Anything else due at that instant and it runs as the timer it
+        is. ``cancel()`` the returned handle as any timer's.
+        """
+        self._timer_count += 1
+        try:
+            due = round(when / TICK) * TICK
+        except OverflowError:
+            due = when
+        timer = _FifoTimerHandle(due, callback, args, self, None)
+        timer._seq = self._timer_count  # type: ignore[attr-defined]
+        heapq.heappush(self._lazy, (due, self._timer_count, timer))
+        self._jumper.lazy = True
+        return timer
+
+    def _settle_lazy(self, timeout: float | None) -> float | None:
+        """Before the clock moves (``timeout`` > 0), or before the due timers run
+        (``timeout`` 0): run the batches of lazy timers due alone, with their steps, at
+        their instant; move the lazy timers of the next other batch into the real ones.
+        Returns the timeout to the next real timer (0: callbacks are queued now)."""
+        lazy = self._lazy
+        ready = self._ready  # type: ignore[attr-defined]
+        scheduled: list[asyncio.TimerHandle] = self._scheduled  # type: ignore[attr-defined]
+        resolution: float = self._clock_resolution  # type: ignore[attr-defined]
+        while lazy:
+            if lazy[0][2]._cancelled:
+                heapq.heappop(lazy)
+                continue
+            first = lazy[0][0]
+            real = scheduled[0]._when if scheduled else math.inf  # type: ignore[attr-defined]
+            # the batch the loop pops next: what is due before its instant + resolution
+            now = self._virtual_now
+            at = now if timeout == 0 else min(first, real)
+            end = at + resolution
+            if first >= end:
+                break
+            if timeout == 0 or real < end or self._stopping:  # type: ignore[attr-defined]
+                while lazy and lazy[0][0] < end:  # they run as the timers they are
+                    timer = heapq.heappop(lazy)[2]
+                    if not timer._cancelled:
+                        heapq.heappush(scheduled, timer)
+                        timer._scheduled = True  # type: ignore[attr-defined]
+                break
+            # only lazy timers due in this batch: the loop's two passes, here
+            self._virtual_now = at
+            while lazy and lazy[0][0] < end:
+                timer = heapq.heappop(lazy)[2]
+                if not timer._cancelled:
+                    timer._run()
+            for _ in range(len(ready)):
+                handle = ready.popleft()
+                if not handle._cancelled:
+                    handle._run()
+            if ready or self._stopping:  # type: ignore[attr-defined]
+                timeout = 0  # the next pass runs them (lazy timers due now join it)
+        if not lazy:
+            self._jumper.lazy = False
+        if timeout == 0:
+            return 0
+        if not scheduled:
+            return None
+        return min(max(0.0, scheduled[0]._when - self._virtual_now), _MAX_TIMEOUT)  # type: ignore[attr-defined]
 
 
 class _ScalingSelector(selectors.DefaultSelector):
@@ -251,13 +345,13 @@ class LoopClock:
         return self._origin + t
 
     async def sleep(self, seconds: float) -> None:
-        await asyncio.sleep(max(0.0, seconds))
+        await sleep(max(0.0, seconds))
 
     async def sleep_until(self, t: float) -> None:
         """Sleep until clock time ``t``; returns at once if it has passed."""
         delay = t - self.now()
         if delay > 0:
-            await asyncio.sleep(delay)
+            await sleep(delay)
 
     def call_at(self, t: float, callback: Callable[[], object]) -> asyncio.TimerHandle:
         """Schedule ``callback`` at clock time ``t`` (a loop timer, cancellable)."""
@@ -306,6 +400,26 @@ class ScaledClock(LoopClock):
     def run(self, main: Coroutine[Any, Any, T] | Callable[[], Awaitable[T]]) -> T:
         with asyncio.Runner(loop_factory=lambda: ScaledEventLoop(self.scale)) as runner:
             return runner.run(_as_coro(main, self))
+
+
+async def sleep(delay: float) -> None:
+    """``asyncio.sleep(delay)``, whose timer is a lazy one on a :class:`VirtualEventLoop`
+    (:meth:`VirtualEventLoop.call_lazy_at`): the same wake-up, in the same order."""
+    loop = asyncio.get_running_loop()
+    if delay <= 0 or type(loop) is not VirtualEventLoop:
+        await asyncio.sleep(delay)
+        return
+    future: asyncio.Future[None] = loop.create_future()
+    timer = loop.call_lazy_at(loop._virtual_now + delay, _wake, future)
+    try:
+        await future
+    finally:
+        timer.cancel()
+
+
+def _wake(future: asyncio.Future[None]) -> None:
+    if not future.cancelled():
+        future.set_result(None)
 
 
 async def _as_coro(

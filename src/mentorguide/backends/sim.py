@@ -31,6 +31,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from mentorguide.clock import sleep
 from mentorguide.errors import ActuatorFailed, BackendUnavailable, NavigationFailed, RobotLost
 from mentorguide.profile import Profile
 from mentorguide.protocols import Command, ProgressCallback
@@ -319,21 +320,20 @@ class SimRobot:
 
     # ------------------------------------------------------------------ Actuator
 
-    async def perform(self, command: Command, on_progress: ProgressCallback) -> None:
-        """Execute ``command`` over its duration (loop time), reporting progress."""
+    def _open(self, command: Command, now: float) -> _Motion:
+        """What ``perform`` did before its first sleep: log, check, fault, busy, begin."""
         if self._closed:
             raise BackendUnavailable(
                 f"sim robot '{self.profile.name}': perform({command.action_id!r}) after aclose(); "
                 "open a new SimRobot"
             )
-        loop = asyncio.get_running_loop()
-        entry = LogEntry(command=command, started=loop.time())
+        entry = LogEntry(command=command, started=now)
         self.log.append(entry)
         try:
-            self._check_reachable(f"command {command.action_id!r}")
+            self._check_reachable(f"command {command.action_id!r}", now)
             self._validate(command)
         except (ActuatorFailed, BackendUnavailable) as exc:
-            entry.outcome, entry.ended, entry.error = "failed", loop.time(), str(exc)
+            entry.outcome, entry.ended, entry.error = "failed", now, str(exc)
             raise
         fault = self._fault_for(command)
         entry.fault = fault.kind if fault is not None else None
@@ -342,58 +342,53 @@ class SimRobot:
             if holder is not None:
                 self.overlaps.append((res, holder, command.action_id))
             self._busy[res] = command.action_id
-        apply = self._begin(command)
-        total = max(0.0, command.duration)
-        if fault is not None and fault.kind == "slow":
-            total *= fault.factor
-        fail_at = fault.at if fault is not None and fault.kind == "fail" else None
-        start = loop.time()
-        fraction = 0.0
+        return _Motion(self, command, entry, fault, now)
+
+    async def perform(self, command: Command, on_progress: ProgressCallback) -> None:
+        """Execute ``command`` over its duration (loop time), reporting progress."""
+        loop = asyncio.get_running_loop()
+        motion = self._open(command, loop.time())
         try:
-            if fault is not None and fault.kind == "hang":
+            if motion.hangs:
                 await loop.create_future()  # never resolves: only cancellation ends it
-            if fault is not None and fail_at is not None and fail_at <= 0:
-                raise ActuatorFailed(self._fail_message(command, fault, 0.0))
-            while fraction < 1.0:
-                elapsed = loop.time() - start
-                await asyncio.sleep(
-                    self._step(min(self.progress_interval, max(0.0, total - elapsed)))
-                )
-                if self._lost:  # the message is built only when a loss may be on
-                    self._check_reachable(f"command {command.action_id!r}")
-                elapsed = loop.time() - start
-                # _EPSILON: float time never quite reaches ``total`` on a virtual loop
-                fraction = 1.0 if elapsed >= total - _EPSILON else elapsed / total
-                if (
-                    fault is not None
-                    and fail_at is not None
-                    and elapsed >= fail_at * total - _EPSILON
-                ):
-                    apply(min(fraction, fail_at, 0.999))
-                    entry.fraction = min(fraction, fail_at)
-                    raise ActuatorFailed(self._fail_message(command, fault, fraction))
-                apply(fraction)
-                entry.fraction = fraction
-                on_progress(fraction)
+            motion.fail_at_once()
+            while motion.fraction < 1.0:
+                await sleep(motion.delay(loop.time()))
+                on_progress(motion.tick(loop.time()))
         except asyncio.CancelledError:
-            if fault is None or fault.kind != "hang":
-                elapsed = loop.time() - start
-                cut = 1.0 if total <= 0 else min(elapsed / total, 0.999)
-                if cut > fraction:
-                    apply(cut)
-                    entry.fraction = fraction = cut
-            self._cut(command)
-            entry.outcome, entry.ended = "cancelled", loop.time()
+            motion.cancelled(loop.time())
             raise
         except (ActuatorFailed, BackendUnavailable) as exc:
-            self._cut(command)
-            entry.outcome, entry.ended, entry.error = "failed", loop.time(), str(exc)
+            motion.failed(exc, loop.time())
             raise
         finally:
-            for res in command.resources:
-                if self._busy.get(res) == command.action_id:
-                    del self._busy[res]
-        entry.outcome, entry.ended = "complete", loop.time()
+            motion.release()
+        motion.completed(loop.time())
+
+    @property
+    def callback_motion(self) -> MotionStarter | None:
+        """:meth:`start_motion`, the forest's fast path, when ``perform`` is this class's
+        (a subclass that overrides ``perform`` is driven through it)."""
+        if type(self).perform is not SimRobot.perform:
+            return None
+        return self.start_motion
+
+    def start_motion(
+        self,
+        command: Command,
+        on_progress: ProgressCallback,
+        on_end: Callable[[BaseException | None], None],
+    ) -> MotionHandle:
+        """``perform`` driven by loop callbacks instead of a task (no task, future or
+        coroutine per action): the same motion, the same loop hops in the same order
+        (a step queued at the start, a timer and a queued step per tick), so a trace is
+        the same event for event. ``on_end(None)`` on completion, else with the error
+        ``perform`` would have raised (``CancelledError`` after :meth:`MotionHandle.cancel`).
+        On a :class:`~mentorguide.clock.VirtualEventLoop` each tick's timer is a lazy
+        one (:meth:`~mentorguide.clock.VirtualEventLoop.call_lazy_at`): a tick alone at
+        its instant costs no loop pass.
+        """
+        return MotionHandle(self, command, on_progress, on_end)
 
     def _fail_message(self, command: Command, fault: Fault, fraction: float) -> str:
         return (
@@ -462,22 +457,24 @@ class SimRobot:
         """Whether the robot answers right now (not closed, not lost)."""
         return not self._closed and not self._is_lost()
 
-    def _is_lost(self) -> bool:
+    def _is_lost(self, now: float | None = None) -> bool:
         if not self._lost:
             return False
-        now = asyncio.get_running_loop().time()
+        if now is None:
+            now = asyncio.get_running_loop().time()
         return any(a <= now + _EPSILON and now < b - _EPSILON for a, b in self._lost)
 
-    def _step(self, seconds: float) -> float:
+    def _step(self, seconds: float, now: float | None = None) -> float:
         """A sleep step, shortened so that the start of a loss is noticed on time."""
         if not self._lost:
             return seconds
-        now = asyncio.get_running_loop().time()
+        if now is None:
+            now = asyncio.get_running_loop().time()
         ahead = [a - now for a, _ in self._lost if a > now + _EPSILON]
         return min([seconds, *ahead])
 
-    def _check_reachable(self, what: str) -> None:
-        if self._is_lost():
+    def _check_reachable(self, what: str, now: float | None = None) -> None:
+        if self._is_lost(now):
             raise RobotLost(
                 f"sim robot '{self.profile.name}': {what}: the robot is not reachable "
                 "(lost, injected); the controller waits for it to come back"
@@ -530,9 +527,7 @@ class SimRobot:
             fraction = 0.0
             while fraction < 1.0:
                 elapsed = loop.time() - start
-                await asyncio.sleep(
-                    self._step(min(self.progress_interval, max(0.0, total - elapsed)))
-                )
+                await sleep(self._step(min(self.progress_interval, max(0.0, total - elapsed))))
                 elapsed = loop.time() - start
                 fraction = 1.0 if elapsed >= total - _EPSILON else elapsed / total
                 self.state.base = pose_at(min(elapsed, total))
@@ -617,3 +612,260 @@ def _lerp3(
     a: tuple[float, float, float], b: tuple[float, float, float], f: float
 ) -> tuple[float, float, float]:
     return (a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, a[2] + (b[2] - a[2]) * f)
+
+
+class _Motion:
+    """One command's motion on the simulated body, whoever drives it (``perform``'s task
+    or a :class:`MotionHandle`'s loop callbacks): the body moved tick by tick, a fault
+    or a loss noticed at its tick, the cut on cancel, the log entry kept."""
+
+    __slots__ = (
+        "apply",
+        "command",
+        "entry",
+        "fail_at",
+        "fault",
+        "fraction",
+        "hangs",
+        "robot",
+        "start",
+        "total",
+    )
+
+    def __init__(
+        self, robot: SimRobot, command: Command, entry: LogEntry, fault: Fault | None, now: float
+    ) -> None:
+        self.robot = robot
+        self.command = command
+        self.entry = entry
+        self.fault = fault
+        self.apply = robot._begin(command)
+        total = max(0.0, command.duration)
+        if fault is not None and fault.kind == "slow":
+            total *= fault.factor
+        self.total = total
+        self.fail_at = fault.at if fault is not None and fault.kind == "fail" else None
+        self.hangs = fault is not None and fault.kind == "hang"
+        self.start = now
+        self.fraction = 0.0
+
+    def _failure(self, fraction: float) -> ActuatorFailed:
+        assert self.fault is not None
+        return ActuatorFailed(self.robot._fail_message(self.command, self.fault, fraction))
+
+    def fail_at_once(self) -> None:
+        """A ``fail`` fault at 0 % fails before the first tick."""
+        if self.fail_at is not None and self.fail_at <= 0:
+            raise self._failure(0.0)
+
+    def delay(self, now: float) -> float:
+        """Seconds to the next tick (shortened to the start of a scheduled loss)."""
+        robot = self.robot
+        step = min(robot.progress_interval, max(0.0, self.total - (now - self.start)))
+        return robot._step(step, now) if robot._lost else step
+
+    def tick(self, now: float) -> float:
+        """The tick at ``now``: the body moves; returns the fraction done (raises on a
+        loss or a ``fail`` fault)."""
+        robot = self.robot
+        if robot._lost:  # the message is built only when a loss may be on
+            robot._check_reachable(f"command {self.command.action_id!r}", now)
+        elapsed = now - self.start
+        total = self.total
+        # _EPSILON: float time never quite reaches ``total`` on a virtual loop
+        fraction = 1.0 if elapsed >= total - _EPSILON else elapsed / total
+        self.fraction = fraction
+        fail_at = self.fail_at
+        if fail_at is not None and elapsed >= fail_at * total - _EPSILON:
+            self.apply(min(fraction, fail_at, 0.999))
+            self.entry.fraction = min(fraction, fail_at)
+            raise self._failure(fraction)
+        self.apply(fraction)
+        self.entry.fraction = fraction
+        return fraction
+
+    def cancelled(self, now: float) -> None:
+        """Stopped where it was cut (a hung command never moved)."""
+        if not self.hangs:
+            total = self.total
+            cut = 1.0 if total <= 0 else min((now - self.start) / total, 0.999)
+            if cut > self.fraction:
+                self.apply(cut)
+                self.entry.fraction = self.fraction = cut
+        self.robot._cut(self.command)
+        self.entry.outcome, self.entry.ended = "cancelled", now
+
+    def failed(self, exc: BaseException, now: float) -> None:
+        self.robot._cut(self.command)
+        self.entry.outcome, self.entry.ended, self.entry.error = "failed", now, str(exc)
+
+    def release(self) -> None:
+        busy = self.robot._busy
+        aid = self.command.action_id
+        for res in self.command.resources:
+            if busy.get(res) == aid:
+                del busy[res]
+
+    def completed(self, now: float) -> None:
+        self.entry.outcome, self.entry.ended = "complete", now
+
+
+class MotionHandle:
+    """A command moving under loop callbacks (:meth:`SimRobot.start_motion`).
+
+    It takes the loop hops ``perform`` in a task took: its first step queued at the
+    start, then per tick a timer and a queued step; :meth:`cancel` queues the step that
+    handles the cancellation (or lets the queued one do it), as cancelling the task
+    did. So events land in the trace in the same order, without a task, a future and a
+    coroutine resumption per tick.
+    """
+
+    __slots__ = (
+        "_command",
+        "_done",
+        "_handle",
+        "_lazy",
+        "_loop",
+        "_motion",
+        "_must_cancel",
+        "_on_end",
+        "_on_progress",
+        "_robot",
+        "_state",
+        "_waiter",
+    )
+
+    def __init__(
+        self,
+        robot: SimRobot,
+        command: Command,
+        on_progress: ProgressCallback,
+        on_end: Callable[[BaseException | None], None],
+    ) -> None:
+        loop = asyncio.get_running_loop()
+        self._loop = loop
+        self._lazy: Callable[..., asyncio.TimerHandle] | None = getattr(loop, "call_lazy_at", None)
+        self._robot = robot
+        self._command = command
+        self._on_progress = on_progress
+        self._on_end = on_end
+        self._motion: _Motion | None = None
+        self._must_cancel = False
+        self._done = False
+        self._waiter: asyncio.Future[None] | None = None
+        self._state = "begin"  # begin | timer | step | hang | "" (running its step or done)
+        self._handle: asyncio.Handle | None = loop.call_soon(self._begin)
+
+    def done(self) -> bool:
+        return self._done
+
+    def waiter(self) -> asyncio.Future[None]:
+        """A future done when the motion is (what a join awaits)."""
+        if self._waiter is None:
+            self._waiter = self._loop.create_future()
+            if self._done:
+                self._waiter.set_result(None)
+        return self._waiter
+
+    def cancel(self) -> None:
+        """Stop the motion where it is, in the next step (``on_end(CancelledError())``)."""
+        if self._done or self._must_cancel:
+            return
+        self._must_cancel = True
+        if self._state in ("timer", "hang"):  # the sleep is cancelled: its task woke
+            if self._handle is not None:
+                self._handle.cancel()
+            self._handle = self._loop.call_soon(self._step)
+            self._state = "step"
+
+    # ------------------------------------------------------------------ steps
+
+    def _begin(self) -> None:
+        self._handle = None
+        self._state = ""
+        if self._must_cancel:  # cancelled before its first step: perform never ran
+            self._finish()
+            return
+        now = self._loop.time()
+        try:
+            motion = self._robot._open(self._command, now)
+        except Exception as exc:
+            self._end(exc)
+            return
+        self._motion = motion
+        if motion.hangs:
+            self._state = "hang"  # only a cancel ends it
+            return
+        try:
+            motion.fail_at_once()
+        except ActuatorFailed as exc:
+            motion.failed(exc, now)
+            motion.release()
+            self._end(exc)
+            return
+        self._wait(now)
+
+    def _wait(self, now: float) -> None:
+        motion = self._motion
+        assert motion is not None
+        delay = motion.delay(now)
+        if delay <= 0:  # asyncio.sleep(0) is a bare yield: the step is queued again
+            self._handle = self._loop.call_soon(self._step)
+            self._state = "step"
+            return
+        lazy = self._lazy
+        if lazy is not None:  # a virtual loop: no pass of its own when alone at its instant
+            self._handle = lazy(now + delay, self._wake)
+        else:
+            self._handle = self._loop.call_later(delay, self._wake)
+        self._state = "timer"
+
+    def _wake(self) -> None:
+        """The sleep's timer: its task's next step is queued."""
+        self._handle = self._loop.call_soon(self._step)
+        self._state = "step"
+
+    def _step(self) -> None:
+        self._handle = None
+        self._state = ""
+        motion = self._motion
+        assert motion is not None
+        now = self._loop.time()
+        if self._must_cancel:
+            motion.cancelled(now)
+            motion.release()
+            self._end(asyncio.CancelledError())
+            return
+        try:
+            fraction = motion.tick(now)
+            self._on_progress(fraction)
+        except (ActuatorFailed, BackendUnavailable) as exc:
+            motion.failed(exc, now)
+            motion.release()
+            self._end(exc)
+            return
+        except Exception as exc:  # from on_progress: perform let it through
+            motion.release()
+            self._end(exc)
+            return
+        if fraction >= 1.0:
+            motion.release()
+            motion.completed(now)
+            self._end(None)
+            return
+        self._wait(now)
+
+    def _end(self, error: BaseException | None) -> None:
+        self._done = True  # first: a cancel from on_end comes too late (the task was ending)
+        self._on_end(error)
+        self._finish()
+
+    def _finish(self) -> None:
+        self._done = True
+        waiter = self._waiter
+        if waiter is not None and not waiter.done():
+            waiter.set_result(None)
+
+
+MotionStarter = Callable[..., MotionHandle]
+""":meth:`SimRobot.start_motion`'s signature, as the forest holds it."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 import asyncio
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 from mentorguide.control.policy import Entry
 from mentorguide.profile.model import AgentSpec, Profile
@@ -23,7 +23,16 @@ if TYPE_CHECKING:
     from mentorguide.language.actions import Action
     from mentorguide.protocols import Command
 
-__all__ = ["Agent", "Outcome", "Run"]
+__all__ = ["Agent", "Execution", "Outcome", "Run"]
+
+
+class Execution(Protocol):
+    """An action executing on the actuator: an ``asyncio.Task`` around ``perform``, or
+    a callback-driven motion (:class:`mentorguide.backends.sim.MotionHandle`)."""
+
+    def cancel(self) -> object: ...
+
+    def done(self) -> bool: ...
 
 
 class Outcome(StrEnum):
@@ -48,7 +57,7 @@ class Run(Entry):
     override_duration: float | None = None
     from_parent: bool = False
     command: Command | None = None
-    task: asyncio.Task[None] | None = None
+    task: Execution | None = None  # cancelled to cancel the action
     deadline: asyncio.TimerHandle | None = None  # the one timer of its deadline
     timed_out: bool = False
     plan: ExhibitPlan | None = None

@@ -17,7 +17,7 @@ from __future__ import annotations
 import asyncio
 from collections import OrderedDict, deque
 from collections.abc import Callable, Sequence
-from typing import Any, Literal, Protocol
+from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 from mentorguide.control.agent import Agent, Outcome, Run
 from mentorguide.control.android import AndroidAgent, ExhibitPlan
@@ -43,6 +43,9 @@ from mentorguide.protocols import Actuator, Ask, Clock, Command, PeopleSource
 from mentorguide.tour import Tour
 from mentorguide.trace import Trace, TraceEvent
 
+if TYPE_CHECKING:
+    from mentorguide.backends.sim import MotionHandle
+
 __all__ = ["AgentForest", "ForestListener", "SameInstant"]
 
 SameInstant = Literal["together", "sequential"]
@@ -53,6 +56,9 @@ _PREPARED_CACHE = 4096
 """How many distinct (action, agent) checks the forest remembers at least (least
 recently used first out; a profile with a larger catalogue gets room for it twice)."""
 
+
+_PROGRESS_STEP = 0.25
+"""The trace records an action's progress at the first report at or after each quarter."""
 
 _OUTCOME_EVENT: dict[Outcome, str] = {o: o.value for o in Outcome}
 """Each outcome's event name (an enum's ``.value`` is a slow descriptor, read per end)."""
@@ -150,6 +156,9 @@ class AgentForest:
         self.listeners: list[ForestListener] = []
         self._count = 0
         self._tasks: set[asyncio.Task[None]] = set()
+        # the simulated robot's callback motions (no task per action), when it offers them
+        self._start_motion = getattr(actuator, "callback_motion", None)
+        self._motions: set[MotionHandle] = set()
         self._queue: deque[Run] = deque()
         self._draining = False
         self._waiters: list[asyncio.Future[None]] = []
@@ -304,11 +313,19 @@ class AgentForest:
                 # Wait on the tasks still running only: since CPython 3.12 gather() over
                 # finished tasks returns without yielding, so the done-callbacks that
                 # empty ``_tasks`` would never run and a `while self._tasks` would spin.
-                while pending := [task for task in self._tasks if not task.done()]:
+                while pending := self._pending():
                     await asyncio.gather(*pending, return_exceptions=True)
         except TimeoutError:
             return False
         return True
+
+    def _pending(self) -> list[asyncio.Future[None]]:
+        """What a join waits for: the actuator tasks and the motions still running."""
+        pending: list[asyncio.Future[None]] = [task for task in self._tasks if not task.done()]
+        if self._motions:
+            self._motions = {m for m in self._motions if not m.done()}
+            pending += [m.waiter() for m in self._motions]
+        return pending
 
     # ------------------------------------------------------------------ requests
 
@@ -545,10 +562,22 @@ class AgentForest:
         agent.begin(run)
         self._notify_start(run)
         loop = asyncio.get_running_loop()
-        task = loop.create_task(self._perform(run))
-        run.task = task
-        self._tasks.add(task)
-        task.add_done_callback(self._tasks.discard)
+        start_motion = self._start_motion
+        if start_motion is not None:
+            motion = start_motion(
+                command,
+                lambda f: self._progress(run, f),
+                lambda error: self._performed(run, error),
+            )
+            run.task = motion
+            if len(self._motions) >= 64:
+                self._motions = {m for m in self._motions if not m.done()}
+            self._motions.add(motion)
+        else:
+            task = loop.create_task(self._perform(run))
+            run.task = task
+            self._tasks.add(task)
+            task.add_done_callback(self._tasks.discard)
         # One timer per action: at the deadline the task is cancelled (a timeout), and
         # only then is the backstop armed, for a backend that swallows the cancellation.
         deadline = run.duration * self.timeout_factor + self.timeout_margin
@@ -565,29 +594,47 @@ class AgentForest:
         assert command is not None
         try:
             await self.actuator.perform(command, lambda f: self._progress(run, f))
-        except asyncio.CancelledError:
-            if run.timed_out and not run.ended:  # our deadline cancelled it: a timeout
+        except asyncio.CancelledError as exc:
+            timeout = run.timed_out and not run.ended  # our deadline cancelled it
+            if timeout:
                 task = asyncio.current_task()
                 if task is not None:
                     task.uncancel()
-                deadline = run.duration * self.timeout_factor + self.timeout_margin
-                self._finish(
-                    run,
-                    Outcome.FAIL,
-                    reason=f"timeout: the actuator did not answer within {deadline:.2f} s",
-                )
-                self._drain()
-                return
-            if not run.ended:  # cancelled from outside the forest (loop shutdown)
-                self._finish(run, Outcome.FAIL, reason="cancelled outside the forest")
+            outside = not timeout and not run.ended  # cancelled outside (loop shutdown)
+            self._performed(run, exc)
+            if outside:
                 raise
             return
-        except ActuatorFailed as exc:
-            self._finish(run, Outcome.FAIL, reason=f"actuator failed: {exc}")
         except Exception as exc:  # a broken backend fails its action, not the forest
-            self._finish(run, Outcome.FAIL, reason=f"actuator error: {type(exc).__name__}: {exc}")
-        else:
+            self._performed(run, exc)
+            return
+        self._performed(run, None)
+
+    def _performed(self, run: Run, error: BaseException | None) -> None:
+        """The actuator call of ``run`` ended (``None``: completed): the action ends so.
+
+        Shared by the task around ``perform`` and the simulated robot's callback motion.
+        """
+        if error is None:
             self._finish(run, Outcome.COMPLETE)
+        elif isinstance(error, asyncio.CancelledError):
+            if run.ended:  # the forest cancelled it: already traced
+                return
+            if not run.timed_out:
+                self._finish(run, Outcome.FAIL, reason="cancelled outside the forest")
+                return
+            deadline = run.duration * self.timeout_factor + self.timeout_margin
+            self._finish(
+                run,
+                Outcome.FAIL,
+                reason=f"timeout: the actuator did not answer within {deadline:.2f} s",
+            )
+        elif isinstance(error, ActuatorFailed):
+            self._finish(run, Outcome.FAIL, reason=f"actuator failed: {error}")
+        else:
+            self._finish(
+                run, Outcome.FAIL, reason=f"actuator error: {type(error).__name__}: {error}"
+            )
         self._drain()
 
     def _deadline_passed(self, run: Run, deadline: float) -> None:
@@ -616,7 +663,7 @@ class AgentForest:
         if run.ended or fraction < run.next_mark:
             return
         while run.next_mark <= fraction and run.next_mark < 1.0:
-            run.next_mark += 0.25
+            run.next_mark += _PROGRESS_STEP
         self._emit("progress", run, progress=round(min(fraction, 1.0), 3))
 
     def _finish(

@@ -28,6 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, Protocol, runtime_checkable
 
+from mentorguide.clock import VirtualEventLoop
 from mentorguide.errors import RobotLost
 from mentorguide.language import Action, Scenario
 from mentorguide.operator import CommandResult
@@ -876,7 +877,11 @@ class _Recorder:
             if not self._woken:
                 delay = t - clock.now()
                 if delay > 0:
-                    self._handle = self._loop.call_later(delay, self._wake)
+                    loop = self._loop
+                    if type(loop) is VirtualEventLoop:  # a word alone at its instant: no pass
+                        self._handle = loop.call_lazy_at(loop.time() + delay, self._wake)
+                    else:
+                        self._handle = loop.call_later(delay, self._wake)
                     return
             self._woken = False
             if run.stop_at is not None and t >= run.stop_at - 1e-9:
