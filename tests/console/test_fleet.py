@@ -128,3 +128,77 @@ def test_one_console_pauses_one_robot_of_three(tmp_path: Path, procs: _Procs) ->
         ops = [(e["command"], e["source"]) for e in events if e["event"] == "operator"]
         assert ops == ([("pause", "console"), ("resume", "console")] if r == "r2" else []), r
         assert events[-1]["event"] == "done"
+
+
+def test_a_console_that_joins_a_tour_late_gets_its_history(tmp_path: Path, procs: _Procs) -> None:
+    """Session 3: tour controllers did not answer ``history`` (play did): a console that
+    joined mid-tour had no header and nothing of the exhibit under way."""
+    import json
+
+    from mentorguide.backends.zenoh import _get_one, import_zenoh, zenoh_config
+
+    from ..guide.conftest import short_corpus
+
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    procs.start("router", "--listen", endpoint, wait_for="ready:")
+    procs.start("sim-robot", "--connect", endpoint, "--id", "r1", wait_for="ready:")
+    corpus = short_corpus(tmp_path)
+    tour = procs.start(
+        *("tour", str(corpus), "--backend", "zenoh", "--zenoh-endpoint", endpoint),
+        *("--robot", "r1", "--quiet", "--trace", str(tmp_path / "tour.jsonl")),
+        wait_for="mentorguide tour:",
+    )
+    zenoh = import_zenoh()
+    session = zenoh.open(zenoh_config(mode="client", connect=[endpoint]))
+    try:
+        deadline = time.monotonic() + 30
+        events: list[dict[str, Any]] = []
+        while time.monotonic() < deadline:  # until the tour is at its first exhibit
+            raw = _get_one(session, "mentorguide/r1/history", None, 2.0)
+            events = json.loads(raw)["events"] if raw else []
+            if any(e.get("event") == "exhibit_start" for e in events):
+                break
+            time.sleep(0.3)
+    finally:
+        session.close()
+    assert events and events[0]["event"] == "header" and events[0]["tour"] == "Short test tour"
+    assert events[1]["event"] == "exhibit_start" and events[1]["exhibit"] == "first"
+    assert [e["t"] for e in events[1:]] == sorted(e["t"] for e in events[1:])
+    port = free_port()  # a console now: the exhibit under way, from the history
+    procs.start("console", "--zenoh", endpoint, "--console", str(port), wait_for="console:")
+    auth = {"Authorization": f"Bearer {TOKEN}"}
+    deadline = time.monotonic() + 20
+    state: dict[str, Any] = {}
+    while time.monotonic() < deadline:
+        robots = httpx.get(f"http://127.0.0.1:{port}/api/state", headers=auth, timeout=10)
+        state = robots.json()["robots"].get("r1", {})
+        if state.get("header"):
+            break
+        time.sleep(0.2)
+    assert state["header"]["tour"] == "Short test tour"
+    assert tour.wait(timeout=60) == 0
+
+
+def test_a_late_history_goes_before_the_live_events_that_overtook_it() -> None:
+    from mentorguide.console.fleet import trace_history
+    from mentorguide.console.server import RobotFeed
+
+    header = {"event": "header", "tour": "T"}
+    trace = [
+        header,
+        {"t": 0.0, "event": "tour_start"},
+        {"t": 1.0, "event": "exhibit_start", "exhibit": "a"},
+        {"t": 5.0, "event": "exhibit_done", "exhibit": "a"},
+        {"t": 5.0, "event": "exhibit_start", "exhibit": "b"},
+        {"t": 6.0, "event": "speech_start", "exhibit": "b"},
+        {"t": 7.0, "event": "speech_end", "exhibit": "b"},
+    ]
+    history = trace_history(trace)
+    assert history == [header, *trace[4:]]  # since the current exhibit started
+    assert trace_history(trace[:2]) == trace[:2]  # before the first exhibit: everything
+    feed = RobotFeed(robot="r1")
+    feed.publish(trace[6])  # live, before the history came
+    feed.backfill(history[0], history[1:])
+    assert feed.header == header
+    assert feed.events == trace[4:]
+    assert feed.history() == history

@@ -442,6 +442,10 @@ async def _tour(
             unsubscribe = subscribe_operator(actuator, runner.channel)
             if unsubscribe is not None:
                 stack.callback(unsubscribe)
+            if getattr(actuator, "session", None) is not None:  # a fleet's late console
+                from mentorguide.console.fleet import serve_history, trace_history
+
+                stack.callback(serve_history(actuator, lambda: trace_history(trace.events)))
             if console is not None:
                 stack.push_async_callback(asyncio.to_thread, console.stop)
             try:

@@ -29,7 +29,7 @@ from typing import Any
 from mentorguide.console.server import CommandHandler, CommandResult, Console, RobotFeed
 from mentorguide.console.state import Room
 
-__all__ = ["FleetWatcher", "history_key", "operator_key", "serve_history"]
+__all__ = ["FleetWatcher", "history_key", "operator_key", "serve_history", "trace_history"]
 
 _PREFIX = "mentorguide"
 
@@ -60,6 +60,19 @@ def serve_history(actuator: Any, history: Callable[[], list[dict[str, Any]]]) ->
             queryable.undeclare()
 
     return close
+
+
+def trace_history(events: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """What a ``history`` query answers for a tour's trace: its header and the events
+    since the current exhibit started (all of them before the first exhibit), as a
+    play's :meth:`~mentorguide.console.server.RobotFeed.history` does for its scenario."""
+    events = list(events)  # (a snapshot: the run appends on its own thread)
+    head = [e for e in events[:1] if e.get("event") == "header"]
+    body = events[len(head) :]
+    start = next(
+        (i for i in range(len(body) - 1, -1, -1) if body[i].get("event") == "exhibit_start"), 0
+    )
+    return [*head, *body[start:]]
 
 
 class FleetWatcher:
@@ -163,15 +176,14 @@ class FleetWatcher:
         raw = await asyncio.to_thread(_get_one, self.session, history_key(feed.robot), None, 2.0)
         if not raw:
             return
-        with contextlib.suppress(ValueError, TypeError):
-            events = json.loads(raw)["events"]
-            if feed.events:  # live events arrived first: keep them
-                return
-            for event in events:
-                if event.get("event") == "header":
-                    feed.begin(event, title=str(event.get("title", "")))
-                else:
-                    feed.publish(event)
+        with contextlib.suppress(ValueError, TypeError, KeyError, AttributeError):
+            events = [e for e in json.loads(raw)["events"] if isinstance(e, dict)]
+            header = next((e for e in events if e.get("event") == "header"), None)
+            body = [e for e in events if e.get("event") != "header"]
+            if not feed.events and header is not None:
+                feed.begin(header, title=str(header.get("title", "")))
+            # live events that arrived first stay; the history goes before them
+            feed.backfill(header, body)
 
     def _handler(self, robot: str) -> CommandHandler:
         async def handle(command: str, exhibit: str | None) -> CommandResult:

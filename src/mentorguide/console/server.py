@@ -158,6 +158,27 @@ class RobotFeed:
             self._version += 1
         self._push({**event, "robot": self.robot})
 
+    def backfill(self, header: dict[str, Any] | None, events: Sequence[TraceEvent]) -> None:
+        """A late console's history (``header`` and the events since the current
+        exhibit started) put before the live events that overtook it: the history up to
+        the first live event it holds (by time when it holds none), the header if none
+        came live."""
+        with self._lock:
+            if header is not None and not self.header:
+                self.header = dict(header)
+            live = self.events
+            older = list(events)
+            if live:
+                try:
+                    older = older[: older.index(live[0])]
+                except ValueError:
+                    first = float(live[0].get("t", 0.0))
+                    older = [e for e in older if float(e.get("t", 0.0)) < first]
+            self.events = older + live
+            starts = [i for i, e in enumerate(self.events) if e.get("event") == "exhibit_start"]
+            self._history_from = starts[-1] if starts else 0
+            self._version += 1
+
     def _push(self, message: dict[str, Any]) -> None:
         with self._lock:
             subscribers = list(self._subscribers)
