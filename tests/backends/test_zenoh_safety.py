@@ -259,3 +259,50 @@ def test_router_allow_remote_is_honoured() -> None:
         proc.terminate()
         _, err = proc.communicate(timeout=10)
     assert "warning" in err and "not authenticated" in err
+
+
+def test_router_takes_a_zenoh_config_file_like_the_other_commands(tmp_path: Path) -> None:
+    """Session 3: `router` had no --zenoh-config (play, tour and sim-robot have it)."""
+    from _support import finish, spawn, wait_for_line
+
+    cfg = tmp_path / "router.json5"
+    cfg.write_text(
+        '{\n  metadata: { name: "fleet-router-7" },\n'
+        "  adminspace: { enabled: true, permissions: { read: true, write: false } },\n}\n",
+        encoding="utf-8",
+    )
+    ep = _endpoint()
+    router = spawn("router", "--listen", ep, "--zenoh-config", str(cfg))
+    try:
+        wait_for_line(router, "ready:")
+        import zenoh
+
+        session = zenoh.open(zenoh_config(mode="client", connect=[ep]))
+        try:  # the router's own admin space shows the file's settings
+            replies = [r.ok for r in session.get("@/*/router", timeout=5.0) if r.ok is not None]
+        finally:
+            session.close()
+        (info,) = [json.loads(r.payload.to_bytes()) for r in replies]
+        assert info["metadata"] == {"name": "fleet-router-7"}
+        assert info["locators"] == [ep]  # mentorguide's endpoint over the file's
+    finally:
+        router.terminate()
+        finish(router, 10)
+    # the same errors as sim-robot's: a missing file, a bad one (its lines not quoted)
+    missing = subprocess.run(
+        [sys.executable, "-c", _MAIN, "router", "--listen", _endpoint(), "--zenoh-config",
+         str(tmp_path / "nope.json5")],
+        capture_output=True, text=True, timeout=30,
+    )  # fmt: skip
+    assert missing.returncode == 2 and "ready" not in missing.stdout
+    assert f"--zenoh-config {tmp_path / 'nope.json5'}: no such file" in missing.stderr
+    bad = tmp_path / "bad.json5"
+    bad.write_text('{ mode: "peer",\n  secret_looking: \n hunter2-private-key }\n', "utf-8")
+    refused = subprocess.run(
+        [sys.executable, "-c", _MAIN, "router", "--listen", _endpoint(), "--zenoh-config",
+         str(bad)],
+        capture_output=True, text=True, timeout=30,
+    )  # fmt: skip
+    assert refused.returncode == 2
+    assert f"--zenoh-config {bad}: not a valid Zenoh configuration" in refused.stderr
+    assert "hunter2" not in refused.stderr

@@ -78,7 +78,11 @@ EXIT_CODES: Mapping[str, tuple[tuple[int, str], ...]] = {
     ),
     "router": (
         (0, "stopped by Ctrl-C or SIGTERM"),
-        (2, "bad setup: a busy or bad endpoint, a non-loopback one without --allow-remote"),
+        (
+            2,
+            "bad setup: a busy or bad endpoint, a non-loopback one without --allow-remote, "
+            "a --zenoh-config file that is missing or not a Zenoh configuration",
+        ),
     ),
 }
 """Each command's exit codes with their meaning."""
@@ -130,7 +134,10 @@ EXAMPLES: Mapping[str, tuple[str, ...]] = {
         "mentorguide replay run.jsonl --at 12.5            # the state at 12.5 s, as JSON",
     ),
     "console": ("mentorguide console --zenoh tcp/127.0.0.1:7447 --console 8765",),
-    "router": ("mentorguide router --listen tcp/127.0.0.1:7447",),
+    "router": (
+        "mentorguide router --listen tcp/127.0.0.1:7447",
+        "mentorguide router --listen tls/192.168.1.10:7447 --allow-remote --zenoh-config tls.json5",
+    ),
 }
 """A few command lines for each command, as a reader would type them."""
 

@@ -3,7 +3,9 @@
 A Zenoh session in router mode (Zenoh routes; mentorguide writes no routing of its own):
 ``sim-robot --connect``, controllers (``play --backend zenoh``) and the fleet console
 (``mentorguide console --zenoh``) connect to it as clients. Loopback unless
-``--allow-remote``. A line starting with ``ready:`` says it routes.
+``--allow-remote``; ``--zenoh-config FILE`` (TLS, access control, …) is the base of its
+Zenoh configuration, as for play, tour and sim-robot. A line starting with ``ready:``
+says it routes.
 """
 
 from __future__ import annotations
@@ -13,10 +15,10 @@ import asyncio
 import contextlib
 import re
 import signal
-import sys
+from pathlib import Path
 from typing import Any
 
-from mentorguide.cli._common import fail
+from mentorguide.cli._common import add_zenoh_security_args, fail, warn_remote
 from mentorguide.errors import BackendUnavailable, MentorguideError
 
 __all__ = ["endpoint_host", "register"]
@@ -38,9 +40,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument(
         "--listen", default=_DEFAULT, metavar="ENDPOINT", help=f"default {_DEFAULT}"
     )
-    parser.add_argument(
-        "--allow-remote", action="store_true", help="listen on a non-loopback address"
-    )
+    add_zenoh_security_args(parser)
     parser.set_defaults(func=_run)
 
 
@@ -59,33 +59,39 @@ def _run(args: argparse.Namespace) -> int:
 
     try:
         host = endpoint_host(args.listen)
-        if not is_loopback(host):
-            if not args.allow_remote:
-                raise BackendUnavailable(
-                    f"router --listen {args.listen}: not a loopback address; pass "
-                    "--allow-remote to listen beyond this machine"
-                )
-            print(
-                f"warning: the router listens on {host}: commands are not authenticated "
-                "unless the Zenoh configuration sets TLS and access control",
-                file=sys.stderr,
+        if not is_loopback(host) and not args.allow_remote:
+            raise BackendUnavailable(
+                f"router --listen {args.listen}: not a loopback address; pass "
+                "--allow-remote to listen beyond this machine"
             )
-        return asyncio.run(_serve(args.listen, allow_remote=bool(args.allow_remote)))
+        warn_remote(args, args.listen)  # unless --zenoh-config sets TLS and access control
+        return asyncio.run(
+            _serve(
+                args.listen,
+                allow_remote=bool(args.allow_remote),
+                config_file=args.zenoh_config,
+            )
+        )
     except MentorguideError as exc:
         return fail(exc)
 
 
-async def _serve(endpoint: str, *, allow_remote: bool = False) -> int:
+async def _serve(
+    endpoint: str, *, allow_remote: bool = False, config_file: Path | None = None
+) -> int:
     from mentorguide.backends.zenoh import import_zenoh, zenoh_config, zenoh_error_text
 
     zenoh = import_zenoh()
-    config = zenoh_config(mode="router", listen=[endpoint], allow_remote=allow_remote)
+    config = zenoh_config(
+        mode="router", listen=[endpoint], allow_remote=allow_remote, config_file=config_file
+    )
     try:
         session: Any = await asyncio.to_thread(zenoh.open, config)
     except Exception as exc:
+        hint = f", or check what --zenoh-config {config_file} sets" if config_file else ""
         raise BackendUnavailable(
             f"router: cannot listen on {endpoint} ({zenoh_error_text(exc)}); is another "
-            "router or robot there? Pick a free port: --listen tcp/127.0.0.1:PORT"
+            f"router or robot there? Pick a free port: --listen tcp/127.0.0.1:PORT{hint}"
         ) from exc
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
