@@ -647,8 +647,21 @@ async def _play_one(
         )
 
     try:
-        return await _play_on(
-            actuator, item, profile, tour, args, trace, clock, speech, view, people, ready
+        return await play_on(
+            actuator,
+            item.scenario,
+            profile=profile,
+            tour=tour,
+            speech=speech,
+            system=args.system,
+            seed=args.seed,
+            language=item.language,
+            lead=args.lead,
+            trace=trace,
+            clock=clock,
+            on_speech=view.on_speech if view is not None else None,
+            people=people,
+            player_ready=ready,
         )
     finally:
         if driver is not None:
@@ -656,37 +669,6 @@ async def _play_one(
                 driver.cancel()
             with contextlib.suppress(asyncio.CancelledError):
                 await driver
-
-
-async def _play_on(
-    actuator: Any,
-    item: Item,
-    profile: Profile,
-    tour: Tour,
-    args: argparse.Namespace,
-    trace: Trace,
-    clock: LoopClock,
-    speech: Any,
-    view: LiveView | None,
-    people: PeopleSource | None,
-    ready: Callable[[Player], None],
-) -> PlayResult:
-    return await play_on(
-        actuator,
-        item.scenario,
-        profile=profile,
-        tour=tour,
-        speech=speech,
-        system=args.system,
-        seed=args.seed,
-        language=item.language,
-        lead=args.lead,
-        trace=trace,
-        clock=clock,
-        on_speech=view.on_speech if view is not None else None,
-        people=people,
-        player_ready=ready,
-    )
 
 
 def reader_gone() -> int:
