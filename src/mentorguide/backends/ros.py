@@ -687,23 +687,6 @@ def _ns(namespace: str) -> str:
     return f"/{ns}/" if ns else "/"
 
 
-async def open_actuator(
-    profile: Profile,
-    *,
-    namespace: str = "",
-    timeout: float = 5.0,
-    cancel_timeout: float = 1.0,
-    dead_after: float = 2.0,
-    claim: bool = True,
-    allow_remote: bool = False,
-) -> RosRobot:
-    """The entry point of :func:`mentorguide.backends.open_backend` for ``ros``."""
-    return await RosRobot.connect(
-        profile,
-        namespace=namespace,
-        timeout=timeout,
-        cancel_timeout=cancel_timeout,
-        dead_after=dead_after,
-        claim=claim,
-        allow_remote=allow_remote,
-    )
+open_actuator = RosRobot.connect
+"""The entry point of :func:`mentorguide.backends.open_backend` for ``ros``: the robot's
+own ``connect``, its options unchanged."""

@@ -97,6 +97,7 @@ __all__ = [
     "INSTALL_HINT",
     "ZenohRobot",
     "ZenohSpeech",
+    "close_session",
     "import_zenoh",
     "is_loopback",
     "open_actuator",
@@ -669,16 +670,8 @@ class ZenohRobot:
         self._trace_sinks.clear()
         for queue in self._pending.values():
             queue.put_nowait(("gone", None))
-        session: Any = self.session
         entities = [e for e in (self._token, self._live_sub) if e is not None]
-
-        def close() -> None:
-            for entity in entities:
-                with contextlib.suppress(Exception):
-                    entity.undeclare()
-            session.close()
-
-        await asyncio.to_thread(close)
+        await close_session(self.session, entities)
 
     async def __aenter__(self) -> ZenohRobot:
         return self
@@ -767,6 +760,19 @@ class ZenohSpeech:
                     json.dumps({"v": 1, "id": request_id, "controller": r.controller_id}),
                 )
             raise
+
+
+async def close_session(session: Any, entities: Sequence[Any]) -> None:
+    """Undeclare ``entities`` in order (a failure is ignored: the peer may be gone
+    already), then close ``session``; in a thread, since zenoh blocks while it closes."""
+
+    def close() -> None:
+        for entity in entities:
+            with contextlib.suppress(Exception):
+                entity.undeclare()
+        session.close()
+
+    await asyncio.to_thread(close)
 
 
 async def open_actuator(

@@ -51,6 +51,7 @@ from mentorguide.backends.conversions.zenoh import (
 from mentorguide.backends.sim import SimRobot
 from mentorguide.backends.zenoh import (
     DEFAULT_ENDPOINT,
+    close_session,
     import_zenoh,
     zenoh_config,
     zenoh_error_text,
@@ -160,14 +161,7 @@ class ZenohRobotServer:
         self._session, self._declared = None, []
         if session is None:
             return
-
-        def close() -> None:
-            for entity in reversed(declared):
-                with contextlib.suppress(Exception):
-                    entity.undeclare()
-            session.close()
-
-        await asyncio.to_thread(close)
+        await close_session(session, declared[::-1])
 
     async def __aenter__(self) -> ZenohRobotServer:
         await self.start()

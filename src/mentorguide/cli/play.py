@@ -65,6 +65,7 @@ __all__ = [
     "add_people_arg",
     "add_question_args",
     "add_run_args",
+    "check_fast_backend",
     "describe_changes",
     "open_answer_llm",
     "open_people",
@@ -296,6 +297,16 @@ def _say(text: str) -> None:
     print(text, file=sys.stderr)
 
 
+def check_fast_backend(args: argparse.Namespace) -> None:
+    """``--fast`` with a remote robot is refused (``play`` and ``tour``): a virtual clock
+    jumps past every deadline while a real robot moves in real time."""
+    if args.fast and args.backend != "sim":
+        raise BackendUnavailable(
+            f"--fast (virtual time) works only with --backend sim; the {args.backend} robot "
+            "moves in real time, so drop --fast (--quiet still hides the live view)"
+        )
+
+
 def _check_clock_args(args: argparse.Namespace) -> None:
     scale = getattr(args, "time_scale", None)
     if scale is None:
@@ -325,12 +336,7 @@ def play_items(
     Raises :class:`~mentorguide.cli._common.Terminated` after SIGTERM (every trace
     played so far written), :class:`~mentorguide.errors.RobotLost` when the robot went
     away mid-run (its trace ends ``done`` reason ``robot_lost``)."""
-    if args.fast and args.backend != "sim":
-        # a virtual clock jumps past every deadline while a remote robot moves in real time
-        raise BackendUnavailable(
-            f"--fast (virtual time) works only with --backend sim; the {args.backend} robot "
-            "moves in real time, so drop --fast (--quiet still hides the live view)"
-        )
+    check_fast_backend(args)
     _check_clock_args(args)
     clock: VirtualClock | RealClock | ScaledClock
     if getattr(args, "time_scale", None):

@@ -36,7 +36,7 @@ from mentorguide.cli._common import (
     until_terminated,
 )
 from mentorguide.cli._live import add_foxglove_arg, open_foxglove
-from mentorguide.cli.play import add_people_arg, open_people, reader_gone
+from mentorguide.cli.play import add_people_arg, check_fast_backend, open_people, reader_gone
 from mentorguide.clock import LoopClock, RealClock, VirtualClock
 from mentorguide.errors import (
     BackendUnavailable,
@@ -216,11 +216,7 @@ def run_tour(
     profile = apply_same_instant(load_profile(args.profile), args)
     script = [parse_script_entry(entry) for entry in args.operator]
     faults = parse_fault(args.fault)
-    if args.fast and args.backend != "sim":
-        raise BackendUnavailable(
-            f"--fast (virtual time) works only with --backend sim; the {args.backend} robot "
-            "moves in real time, so drop --fast (--quiet still hides the live view)"
-        )
+    check_fast_backend(args)
     if (faults.nav or faults.losses) and args.backend != "sim":
         raise BackendUnavailable(
             f"--fault works on the simulated robot; give it to `mentorguide sim-robot` "
