@@ -145,6 +145,30 @@ def test_i3_judges_an_ignore_on_the_resources_it_was_decided_on(profile: Profile
     assert any(p.startswith("I3: a5") for p in check_trace(still_left, profile))
 
 
+def test_i3_judges_a_same_instant_loser_on_the_winners_delayed_plan(profile: Profile) -> None:
+    """Rule 6 with a delayed exh: delayed, the exh plans its arm again (the right arm,
+    once the exh it superseded no longer holds the left); the same-word pose on the
+    right arm loses to that plan, although the exh's request named the left arm."""
+    exh = ("exh:surgical_robot_model", 4)
+    pose = ("pose:right_arm;neutral", 2, ["right_arm"])
+    look = ("look:mentor1_robot", 2, ["head"])
+    planned, replanned = ["carriage", "head", "left_arm"], ["carriage", "head", "right_arm"]
+    head = [
+        _ev(7.5, "request", "a6", *look, agent="head"),
+        _ev(7.5, "start", "a6", *look, agent="head", duration=0.6),
+    ]
+    asks = [
+        _ev(7.7, "request", "a7", *pose),
+        _ev(7.7, "request", "a9", *exh, planned, agent="android"),
+    ]
+    loser = _ev(7.7, "ignore", "a7", *pose, reason="same_instant", rule="same_instant", by="a9")
+    delay = _ev(7.7, "delay", "a9", *exh, replanned, agent="android", waits_for="a6")
+    assert check_trace([*head, *asks, delay, loser], profile) == []
+    delay_left = _ev(7.7, "delay", "a9", *exh, planned, agent="android", waits_for="a6")
+    problems = check_trace([*head, *asks, delay_left, loser], profile)
+    assert any(p.startswith("I3: a7") for p in problems)
+
+
 def test_i3_ignore_without_a_known_reason(profile: Profile) -> None:
     events = [_ev(0, "request", "a1", *POSE), _ev(0, "ignore", "a1", *POSE, reason="felt like it")]
     assert "I3" in _problems(profile, events)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from mentorguide.control import check_trace
@@ -82,6 +82,11 @@ def test_with_a_plan_the_send_time_makes_the_instant() -> None:
     assert [len(groups[f"t{i}"]) for i in range(4)] == [2, 2, 1, 1]
 
 
+@example(  # hypothesis found it: the winner exh delayed, planned again on the right arm
+    text="welcome " * 14 + "<pose:right_arm;neutral> <look:mentor1_robot> welcome "
+    "<pose:right_arm;neutral> <exh:mentor1_robot> <exh:surgical_robot_model> welcome",
+    seed=0,
+)
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(text=scenario_texts(MENTOR1, TOUR), seed=st.integers(0, 2))
 def test_no_action_starts_and_is_cancelled_at_one_instant(text: str, seed: int) -> None:

@@ -137,6 +137,10 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
             continue
         if kind == "delay":
             a.delayed_on, a.delay_t = ev.get("waits_for"), t
+            # a delayed exh plans its arm again as it is decided (SPEC §4 rule 4): what it
+            # holds from this instant is what its delay names (a same-word loser is judged
+            # on it, rule 6)
+            a.resources = frozenset(ev.get("resources", a.resources))
             if a.delayed_on not in acts:
                 problems.append(f"I5: {aid} delayed on unknown action {a.delayed_on!r}")
             continue
