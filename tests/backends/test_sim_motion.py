@@ -75,7 +75,7 @@ def _play(profile: Profile, command: Command, case: dict[str, Any], callback: bo
             try:
                 await task
                 error = None
-            except BaseException as exc:  # noqa: BLE001 - what perform raised is compared
+            except BaseException as exc:  # what perform raised is compared
                 error = exc
         return repr(error)
 
