@@ -8,6 +8,8 @@ import subprocess
 import time
 from pathlib import Path
 
+import pytest
+
 from _support import finish
 from _support import jsonl as _events
 from _support import spawn as _start
@@ -58,3 +60,53 @@ def test_a_demo_terminated_mid_run_keeps_the_trace_of_what_it_played(tmp_path: P
     stops = [e for e in events if e.get("source") == "stop" and e["event"] == "complete"]
     assert stops and all(float(e["t"]) <= float(cut["t"]) for e in stops)
     assert events[-1]["event"] == "tour_done"
+
+
+def test_sigterm_while_the_tour_waits_for_a_lost_robot_says_no_safe_pose_was_sent(
+    tmp_path: Path,
+) -> None:
+    """Session 3: it printed "limbs sent to the safe pose", which a lost robot cannot be."""
+    from tests.guide.conftest import short_corpus
+
+    corpus = short_corpus(tmp_path)
+    out = tmp_path / "tour.jsonl"
+    proc = _start(
+        *("tour", str(corpus), "--quiet", "--trace", str(out)),
+        *("--fault", "robot-lost:3:60", "--recover-timeout", "60"),
+    )
+    _wait_for_line(proc, "mentorguide tour:")
+    err, took = _terminate(proc, after=6.5)  # lost at 3 s, waiting for it to come back
+    assert took < 10.0
+    assert proc.returncode == 143, err
+    assert "terminated (SIGTERM)" in err and f"trace written to {out}" in err
+    assert "limbs sent to the safe pose" not in err
+    assert "no safe pose could be sent" in err and "robot is lost" in err
+    events = _events(out)
+    assert [e.get("reason") for e in events if e["event"] == "done"][-1] == "robot_lost"
+    assert events[-1]["event"] == "tour_done" and events[-1]["reason"] == "interrupted"
+
+
+@pytest.mark.parametrize("command", ["play", "tour"])
+def test_ctrl_c_names_the_trace_it_wrote(tmp_path: Path, command: str) -> None:
+    """Session 3: Ctrl-C printed only "interrupted", not where the trace went."""
+    from tests.guide.conftest import short_corpus
+
+    out = tmp_path / "run.jsonl"
+    if command == "play":
+        source, ready = bundled_corpus_path() / "soft_gripper" / "scenario.txt", "▶"
+    else:
+        source, ready = short_corpus(tmp_path), "mentorguide tour:"
+    proc = _start(command, str(source), "--quiet", "--trace", str(out))
+    _wait_for_line(proc, ready)
+    time.sleep(2.5 if command == "play" else 4.0)  # (the tour: in its first exhibit)
+    proc.send_signal(signal.SIGINT)
+    _, err = finish(proc, 20)
+    assert proc.returncode == 130, err
+    assert f"mentorguide {command}: interrupted (Ctrl-C)" in err
+    assert f"trace written to {out}" in err and "limbs sent to the safe pose" in err
+    events = _events(out)
+    assert events[-1]["event"] == ("done" if command == "play" else "tour_done")
+    cut = [e for e in events if e["event"] == "done"][-1]
+    assert cut["reason"] == "preempt"
+    stops = {e["action"] for e in events if e.get("source") == "stop" and e["event"] == "start"}
+    assert "pose:right_arm;neutral" in stops and "pose:left_arm;neutral" in stops

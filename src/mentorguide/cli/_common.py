@@ -38,6 +38,7 @@ if TYPE_CHECKING:
     from mentorguide.generation.llm import OpenAIChatClient
 
 __all__ = [
+    "EXIT_INTERRUPTED",
     "EXIT_ROBOT_BUSY",
     "EXIT_ROBOT_LOST",
     "EXIT_TERMINATED",
@@ -77,9 +78,22 @@ EXIT_TERMINATED = 128 + signal.SIGTERM
 T = TypeVar("T")
 
 
+EXIT_INTERRUPTED = 128 + signal.SIGINT
+"""Exit code after Ctrl-C (130)."""
+
+
 class Terminated(Exception):
-    """SIGTERM arrived; the run was preempted and cleaned up as on Ctrl-C (not an error
-    of mentorguide's, so not a :class:`MentorguideError`)."""
+    """SIGTERM (or, with ``ctrl_c``, Ctrl-C) arrived; the run was preempted and cleaned
+    up (not an error of mentorguide's, so not a :class:`MentorguideError`).
+
+    ``safe`` says whether every limb was sent its safe pose in the end (False: it could
+    not be, the robot being lost or unreachable); ``None`` when the run does not tell.
+    """
+
+    def __init__(self, message: str = "terminated by SIGTERM", *, ctrl_c: bool = False) -> None:
+        super().__init__(message)
+        self.ctrl_c = ctrl_c
+        self.safe: bool | None = None
 
 
 async def until_terminated(main: Coroutine[Any, Any, T]) -> T:
@@ -392,15 +406,26 @@ def warn_remote(args: argparse.Namespace, endpoint: str) -> None:
         print(f"mentorguide: {warning}", file=sys.stderr)
 
 
-def fail_terminated(command: str, kept: Path | str | None = None) -> int:
-    """One line after SIGTERM (the run was preempted and cleaned up), and exit 143."""
-    where = f"; trace written to {kept}" if kept is not None else ""
-    print(
-        f"mentorguide {command}: terminated (SIGTERM): preempted, limbs sent to the safe "
-        f"pose{where}",
-        file=sys.stderr,
-    )
-    return EXIT_TERMINATED
+def fail_terminated(
+    command: str, kept: Path | str | None = None, cut: Terminated | None = None
+) -> int:
+    """One line after SIGTERM or Ctrl-C saying what really happened — preempted; the limbs
+    sent to the safe pose, or not (a lost robot cannot be moved); the trace written, and
+    where — and the exit code (143 after SIGTERM, 130 after Ctrl-C)."""
+    how = "interrupted (Ctrl-C)" if cut is not None and cut.ctrl_c else "terminated (SIGTERM)"
+    if cut is not None and cut.safe is False:
+        body = (
+            "preempted, but the robot is lost or unreachable: no safe pose could be sent "
+            "to its limbs (check the robot before going near it)"
+        )
+    else:
+        body = "preempted, limbs sent to the safe pose"
+    if kept is not None:
+        where = f"; trace written to {kept}" if Path(kept).is_file() else f"; no trace at {kept}"
+    else:
+        where = ""
+    print(f"mentorguide {command}: {how}: {body}{where}", file=sys.stderr)
+    return EXIT_INTERRUPTED if cut is not None and cut.ctrl_c else EXIT_TERMINATED
 
 
 def fail_robot(command: str, exc: RobotLost | RobotBusy, trace: Path | None = None) -> int:

@@ -82,8 +82,8 @@ def _run(args: argparse.Namespace) -> int:
         return code
     except BrokenPipeError:
         return reader_gone()
-    except Terminated:  # the tour trace holds what was played
-        return fail_terminated("demo", args.trace)
+    except Terminated as cut:  # the tour trace holds what was played
+        return fail_terminated("demo", args.trace, cut)
     except (RobotLost, RobotBusy) as exc:
         return fail_robot("demo", exc, args.trace)
     except (MentorguideError, OSError) as exc:

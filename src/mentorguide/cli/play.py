@@ -746,8 +746,10 @@ def _play(args: argparse.Namespace) -> int:
         results = play_items(
             [item], profile=profile, tour=tour, args=args, trace_path=lambda i, it: args.trace
         )
-    except Terminated:
-        return fail_terminated("play", args.trace)
+    except Terminated as cut:
+        return fail_terminated("play", args.trace, cut)
+    except KeyboardInterrupt:  # preempted and cleaned up as on SIGTERM; say what was kept
+        return fail_terminated("play", args.trace, Terminated(ctrl_c=True))
     except (RobotLost, RobotBusy) as exc:
         return fail_robot("play", exc, args.trace)
     except (MentorguideError, OSError) as exc:

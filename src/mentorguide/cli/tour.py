@@ -196,8 +196,8 @@ def _run(args: argparse.Namespace) -> int:
         return run_tour(args, corpus, ids, title="mentorguide tour")
     except BrokenPipeError:
         return reader_gone()
-    except Terminated:
-        return fail_terminated("tour", args.trace)
+    except Terminated as cut:
+        return fail_terminated("tour", args.trace, cut)
     except (RobotLost, RobotBusy) as exc:
         return fail_robot("tour", exc, args.trace)
     except (MentorguideError, OSError) as exc:
@@ -262,13 +262,24 @@ def run_tour(
     else:
         clock = VirtualClock() if args.fast else RealClock()
     # SIGTERM is handled like Ctrl-C (SPEC §12): preempt, safe state, the trace written
-    result = clock.run(
-        until_terminated(
-            _with_client(
-                args, chooser, lambda c: _tour(args, corpus, profile, ids, c, faults, script)
+    ended: dict[str, bool] = {}  # how the run left the robot's limbs (for the last line)
+    try:
+        result = clock.run(
+            until_terminated(
+                _with_client(
+                    args,
+                    chooser,
+                    lambda c: _tour(args, corpus, profile, ids, c, faults, script, ended),
+                )
             )
         )
-    )
+    except KeyboardInterrupt:
+        cut = Terminated("interrupted by Ctrl-C", ctrl_c=True)
+        cut.safe = ended.get("safe")
+        raise cut from None
+    except Terminated as exc:
+        exc.safe = ended.get("safe")
+        raise
     print_summary(result, out)
     if args.trace is not None:
         out(f"tour trace written to {args.trace}")
@@ -370,6 +381,7 @@ async def _tour(
     chooser: ScenarioChooser,
     faults: TourFaults,
     script: list[OperatorCommand],
+    ended: dict[str, bool] | None = None,
 ) -> TourResult:
     from mentorguide.backends import backend_speech, open_backend, publish_trace
     from mentorguide.guide.keys import KeyReader, subscribe_operator
@@ -447,6 +459,8 @@ async def _tour(
             try:
                 result = await runner.run()
             finally:
+                if ended is not None:  # False: a lost robot's limbs could not be sent safe
+                    ended["safe"] = runner.body_safe
                 if args.trace is not None:
                     write_trace(trace.events, args.trace)
         return result
