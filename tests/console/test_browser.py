@@ -1,7 +1,8 @@
 """The console in a real headless Chromium (Debian's chromium + chromedriver, Selenium).
 
 Nothing downloads a browser: the tests skip when /usr/bin/chromium or chromedriver is
-missing. They also write the screenshots docs/console.md shows (docs/img/console-*.png).
+missing. With ``MENTORGUIDE_SCREENSHOTS=1`` they also write the screenshots docs/console.md
+shows (docs/img/console-*.png); a plain test run leaves the checkout as it was.
 """
 
 from __future__ import annotations
@@ -142,7 +143,7 @@ def test_live_page_pause_stops_at_the_sentence_end_and_the_right_arm_moves(
             return samples[-1][0] == "wave" and samples[-1][1] > 90  # well into the wave
 
         _wait(waving, 30, "the right arm to wave")
-        if os.environ.get("MENTORGUIDE_SCREENSHOTS", "1") == "1":
+        if os.environ.get("MENTORGUIDE_SCREENSHOTS") == "1":
             DOCS_IMG.mkdir(parents=True, exist_ok=True)
             browser.save_screenshot(str(DOCS_IMG / "console-live.png"))
         _wait(lambda: samples.append(arm()) or samples[-1][0] == "", 30, "the wave to end")
@@ -221,7 +222,7 @@ def test_replay_scrubbed_to_t_shows_the_actions_running_at_t(
                 ".map(r => [r.dataset.agent, r.dataset.action]);"
             )
             assert dict(rows) == _running_at(events, t), t
-            if t == 15.6 and os.environ.get("MENTORGUIDE_SCREENSHOTS", "1") == "1":
+            if t == 15.6 and os.environ.get("MENTORGUIDE_SCREENSHOTS") == "1":
                 DOCS_IMG.mkdir(parents=True, exist_ok=True)
                 browser.save_screenshot(str(DOCS_IMG / "console-replay.png"))
         browser.find_element("css selector", "button[data-speed='4']").click()
