@@ -184,6 +184,10 @@ def test_lint_imports_no_network_or_event_loop_modules(tmp_path: Path) -> None:
     scenario.write_text("Hello <facial:joy> there.", encoding="utf-8")
     probe = (
         "import runpy, sys\n"
+        # pydantic's plugin loader imports importlib.metadata in any case; from Python 3.13
+        # on that imports json: what was loaded before the lint is not the lint's doing
+        "import importlib.metadata\n"
+        "before = set(sys.modules)\n"
         "sys.argv = ['mentorguide', 'lint', sys.argv[1]]\n"
         "try:\n    runpy.run_module('mentorguide', run_name='__main__')\n"
         "except SystemExit:\n    pass\n"
@@ -214,12 +218,17 @@ def test_a_clean_lint_loads_only_what_it_uses(tmp_path: Path) -> None:
     scenario.write_text("Hello <facial:joy> there <anim:head;nodding;1>.", encoding="utf-8")
     probe = (
         "import runpy, sys\n"
+        # pydantic's plugin loader imports importlib.metadata in any case; from Python 3.13
+        # on that imports json: what was loaded before the lint is not the lint's doing
+        "import importlib.metadata\n"
+        "before = set(sys.modules)\n"
         "sys.argv = ['mentorguide', 'lint', sys.argv[1]]\n"
         "try:\n    runpy.run_module('mentorguide', run_name='__main__')\n"
         "except SystemExit:\n    pass\n"
         "from mentorguide.language.parser import grammar\n"
         "unused = ('mentorguide.protocols', 'mentorguide._secrets', 'difflib', 'json')\n"
-        "print([m for m in unused if m in sys.modules], grammar.cache_info().currsize)"
+        "loaded = [m for m in unused if m in sys.modules and m not in before]\n"
+        "print(loaded, grammar.cache_info().currsize)"
     )
     out = subprocess.run(
         [sys.executable, "-c", probe, str(scenario)], capture_output=True, text=True, check=True
