@@ -30,6 +30,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from mentorguide.backends.sim import SimRobot
 from mentorguide.clock import LoopClock, VirtualClock
 from mentorguide.control import Dispatcher
 from mentorguide.control.policy import Entry, Request, resolve
@@ -185,12 +186,17 @@ def request_ratios(rounds: int = 3000) -> dict[str, float]:
     return _bench_ratios(rounds)
 
 
-def _bench_ratios(rounds: int) -> dict[str, float]:
+def _bench_ratios(rounds: int, actuator: str = "sim") -> dict[str, float]:
     """Issue 15's targets on MENTOR-1, in one virtual loop: the median of a request that
-    starts an action (five agents, each free: decision, command, task, timer, two trace
-    events) and of one that is ignored (the same request again at once), each against
-    a bare ``loop.call_soon`` round trip (future, callback, await) measured in the same
-    loop and run."""
+    starts an action (five agents, each free: decision, command, its execution, a
+    deadline timer, two trace events) and of one that is ignored (the same request
+    again at once), each against a bare ``loop.call_soon`` round trip (future,
+    callback, await) measured in the same loop and run.
+
+    ``actuator``: ``sim``, the simulated robot (the default backend, what ``play
+    --fast``, ``lint --simulate`` and the experiment drive; its motions run on loop
+    callbacks), or ``task``, an actuator that only sleeps each command's duration in
+    ``perform`` (any other backend's path: a task per action)."""
     profile = load_profile("mentor1")
     from mentorguide.language import parse_action
 
@@ -211,7 +217,8 @@ def _bench_ratios(rounds: int) -> dict[str, float]:
     async def body() -> None:
         clock = LoopClock()
         clock.start()
-        d = Dispatcher(profile, _WaitingActuator(), clock=clock, trace=Trace(), seed=0)
+        body_actuator = SimRobot(profile) if actuator == "sim" else _WaitingActuator()
+        d = Dispatcher(profile, body_actuator, clock=clock, trace=Trace(), seed=0)
         d.activate()
         loop = asyncio.get_running_loop()
         perf = time.perf_counter
@@ -298,6 +305,7 @@ def main(argv: list[str] | None = None) -> int:
     print("lat/ref: p50 latency relative to MENTOR-1 (same process); ×scan: indexed policy")
     print("vs. the reference that scans every live action for the conflicting set.")
     ratios = _bench_ratios(600 if args.quick else 3000)
+    by_task = _bench_ratios(600 if args.quick else 3000, actuator="task")
     ref_us = ratios["call_soon_us"]
     stock_us = ratios["stock_call_soon_us"]
     print(
@@ -311,6 +319,14 @@ def main(argv: list[str] | None = None) -> int:
         us = ratios[f"{kind}_us"]
         ok = "meets" if us / ref_us <= 4.0 else "MISSES"
         print(f"{kind:<10}{us:>9.2f}{us / ref_us:>7.1f}×{us / stock_us:>8.1f}×{'≤ 4×':>8}  {ok}")
+    task_ref = by_task["call_soon_us"]
+    print(
+        "on the simulated robot (the default backend: motions on loop callbacks); with an "
+        "actuator whose perform runs in a task (any other backend), same run: started "
+        f"{by_task['started_us']:.2f} µs = {by_task['started_us'] / task_ref:.1f}×, ignored "
+        f"{by_task['ignored_us']:.2f} µs = {by_task['ignored_us'] / task_ref:.1f}× "
+        f"its round trip ({task_ref:.2f} µs)"
+    )
     return 0
 
 

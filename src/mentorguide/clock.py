@@ -27,6 +27,7 @@ import math
 import selectors
 import time
 from collections.abc import Awaitable, Callable, Coroutine
+from contextvars import copy_context
 from typing import Any, TypeVar
 
 __all__ = [
@@ -120,6 +121,10 @@ _MAX_TIMEOUT = 24 * 3600.0
 """asyncio's longest select timeout (``base_events.MAXIMUM_SELECT_TIMEOUT``)."""
 
 
+_new_timer = _FifoTimerHandle.__new__
+_new_handle = asyncio.Handle.__new__
+
+
 class VirtualEventLoop(asyncio.SelectorEventLoop):
     """An asyncio loop whose ``time()`` is virtual and jumps to the next timer."""
 
@@ -153,18 +158,59 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         if self._debug:  # type: ignore[attr-defined]
             self._check_thread()  # type: ignore[attr-defined]
             self._check_callback(callback, "call_at")  # type: ignore[attr-defined]
-        self._timer_count += 1
         try:
             due = round(when / TICK) * TICK
         except OverflowError:  # past the grid (about 1e299 s, or inf): never reached
             due = when
-        timer = _FifoTimerHandle(due, callback, args, self, context)
-        timer._seq = self._timer_count  # type: ignore[attr-defined]
-        if timer._source_traceback:  # type: ignore[attr-defined]
-            del timer._source_traceback[-1]  # type: ignore[attr-defined]
+        timer = self._timer(due, callback, args, context)
         heapq.heappush(self._scheduled, timer)  # type: ignore[attr-defined]
         timer._scheduled = True  # type: ignore[attr-defined]
         return timer
+
+    def _timer(
+        self, due: float, callback: Callable[..., object], args: tuple[Any, ...], context: Any
+    ) -> _FifoTimerHandle:
+        """A timer due at ``due``, numbered in the order of scheduling.
+
+        Outside debug mode its fields are set here, as ``TimerHandle.__init__`` sets
+        them, without its two Python frames (a timer per robot tick, word and deadline).
+        """
+        if self._debug:  # type: ignore[attr-defined]
+            timer = _FifoTimerHandle(due, callback, args, self, context)
+            if timer._source_traceback:  # type: ignore[attr-defined]
+                del timer._source_traceback[-1]  # type: ignore[attr-defined]
+        else:
+            timer = _new_timer(_FifoTimerHandle)
+            timer._callback = callback  # type: ignore[attr-defined]
+            timer._args = args
+            timer._cancelled = False
+            timer._loop = self  # type: ignore[attr-defined]
+            timer._source_traceback = None  # type: ignore[attr-defined]
+            timer._repr = None  # type: ignore[attr-defined]
+            timer._context = copy_context() if context is None else context  # type: ignore[attr-defined]
+            timer._when = due  # type: ignore[attr-defined]
+            timer._scheduled = False  # type: ignore[attr-defined]
+        self._timer_count += 1
+        timer._seq = self._timer_count  # type: ignore[attr-defined]
+        return timer
+
+    def _call_soon(
+        self, callback: Callable[..., object], args: tuple[Any, ...], context: Any
+    ) -> asyncio.Handle:
+        """``BaseEventLoop._call_soon`` with the handle's fields set here outside debug
+        mode (every queued step comes here)."""
+        if self._debug:  # type: ignore[attr-defined]
+            return super()._call_soon(callback, args, context)  # type: ignore[misc, no-any-return]
+        handle = _new_handle(asyncio.Handle)
+        handle._callback = callback  # type: ignore[attr-defined]
+        handle._args = args
+        handle._cancelled = False
+        handle._loop = self  # type: ignore[attr-defined]
+        handle._source_traceback = None  # type: ignore[attr-defined]
+        handle._repr = None  # type: ignore[attr-defined]
+        handle._context = copy_context() if context is None else context  # type: ignore[attr-defined]
+        self._ready.append(handle)  # type: ignore[attr-defined]
+        return handle
 
     def call_later(  # type: ignore[override]
         self, delay: float, callback: Callable[..., object], *args: Any, context: Any = None
@@ -188,13 +234,11 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         recorded word). Anything else due at that instant and it runs as the timer it
         is. ``cancel()`` the returned handle as any timer's.
         """
-        self._timer_count += 1
         try:
             due = round(when / TICK) * TICK
         except OverflowError:
             due = when
-        timer = _FifoTimerHandle(due, callback, args, self, None)
-        timer._seq = self._timer_count  # type: ignore[attr-defined]
+        timer = self._timer(due, callback, args, None)
         heapq.heappush(self._lazy, (due, self._timer_count, timer))
         self._jumper.lazy = True
         return timer

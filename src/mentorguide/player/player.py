@@ -886,7 +886,9 @@ class _Recorder:
             self._woken = False
             if run.stop_at is not None and t >= run.stop_at - 1e-9:
                 return  # the pause point: the rest is recorded after resume
-            trace.emit("speech_mark", t=t, **fields)
+            record: dict[str, Any] = {"t": t, "event": "speech_mark"}
+            record.update(fields)  # no None values in them (what emit would leave out)
+            trace.append(record)
             self._i += 1
 
 
@@ -894,7 +896,8 @@ def speech_items(
     plan: SpeechPlan, text: str, language: str, *, base: int = 0, words: bool = True
 ) -> list[tuple[float, dict[str, Any]]]:
     """A plan's pauses (estimated from word onsets if it has none) and, with ``words``,
-    its words, as (seconds from speech start, ``speech_mark`` fields); offsets + ``base``."""
+    its words, as (seconds from speech start, ``speech_mark`` fields, none of them
+    ``None``); offsets + ``base``."""
     pauses: tuple[Pause, ...] | None = plan.pauses
     if pauses is None:
         onsets = [(w.t, _word_text(text, w)) for w in plan.words]
@@ -911,7 +914,9 @@ def speech_items(
                     "offset": (w.offset or 0) + base,
                     "length": w.length,
                     "text": _word_text(text, w),
-                },
+                }
+                if w.length is not None
+                else {"mark": "word", "offset": (w.offset or 0) + base, "text": ""},
             )
             for w in plan.words
         ]
