@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import queue
+import random
 import socket
 import subprocess
 import sys
@@ -26,11 +27,30 @@ MAIN = "import sys; from mentorguide.cli import main; sys.exit(main())"
 """``python -c MAIN ARGS``: the ``mentorguide`` command, run by this test's interpreter."""
 
 
+def _ephemeral_low() -> int:
+    """The lowest port the OS hands out by itself (Linux: ip_local_port_range)."""
+    try:
+        return int(Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return 32768
+
+
 def free_port() -> int:
-    """A loopback TCP port that was free a moment ago (the OS picked it)."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+    """A loopback TCP port that is free now, for a child process to listen on.
+
+    Drawn at random below the ephemeral range: a port the OS picked (bind to 0) can be
+    handed out again, to any outgoing connection on the machine, before the child binds
+    it (CI saw a sim-robot refused its port so while another suite ran)."""
+    low = _ephemeral_low()
+    for _ in range(200):
+        port = random.randrange(20000, low) if low > 21000 else random.randrange(1024, 65536)
+        with socket.socket() as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+            return port
+    raise AssertionError("no free loopback port found in 200 tries")
 
 
 def zenoh_endpoint() -> str:

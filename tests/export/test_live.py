@@ -18,6 +18,7 @@ from typing import Any
 
 import pytest
 
+from _support import free_port
 from mentorguide.export.channels import FIXED_TOPICS, SCHEMAS
 from mentorguide.export.live import FoxgloveLive
 from mentorguide.export.mcap_file import channel_messages
@@ -35,12 +36,6 @@ SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 ``foxglove.sdk.v1`` (the same protocol as ``foxglove.websocket.v1``); a client offers both."""
 
 TEXT = "Hello <anim:right_arm;wave;1> there, <exh:mentor1_robot> dear friends. <facial:joy> Good."
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 class Client:
