@@ -124,6 +124,22 @@ _MAX_TIMEOUT = 24 * 3600.0
 _new_timer = _FifoTimerHandle.__new__
 _new_handle = asyncio.Handle.__new__
 
+_H = TypeVar("_H", bound=asyncio.Handle)
+
+
+def _filled(
+    handle: _H, callback: Callable[..., object], args: tuple[Any, ...], loop: Any, context: Any
+) -> _H:
+    """``handle`` with the fields ``Handle.__init__`` sets outside debug mode (no frames)."""
+    handle._callback = callback  # type: ignore[attr-defined]
+    handle._args = args
+    handle._cancelled = False
+    handle._loop = loop  # type: ignore[attr-defined]
+    handle._source_traceback = None  # type: ignore[attr-defined]
+    handle._repr = None  # type: ignore[attr-defined]
+    handle._context = copy_context() if context is None else context  # type: ignore[attr-defined]
+    return handle
+
 
 class VirtualEventLoop(asyncio.SelectorEventLoop):
     """An asyncio loop whose ``time()`` is virtual and jumps to the next timer."""
@@ -180,14 +196,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
             if timer._source_traceback:  # type: ignore[attr-defined]
                 del timer._source_traceback[-1]  # type: ignore[attr-defined]
         else:
-            timer = _new_timer(_FifoTimerHandle)
-            timer._callback = callback  # type: ignore[attr-defined]
-            timer._args = args
-            timer._cancelled = False
-            timer._loop = self  # type: ignore[attr-defined]
-            timer._source_traceback = None  # type: ignore[attr-defined]
-            timer._repr = None  # type: ignore[attr-defined]
-            timer._context = copy_context() if context is None else context  # type: ignore[attr-defined]
+            timer = _filled(_new_timer(_FifoTimerHandle), callback, args, self, context)
             timer._when = due  # type: ignore[attr-defined]
             timer._scheduled = False  # type: ignore[attr-defined]
         self._timer_count += 1
@@ -201,14 +210,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         mode (every queued step comes here)."""
         if self._debug:  # type: ignore[attr-defined]
             return super()._call_soon(callback, args, context)  # type: ignore[misc, no-any-return]
-        handle = _new_handle(asyncio.Handle)
-        handle._callback = callback  # type: ignore[attr-defined]
-        handle._args = args
-        handle._cancelled = False
-        handle._loop = self  # type: ignore[attr-defined]
-        handle._source_traceback = None  # type: ignore[attr-defined]
-        handle._repr = None  # type: ignore[attr-defined]
-        handle._context = copy_context() if context is None else context  # type: ignore[attr-defined]
+        handle = _filled(_new_handle(asyncio.Handle), callback, args, self, context)
         self._ready.append(handle)  # type: ignore[attr-defined]
         return handle
 
