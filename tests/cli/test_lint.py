@@ -182,6 +182,15 @@ def test_lint_imports_no_network_or_event_loop_modules(tmp_path: Path) -> None:
     shared CLI helper and once through the player's system names)."""
     scenario = tmp_path / "s.txt"
     scenario.write_text("Hello <facial:joy> there.", encoding="utf-8")
+    out = _lint_in_a_process(
+        scenario, "print([m for m in ('httpx', 'ssl', 'asyncio', 'zenoh') if m in sys.modules])"
+    )
+    assert out[-1] == "[]"
+
+
+def _lint_in_a_process(scenario: Path, then: str) -> list[str]:
+    """The output lines of a fresh ``mentorguide lint SCENARIO`` process, then of ``then``
+    run in it (``before``: the modules loaded before the lint began)."""
     probe = (
         "import runpy, sys\n"
         # pydantic's plugin loader imports importlib.metadata in any case; from Python 3.13
@@ -190,17 +199,11 @@ def test_lint_imports_no_network_or_event_loop_modules(tmp_path: Path) -> None:
         "before = set(sys.modules)\n"
         "sys.argv = ['mentorguide', 'lint', sys.argv[1]]\n"
         "try:\n    runpy.run_module('mentorguide', run_name='__main__')\n"
-        "except SystemExit:\n    pass\n"
-        "print([m for m in ('httpx', 'ssl', 'asyncio', 'zenoh') if m in sys.modules])"
+        "except SystemExit:\n    pass\n" + then
     )
-    out = (
-        subprocess.run(
-            [sys.executable, "-c", probe, str(scenario)], capture_output=True, text=True, check=True
-        )
-        .stdout.strip()
-        .splitlines()
-    )
-    assert out[-1] == "[]"
+    return subprocess.run(
+        [sys.executable, "-c", probe, str(scenario)], capture_output=True, text=True, check=True
+    ).stdout.splitlines()
 
 
 def test_lint_offers_every_player_system() -> None:
@@ -216,22 +219,12 @@ def test_a_clean_lint_loads_only_what_it_uses(tmp_path: Path) -> None:
     (a misspelt tour key only) and json (``--json`` only) unimported."""
     scenario = tmp_path / "s.txt"
     scenario.write_text("Hello <facial:joy> there <anim:head;nodding;1>.", encoding="utf-8")
-    probe = (
-        "import runpy, sys\n"
-        # pydantic's plugin loader imports importlib.metadata in any case; from Python 3.13
-        # on that imports json: what was loaded before the lint is not the lint's doing
-        "import importlib.metadata\n"
-        "before = set(sys.modules)\n"
-        "sys.argv = ['mentorguide', 'lint', sys.argv[1]]\n"
-        "try:\n    runpy.run_module('mentorguide', run_name='__main__')\n"
-        "except SystemExit:\n    pass\n"
+    out = _lint_in_a_process(
+        scenario,
         "from mentorguide.language.parser import grammar\n"
         "unused = ('mentorguide.protocols', 'mentorguide._secrets', 'difflib', 'json')\n"
         "loaded = [m for m in unused if m in sys.modules and m not in before]\n"
-        "print(loaded, grammar.cache_info().currsize)"
+        "print(loaded, grammar.cache_info().currsize)",
     )
-    out = subprocess.run(
-        [sys.executable, "-c", probe, str(scenario)], capture_output=True, text=True, check=True
-    ).stdout.splitlines()
     assert "2 valid tags, 0 errors" in out[-2]
     assert out[-1] == "[] 0"
