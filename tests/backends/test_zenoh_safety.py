@@ -228,12 +228,14 @@ def test_a_zenoh_config_file_is_used_on_both_sides(
     asyncio.run(drive())
 
 
-def test_a_bad_zenoh_config_is_named_without_quoting_its_lines(tmp_path: Path) -> None:
+@pytest.mark.parametrize("command", [("sim-robot", "--zenoh"), ("router", "--listen")])
+def test_a_bad_zenoh_config_is_named_without_quoting_its_lines(
+    tmp_path: Path, command: tuple[str, str]
+) -> None:
     cfg = tmp_path / "bad.json5"
     cfg.write_text('{ mode: "peer",\n  secret_looking: \n hunter2-private-key }\n', "utf-8")
     proc = subprocess.run(
-        [sys.executable, "-c", _MAIN, "sim-robot", "--zenoh", _endpoint(), "--zenoh-config",
-         str(cfg)],
+        [sys.executable, "-c", _MAIN, *command, _endpoint(), "--zenoh-config", str(cfg)],
         capture_output=True, text=True, timeout=30,
     )  # fmt: skip
     assert proc.returncode == 2
@@ -288,7 +290,7 @@ def test_router_takes_a_zenoh_config_file_like_the_other_commands(tmp_path: Path
     finally:
         router.terminate()
         finish(router, 10)
-    # the same errors as sim-robot's: a missing file, a bad one (its lines not quoted)
+    # the same errors as sim-robot's: a missing file (a bad one: the test above)
     missing = subprocess.run(
         [sys.executable, "-c", _MAIN, "router", "--listen", _endpoint(), "--zenoh-config",
          str(tmp_path / "nope.json5")],
@@ -296,13 +298,3 @@ def test_router_takes_a_zenoh_config_file_like_the_other_commands(tmp_path: Path
     )  # fmt: skip
     assert missing.returncode == 2 and "ready" not in missing.stdout
     assert f"--zenoh-config {tmp_path / 'nope.json5'}: no such file" in missing.stderr
-    bad = tmp_path / "bad.json5"
-    bad.write_text('{ mode: "peer",\n  secret_looking: \n hunter2-private-key }\n', "utf-8")
-    refused = subprocess.run(
-        [sys.executable, "-c", _MAIN, "router", "--listen", _endpoint(), "--zenoh-config",
-         str(bad)],
-        capture_output=True, text=True, timeout=30,
-    )  # fmt: skip
-    assert refused.returncode == 2
-    assert f"--zenoh-config {bad}: not a valid Zenoh configuration" in refused.stderr
-    assert "hunter2" not in refused.stderr
