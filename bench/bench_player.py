@@ -38,7 +38,7 @@ from mentorguide.profile import Profile, load_profile
 from mentorguide.tour import Tour, bundled_corpus_path, load_corpus
 from mentorguide.trace import Trace
 
-__all__ = ["main"]
+__all__ = ["full_play", "main", "pick_70s"]
 
 _SHARED = Path(__file__).resolve().parents[2] / "shared" / "corpus"
 
@@ -67,7 +67,7 @@ class NullController:
         return None
 
 
-def _pick_70s(profile: Profile) -> tuple[str, Scenario, Tour, float]:
+def pick_70s(profile: Profile) -> tuple[str, Scenario, Tour, float]:
     corpus = load_corpus(_SHARED if (_SHARED / "tour.toml").is_file() else bundled_corpus_path())
     best: tuple[float, str, Scenario, float] | None = None
     for entry in corpus.exhibits:
@@ -84,17 +84,31 @@ def _pick_70s(profile: Profile) -> tuple[str, Scenario, Tour, float]:
     return best[1], best[2], corpus.tour, best[3]
 
 
+def full_play(
+    profile: Profile,
+    scenario: Scenario,
+    tour: Tour,
+    *,
+    words: bool = False,
+    record_words: bool = True,
+) -> None:
+    """One play on the full stack in virtual time: the issue-15 unit (also counted in
+    instructions by bench_instructions.py)."""
+
+    async def go() -> None:
+        clock = LoopClock()
+        trace = Trace(clock.now)
+        d = Dispatcher(profile, SimRobot(profile), clock=clock, trace=trace, tour=tour, seed=0)
+        speech = TimingModel(clock, words=words)  # the player needs only the marks
+        player = Player(d, speech, clock=clock, trace=trace, words=record_words)
+        await player.play(scenario)
+
+    VirtualClock().run(go())
+
+
 def _virtual(profile: Profile, scenario: Scenario, tour: Tour, runs: int) -> dict[str, float]:
     def full(words: bool = False, record_words: bool = True) -> None:
-        async def go() -> None:
-            clock = LoopClock()
-            trace = Trace(clock.now)
-            d = Dispatcher(profile, SimRobot(profile), clock=clock, trace=trace, tour=tour, seed=0)
-            speech = TimingModel(clock, words=words)  # the player needs only the marks
-            player = Player(d, speech, clock=clock, trace=trace, words=record_words)
-            await player.play(scenario)
-
-        VirtualClock().run(go())
+        full_play(profile, scenario, tour, words=words, record_words=record_words)
 
     def full_pauses_only() -> None:
         full(record_words=False)
@@ -145,7 +159,7 @@ def virtual_target(runs: int = 21) -> dict[str, float]:
     """Issue 15's row: the ~70 s corpus scenario with words in the trace, full stack in
     virtual time, median wall and CPU milliseconds (for bench/run_all.py)."""
     profile = load_profile("mentor1")
-    _, scenario, tour, duration = _pick_70s(profile)
+    _, scenario, tour, duration = pick_70s(profile)
     virtual = _virtual(profile, scenario, tour, runs)
     return {
         "wall_ms": virtual["full stack"],
@@ -225,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     profile = load_profile("mentor1")
 
-    exhibit, scenario, tour, duration = _pick_70s(profile)
+    exhibit, scenario, tour, duration = pick_70s(profile)
     runs = 5 if args.quick else 21
     virtual = _virtual(profile, scenario, tour, runs)
     print(
