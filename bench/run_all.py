@@ -15,12 +15,16 @@ Runs the issue-15 row of each bench in this process (the lint row starts process
 
 Times are wall time, with CPU time beside them where it is this process's: on a shared
 machine wall time includes the other processes' load. No row caches anything across
-runs, and no trace event is skipped. Usage: ``python bench/run_all.py [--quick]``.
+runs, and no trace event is skipped. ``--instructions`` adds the two absolute-time rows
+counted in callgrind instructions against their budgets (bench_instructions; needs
+valgrind, about two minutes): the times themselves move 2–2.5× between machines.
+Usage: ``python bench/run_all.py [--quick] [--instructions]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 from pathlib import Path
 
@@ -28,6 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_control
 import bench_experiment
+import bench_instructions
 import bench_lint
 import bench_parse
 import bench_player
@@ -38,6 +43,11 @@ __all__ = ["main"]
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("--quick", action="store_true", help="fewer rounds (a smoke run)")
+    parser.add_argument(
+        "--instructions",
+        action="store_true",
+        help="also count the play and experiment in instructions (valgrind)",
+    )
     args = parser.parse_args(argv)
     q = args.quick
     rows: list[tuple[str, str, float, float, str]] = []  # what, measured, value, target, unit
@@ -97,6 +107,20 @@ def main(argv: list[str] | None = None) -> int:
             " s",
         )
     )
+    if args.instructions and shutil.which("valgrind") is None:
+        print("--instructions: valgrind is not installed (Debian: apt install valgrind)")
+    elif args.instructions:
+        for unit, (what, budget) in bench_instructions.BUDGETS.items():
+            n = bench_instructions.count(unit)
+            rows.append(
+                (
+                    what.split(" (")[0] + ", instructions",
+                    f"{n / 1e6:.1f} M / {budget / 1e6:.1f} M budget",
+                    n / budget,
+                    1.0,
+                    "×",
+                )
+            )
 
     w = max(len(row[0]) for row in rows)
     m = max(len(row[1]) for row in rows)
