@@ -12,10 +12,12 @@ which makes it work the same in virtual and in real time.
 from __future__ import annotations
 
 import re
+from bisect import bisect_right
 from collections.abc import Mapping
 from dataclasses import dataclass
+from operator import attrgetter
 
-from mentorguide.player.speech.plan import SpeechPlan, Word, anchor_word, split_words
+from mentorguide.player.speech.plan import _WORD, SpeechPlan, Word
 from mentorguide.protocols import Clock, SpeechEvent, SpeechListener, Utterance
 
 __all__ = [
@@ -127,42 +129,68 @@ class TimingModel:
     def _compute(self, utterance: Utterance) -> SpeechPlan:
         text = utterance.text
         language = utterance.language
-        words = split_words(text)
+        speed = self.speed
+        comma_pause, stop_pause = self.comma_pause, self.stop_pause
         pauses = sorted(utterance.pauses)
+        n_pauses = len(pauses)
         starts: list[float] = []
-        ends: list[float] = []  # each word's end: what lies before the next start is silence
+        ends: list[int] = []  # each word's end offset, for the marks' anchors
         events: list[SpeechEvent] = []
+        silences: list[tuple[float, float]] = []  # from a word's end to the next start
         t = 0.0
         pi = 0
+        next_pause = pauses[0][0] if pauses else None
         rate = self.rate(language)
-        seconds: dict[str, float] = {}  # within this plan: a text repeats its words
-        for k, word in enumerate(words):
-            if k > 0:
-                gap = text[words[k - 1].end : word.start]
-                t += _gap_pause(gap, self.comma_pause, self.stop_pause) / self.speed
-            while pi < len(pauses) and pauses[pi][0] < word.end:
+        min_word = self.min_word
+        # within this plan a text repeats its words and its gaps: each worked out once
+        seconds: dict[str, float] = {}
+        gap_pauses: dict[str, float] = {}
+        previous_end = 0  # offset after the previous word
+        word_end = 0.0  # when the previous word ended
+        first = True
+        for m in _WORD.finditer(text):
+            w_start, w_end = m.span()
+            if not first:
+                gap = text[previous_end:w_start]
+                pause = gap_pauses.get(gap)
+                if pause is None:
+                    pause = gap_pauses[gap] = _gap_pause(gap, comma_pause, stop_pause)
+                t += pause / speed
+            while next_pause is not None and next_pause < w_end:
                 t += max(0.0, pauses[pi][1])
                 pi += 1
+                next_pause = pauses[pi][0] if pi < n_pauses else None
+            if not first and t - word_end > 1e-6:
+                silences.append((round(word_end, 6), round(t - word_end, 6)))
             starts.append(t)
-            events.append(SpeechEvent("word", t, offset=word.start, length=word.end - word.start))
-            took = seconds.get(word.text)
+            ends.append(w_end)
+            events.append(SpeechEvent("word", t, None, w_start, w_end - w_start))
+            word = m.group()
+            took = seconds.get(word)
             if took is None:  # what word_duration gives, worked out once per word text
-                took = word_seconds(word.text, rate, language, self.min_word) / self.speed
-                seconds[word.text] = took
+                took = seconds[word] = word_seconds(word, rate, language, min_word) / speed
             t += took
-            ends.append(t)
-        while pi < len(pauses):
+            word_end = t
+            previous_end = w_end
+            first = False
+        while pi < n_pauses:
             t += max(0.0, pauses[pi][1])
             pi += 1
         duration = t
+        if not first:
+            if duration - word_end > 1e-6:
+                silences.append((round(word_end, 6), round(duration - word_end, 6)))
+        elif duration > 0:
+            silences.append((0.0, duration))
         marks: list[SpeechEvent] = []
-        word_ends = [w.end for w in words]
+        n_words = len(ends)
         for mark in utterance.marks:
-            anchor = anchor_word(words, mark.offset, word_ends)
-            at = duration if anchor is None else starts[anchor]
-            marks.append(SpeechEvent("mark", at, name=mark.name, offset=mark.offset))
-        silences = _silences(starts, ends, duration)
-        return SpeechPlan(utterance, duration, _merge(marks, events), pauses=silences)
+            anchor = bisect_right(ends, mark.offset)  # anchor_word's rule
+            at = starts[anchor] if anchor < n_words else duration
+            marks.append(SpeechEvent("mark", at, mark.name, mark.offset))
+        return SpeechPlan(
+            utterance, duration, _merge(marks, events, starts), pauses=tuple(silences)
+        )
 
     async def prepare(self, utterance: Utterance) -> SpeechPlan:
         """The plan :meth:`speak` will follow (for the player's early cues)."""
@@ -173,27 +201,29 @@ class TimingModel:
         await replay_plan(self.clock, self.plan(utterance), listener, words=self.words)
 
 
-def _silences(
-    starts: list[float], ends: list[float], duration: float
-) -> tuple[tuple[float, float], ...]:
-    """The plan's silences: from each word's end to the next word's start (or to the
-    end of speech) when that is longer than a microsecond; all of it with no words."""
-    out: list[tuple[float, float]] = []
-    for k, end in enumerate(ends):
-        nxt = starts[k + 1] if k + 1 < len(starts) else duration
-        if nxt - end > 1e-6:
-            out.append((round(end, 6), round(nxt - end, 6)))
-    if not ends and duration > 0:
-        out.append((0.0, duration))
+def _merge(
+    marks: list[SpeechEvent], words: list[SpeechEvent], starts: list[float]
+) -> tuple[SpeechEvent, ...]:
+    """Events in time order; at equal times a mark comes before its word. ``starts``
+    are the words' times: in order (the usual case), the words need no sort."""
+    if starts != sorted(starts):
+        keyed = [(e.t, 0, i, e) for i, e in enumerate(marks)]
+        keyed += [(e.t, 1, i, e) for i, e in enumerate(words)]
+        keyed.sort(key=lambda item: item[:3])
+        return tuple(item[3] for item in keyed)
+    out: list[SpeechEvent] = []
+    j, n = 0, len(words)
+    for mark in sorted(marks, key=_time):  # stable: marks of one time in their order
+        at = mark.t
+        while j < n and starts[j] < at:
+            out.append(words[j])
+            j += 1
+        out.append(mark)
+    out += words[j:]
     return tuple(out)
 
 
-def _merge(marks: list[SpeechEvent], words: list[SpeechEvent]) -> tuple[SpeechEvent, ...]:
-    """Events in time order; at equal times a mark comes before its word."""
-    keyed = [(e.t, 0, i, e) for i, e in enumerate(marks)]
-    keyed += [(e.t, 1, i, e) for i, e in enumerate(words)]
-    keyed.sort(key=lambda item: item[:3])
-    return tuple(item[3] for item in keyed)
+_time = attrgetter("t")
 
 
 SPIN = 0.002
