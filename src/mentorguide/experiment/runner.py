@@ -34,9 +34,9 @@ from mentorguide.experiment.baseline import BaselineController
 from mentorguide.experiment.metrics import Metrics, compute_metrics, metric_keys
 from mentorguide.language import Scenario, parse
 from mentorguide.player.player import Player
-from mentorguide.player.speech import TimingModel
+from mentorguide.player.speech import SpeechPlan, TimingModel
 from mentorguide.profile import Profile
-from mentorguide.protocols import Clock, Controller
+from mentorguide.protocols import Clock, Controller, Utterance
 from mentorguide.tour import Corpus, CorpusExhibit, Tour
 from mentorguide.trace import Trace, TraceEvent, make_header
 
@@ -205,6 +205,41 @@ async def run_scenario(
 
     Must run on a loop whose clock is ``clock`` (a :class:`VirtualClock` for experiments).
     """
+    return await _run_scenario(
+        scenario, system, profile, tour, clock=clock, language=language, seed=seed, words=words
+    )
+
+
+class _PlansOfOneExperiment(TimingModel):
+    """The timing model (words left out, as in :func:`run_scenario`) of one
+    :func:`run_experiment` call. A plan is a pure function of the utterance, and every
+    seed speaks the same utterances, so each one is planned once per call, not once per
+    seed (nothing is kept across calls)."""
+
+    def __init__(self, clock: Clock) -> None:
+        super().__init__(clock, words=False)
+        self._plans: dict[Utterance, SpeechPlan] = {}
+
+    def plan(self, utterance: Utterance) -> SpeechPlan:
+        plan = self._plans.get(utterance)
+        if plan is None:
+            plan = self._plans[utterance] = self._compute(utterance)
+        return plan
+
+
+async def _run_scenario(
+    scenario: Scenario,
+    system: System,
+    profile: Profile,
+    tour: Tour,
+    *,
+    clock: Clock,
+    language: str = "en",
+    seed: int = 0,
+    words: bool = True,
+    engine: TimingModel | None = None,
+) -> list[TraceEvent]:
+    """:func:`run_scenario`, on ``engine`` when given (else a fresh timing model)."""
     trace = Trace(
         clock.now,
         header=make_header(
@@ -218,7 +253,8 @@ async def run_scenario(
     )
     robot = SimRobot(profile)
     controller = _controller(system, profile, robot, clock, trace, tour, seed)
-    engine = TimingModel(clock, words=False)  # the player records words from the plan
+    if engine is None:
+        engine = TimingModel(clock, words=False)  # the player records words from the plan
     player = Player(controller, engine, clock=clock, trace=trace, words=words)
     try:
         async with asyncio.timeout(_RUN_TIMEOUT):
@@ -277,6 +313,7 @@ def run_experiment(
     total = len(corpus.exhibits) * len(SYSTEMS) * len(seed_list)
     runs: list[RunResult] = []
     clock = VirtualClock()
+    speech = _PlansOfOneExperiment(clock)  # every run of this call speaks through it
     started = time.perf_counter()
 
     async def main() -> None:
@@ -286,7 +323,7 @@ def run_experiment(
                     t_wall = time.perf_counter()
                     scenario = parsed[(item.id, system)]
                     language = item.exhibit.language
-                    events = await run_scenario(
+                    events = await _run_scenario(
                         scenario,
                         system,
                         profile,
@@ -294,6 +331,7 @@ def run_experiment(
                         clock=clock,
                         language=language,
                         seed=seed,
+                        engine=speech,
                     )
                     problems: tuple[str, ...] = ()
                     if check:
