@@ -94,8 +94,12 @@ class ActionRecord:
 
 def _resources(value: Any) -> tuple[str, ...] | None:
     if isinstance(value, list | tuple):
-        return tuple(str(r) for r in value)
+        return tuple(map(str, value))
     return None
+
+
+_SETS_RESOURCES = frozenset({"request", "delegate", "start"})
+_TERMINAL = frozenset({"complete", "cancel", "fail", "ignore"})
 
 
 def action_records(events: Iterable[TraceEvent]) -> list[ActionRecord]:
@@ -118,37 +122,52 @@ def action_records(events: Iterable[TraceEvent]) -> list[ActionRecord]:
             rec = records[aid] = ActionRecord(action_id=aid)
         kind = e["event"]
         t = float(e["t"])
-        if "action" in e and (not rec.action or kind in ("request", "start")):
+        if kind == "progress":  # the most frequent: only the fields any event may set
+            if not rec.action and "action" in e:
+                rec.action = str(e["action"])
+            if rec.request_t is None:
+                if "source" in e:
+                    rec.source = str(e["source"])
+                rec.request_t = t
+            if e.get("priority") is not None:
+                rec.priority = int(e["priority"])
+            if e.get("parent") is not None:
+                rec.parent = str(e["parent"])
+            continue
+        is_request = kind == "request"
+        if "action" in e and (not rec.action or is_request or kind == "start"):
             rec.action = str(e["action"])
-        if "source" in e and (kind == "request" or rec.request_t is None):
+        if "source" in e and (is_request or rec.request_t is None):
             rec.source = str(e["source"])
-        if "priority" in e and e["priority"] is not None:
+        if e.get("priority") is not None:
             rec.priority = int(e["priority"])
-        res = _resources(e.get("resources"))
-        if res is not None and kind in ("request", "delegate", "start"):
-            rec.resources = res
-        if kind == "delegate":
-            # the agent that took (part of) the action over; the parts name their own
-            if "delegate" in e:
-                rec.delegate = str(e["delegate"])
-        elif "agent" in e and kind in ("request", "start"):
-            rec.agent = str(e["agent"])
-        if "parent" in e and e["parent"] is not None:
+        if kind in _SETS_RESOURCES:
+            res = _resources(e.get("resources"))
+            if res is not None:
+                rec.resources = res
+            if kind == "delegate":
+                # the agent that took (part of) the action over; the parts name their own
+                if "delegate" in e:
+                    rec.delegate = str(e["delegate"])
+            elif "agent" in e:
+                rec.agent = str(e["agent"])
+        if e.get("parent") is not None:
             rec.parent = str(e["parent"])
-        if kind == "request":
+        if is_request:
             rec.request_t = t
             if "offset" in e:
                 rec.offset = int(e["offset"])
             if "planned_t" in e:
                 rec.planned_t = float(e["planned_t"])
-        elif kind == "delay":
+            continue
+        if kind == "delay":
             rec.delays.append(t)
             if "waits_for" in e:
                 rec.waits_for = str(e["waits_for"])
         elif kind == "start":
             if rec.start_t is None and rec.outcome is None:
                 rec.start_t = t
-        elif kind in ("complete", "cancel", "fail", "ignore") and rec.outcome is None:
+        elif kind in _TERMINAL and rec.outcome is None:
             rec.outcome = kind
             if kind != "ignore":
                 rec.end_t = t
@@ -156,7 +175,7 @@ def action_records(events: Iterable[TraceEvent]) -> list[ActionRecord]:
                 rec.by = str(e["by"])
             if "reason" in e:
                 rec.reason = str(e["reason"])
-        if rec.request_t is None and kind != "request":
+        if rec.request_t is None:
             rec.request_t = t
     for rec in records.values():
         if rec.parent is not None and rec.parent in records:
@@ -245,9 +264,21 @@ class SpeechSegment:
 
 def trace_window(events: Sequence[TraceEvent]) -> Interval:
     """The scenario's time span: first ``speech_start`` (else 0) → ``done`` (else last event)."""
-    events = timed(events)
-    start = next((float(e["t"]) for e in events if e["event"] == "speech_start"), 0.0)
-    done = next((float(e["t"]) for e in events if e["event"] == "done"), None)
+    return _window(timed(events))
+
+
+def _window(events: Sequence[TraceEvent]) -> Interval:
+    """:func:`trace_window` of events without the header."""
+    start = 0.0
+    for e in events:
+        if e["event"] == "speech_start":
+            start = float(e["t"])
+            break
+    done: float | None = None
+    for e in events:
+        if e["event"] == "done":
+            done = float(e["t"])
+            break
     if done is None:
         done = max((float(e["t"]) for e in events), default=start)
     return (start, max(start, done))
@@ -268,27 +299,33 @@ def speech_intervals(events: Sequence[TraceEvent]) -> list[Interval]:
     once it was over) for that long. Speech still open at the
     end of the trace runs to the trace's last event.
     """
-    events = timed(events)
+    return _speech_intervals(timed(events))
+
+
+def _speech_intervals(events: Sequence[TraceEvent]) -> list[Interval]:
+    """:func:`speech_intervals` of events without the header."""
     spans: list[Interval] = []
     pauses: list[Interval] = []
     open_t: float | None = None
-    last_t = max((float(e["t"]) for e in events), default=0.0)
+    last_t = float("-inf")  # the last event's time, as max() over them would give it
     for e in events:
         kind = e["event"]
         t = float(e["t"])
-        if kind == "speech_start":
+        if t > last_t:
+            last_t = t
+        if kind == "speech_mark":
+            if "pause" in e:
+                pause = _pause_of(e)
+                if pause is not None:
+                    since = e.get("since")
+                    begin = float(since) if isinstance(since, int | float) else t
+                    pauses.append((begin, begin + pause))
+        elif kind == "speech_start":
             if open_t is None:
                 open_t = t
-        elif kind == "speech_end":
-            if open_t is not None:
-                spans.append((open_t, t))
-                open_t = None
-        elif kind == "speech_mark":
-            pause = _pause_of(e)
-            if pause is not None:
-                since = e.get("since")
-                begin = float(since) if isinstance(since, int | float) else t
-                pauses.append((begin, begin + pause))
+        elif kind == "speech_end" and open_t is not None:
+            spans.append((open_t, t))
+            open_t = None
     if open_t is not None:
         spans.append((open_t, last_t))
     return subtract(spans, pauses)

@@ -43,12 +43,12 @@ from typing import Any
 from mentorguide.experiment.lifecycle import (
     ActionRecord,
     Interval,
+    _speech_intervals,
+    _window,
     action_records,
     clip,
     measure,
-    speech_intervals,
     subtract,
-    trace_window,
 )
 from mentorguide.profile import Profile
 from mentorguide.trace import TraceEvent, timed
@@ -203,13 +203,22 @@ def is_default_action(action: str, source: str, profile: Profile) -> bool:
     for the rule; it depends only on the action and the profile, so both systems are
     classified alike.
     """
+    return _is_default(action, source, profile, _agent_defaults(profile))
+
+
+def _agent_defaults(profile: Profile) -> frozenset[str]:
+    """The agents' profile defaults (``turn:audience``, ...)."""
+    return frozenset(a.default for a in profile.agents if a.default is not None)
+
+
+def _is_default(action: str, source: str, profile: Profile, defaults: frozenset[str]) -> bool:
+    """:func:`is_default_action`, with the agents' defaults worked out by the caller."""
     if source in ("default", "stop"):
         return True
     if not action:
         return False
-    for agent in profile.agents:
-        if agent.default is not None and agent.default == action:
-            return True
+    if action in defaults:
+        return True
     kind, _, rest = action.partition(":")
     params = [p.strip() for p in rest.split(";")] if rest else []
     if kind == "pose" and len(params) >= 2:
@@ -312,7 +321,7 @@ def compute_metrics(
     come from the profile (:func:`idle_channels`). A header record is skipped.
     """
     events = timed(events)
-    window = trace_window(events)
+    window = _window(events)
     t0, t1 = window
     duration = t1 - t0
     records = action_records(events)
@@ -323,17 +332,22 @@ def compute_metrics(
         return r.started or any(by_id[p].started for p in r.parts)
 
     emotion_root = _emotion_root(profile)
+    defaults = _agent_defaults(profile)
+    root_of = profile.root_of
     counts: Counter[str] = Counter()
     by_source: Counter[str] = Counter()
     for r in top:
-        if not started(r) or r.kind == "pause":
+        if not started(r):
+            continue
+        kind = r.kind
+        if kind == "pause":
             continue
         by_source[r.source] += 1
-        root = profile.root_of.get(r.agent or "", None)
-        if root is None and r.kind in ("facial", "brows", "eyes"):
+        root = root_of.get(r.agent or "", None)
+        if root is None and kind in ("facial", "brows", "eyes"):
             root = emotion_root
         group = "emotion" if root is not None and root == emotion_root else "body"
-        dflt = "default" if is_default_action(r.action, r.source, profile) else "nondefault"
+        dflt = "default" if _is_default(r.action, r.source, profile, defaults) else "nondefault"
         counts[f"{group}_{dflt}"] += 1
 
     scenario = [r for r in top if r.source == "scenario" and r.kind != "pause"]
@@ -352,10 +366,10 @@ def compute_metrics(
     idle: dict[str, float] = {}
     for name, res in chans.items():
         wanted = set(res)
-        busy = clip((iv for r, iv in executing if wanted & set(r.resources)), window)
+        busy = clip((iv for r, iv in executing if not wanted.isdisjoint(r.resources)), window)
         idle[name] = 100.0 * (1.0 - measure(busy) / duration) if duration > 0 else 100.0
 
-    speaking = clip(speech_intervals(events), window)
+    speaking = clip(_speech_intervals(events), window)
     anything = clip((iv for _, iv in executing), window)
     silent = measure(subtract(anything, speaking))
 
