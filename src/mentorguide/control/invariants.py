@@ -40,6 +40,8 @@ __all__ = ["check_trace"]
 
 _EPS = 1e-6
 _PREEMPTIBLE = frozenset({"default", "background"})
+_CHECKED = frozenset({"speech_start", "request", "delay", "start"}) | TERMINAL_EVENTS
+"""The events whose fields the invariants read; any other only needs its request."""
 
 
 @dataclass
@@ -93,9 +95,9 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
         stop_starts.append((t, running))
 
     for line, ev in enumerate(events, start=1):
-        if ev.get("event") == HEADER:  # the header (no ``t``) is not an event to check
-            continue
         kind = ev.get("event")
+        if kind == HEADER:  # the header (no ``t``) is not an event to check
+            continue
         t = float(ev.get("t", 0.0))
         if t < last_t:
             problems.append(
@@ -104,6 +106,11 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
             )
         else:
             last_t, last_line = t, line
+        if kind not in _CHECKED:  # speech marks, progress, ...: only I4's "no request"
+            aid = ev.get("action_id")
+            if aid is not None and aid not in acts:
+                problems.append(f"I4: {kind} for {aid} at t={t} without a request")
+            continue
         if kind == "speech_start":
             _close_stop(stop_starts, acts, profile, stop_requests, problems)
             stopped, stop_t = False, None
