@@ -83,6 +83,23 @@ def _short_reason(reason: Any) -> str:
     return text
 
 
+_COUNTED = frozenset(
+    {
+        "speech_start",
+        "done",
+        "request",
+        "start",
+        "complete",
+        "ignore",
+        "delay",
+        "cancel",
+        "fail",
+        "delegate",
+    }
+)
+"""The events :func:`summarize` counts; it skips every other one."""
+
+
 def summarize(events: Iterable[Mapping[str, Any]]) -> PlaySummary:
     """Count a trace's scenario actions and outcomes."""
     start_t: float | None = None
@@ -95,6 +112,8 @@ def summarize(events: Iterable[Mapping[str, Any]]) -> PlaySummary:
     reasons: dict[str, int] = {}
     for e in events:
         kind = e.get("event")
+        if kind not in _COUNTED:  # speech marks, progress, ...: nothing to count
+            continue
         source = e.get("source")
         action_id = e.get("action_id")
         if e.get("parent") is not None or str(e.get("action", "")).startswith("pause:"):
