@@ -42,6 +42,7 @@ _EPS = 1e-6
 _PREEMPTIBLE = frozenset({"default", "background"})
 _CHECKED = frozenset({"speech_start", "request", "delay", "start"}) | TERMINAL_EVENTS
 """The events whose fields the invariants read; any other only needs its request."""
+_NO_FAMILY: frozenset[str] = frozenset()  # the parent chain of an action without a parent
 
 
 @dataclass
@@ -165,9 +166,11 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
             a.resources = frozenset(ev.get("resources", a.resources))
             if stopped and a.source != "stop":
                 problems.append(f"I7: {aid} ({a.action}) started at t={t} while agents are stopped")
-            family = parent_chain(a)
+            family = parent_chain(a) if a.parent is not None else _NO_FAMILY
             for r in a.resources:
-                holders = executing.setdefault(r, set())
+                holders = executing.get(r)
+                if holders is None:
+                    holders = executing[r] = set()
                 for other in holders:
                     if other in family or aid in parent_chain(acts[other]):
                         continue
@@ -188,7 +191,9 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
         a.ended = t
         if a.started is not None:
             for r in a.resources:
-                executing.get(r, set()).discard(aid)
+                holders = executing.get(r)
+                if holders is not None:
+                    holders.discard(aid)
         if kind == "cancel":
             by = str(ev.get("by", ""))
             a.cancel_by = by
