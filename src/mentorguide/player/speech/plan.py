@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import re
 from bisect import bisect_right
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from mentorguide.protocols import SpeechEvent, Utterance
@@ -37,9 +37,25 @@ class Word:
     text: str
 
 
+# A Word filled through its slots, as its __init__ would (which costs a frame and three
+# object.__setattr__ calls a word: split_words runs on every scenario text of a play)
+_new_word = Word.__new__
+_set_start: Callable[[Word, int], None] = Word.__dict__["start"].__set__
+_set_end: Callable[[Word, int], None] = Word.__dict__["end"].__set__
+_set_text: Callable[[Word, str], None] = Word.__dict__["text"].__set__
+
+
 def split_words(text: str) -> tuple[Word, ...]:
     """The words of ``text`` in order (punctuation and white space are not words)."""
-    return tuple(Word(m.start(), m.end(), m.group()) for m in _WORD.finditer(text))
+    words: list[Word] = []
+    for m in _WORD.finditer(text):
+        word = _new_word(Word)
+        start, end = m.span()
+        _set_start(word, start)
+        _set_end(word, end)
+        _set_text(word, m.group())
+        words.append(word)
+    return tuple(words)
 
 
 def anchor_word(
