@@ -55,7 +55,7 @@ def _syllables(word: str, language: str) -> float:
     """Syllables in a word: vowel groups (English silent final e), ~1.2 per digit."""
     lower = word.lower()
     groups = len(_VOWEL_GROUP.findall(lower))
-    digits = len(_DIGIT.findall(lower))
+    digits = 0 if lower.isalpha() else len(_DIGIT.findall(lower))  # letters are no digits
     if language == "en" and groups > 1 and lower.endswith("e") and not lower.endswith("le"):
         groups -= 1
     return max(1.0, groups + 1.2 * digits)
@@ -142,6 +142,7 @@ class TimingModel:
         next_pause = pauses[0][0] if pauses else None
         rate = self.rate(language)
         min_word = self.min_word
+        per_syllable, mean_syllables = 60.0 / rate.wpm, rate.mean_syllables
         # within this plan a text repeats its words and its gaps: each worked out once
         seconds: dict[str, float] = {}
         gap_pauses: dict[str, float] = {}
@@ -168,7 +169,9 @@ class TimingModel:
             word = m.group()
             took = seconds.get(word)
             if took is None:  # what word_duration gives, worked out once per word text
-                took = seconds[word] = word_seconds(word, rate, language, min_word) / speed
+                syllables = _syllables(word, language)  # word_seconds, without its frame:
+                took = max(min_word, per_syllable * syllables / mean_syllables) / speed
+                seconds[word] = took
             t += took
             word_end = t
             previous_end = w_end
