@@ -31,7 +31,7 @@ from mentorguide.clock import VirtualClock
 from mentorguide.control import Dispatcher, check_trace
 from mentorguide.errors import ScenarioError
 from mentorguide.experiment.baseline import BaselineController
-from mentorguide.experiment.metrics import Metrics, compute_metrics, metric_keys
+from mentorguide.experiment.metrics import Metrics, compute_metrics, idle_channels, metric_keys
 from mentorguide.language import Scenario, parse
 from mentorguide.player.player import Player
 from mentorguide.player.speech import SpeechPlan, TimingModel
@@ -314,6 +314,7 @@ def run_experiment(
     runs: list[RunResult] = []
     clock = VirtualClock()
     speech = _PlansOfOneExperiment(clock)  # every run of this call speaks through it
+    channels = idle_channels(profile)  # the profile's, worked out once for every run
     started = time.perf_counter()
 
     async def main() -> None:
@@ -348,7 +349,7 @@ def run_experiment(
                         exhibit=item.id,
                         system=system,
                         seed=seed,
-                        metrics=compute_metrics(events, profile),
+                        metrics=compute_metrics(events, profile, channels=channels),
                         diagnostics=len(scenario.diagnostics),
                         dropped=sum(1 for d in scenario.diagnostics if d.severity == "error"),
                         problems=problems,
