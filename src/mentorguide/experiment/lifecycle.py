@@ -188,7 +188,14 @@ def action_records(events: Iterable[TraceEvent]) -> list[ActionRecord]:
 
 def union(intervals: Iterable[Interval]) -> list[Interval]:
     """Merge overlapping or touching intervals; empty ones vanish."""
-    spans = sorted((a, b) for a, b in intervals if b > a)
+    return _merged([(a, b) for a, b in intervals])
+
+
+def _merged(spans: list[Interval]) -> list[Interval]:
+    """:func:`union` of a list of tuples. What it gives is its own union:
+    sorted, no empty intervals, each one starting after the previous one ended."""
+    spans = [iv for iv in spans if iv[1] > iv[0]]
+    spans.sort()
     out: list[Interval] = []
     for a, b in spans:
         if out and a <= out[-1][1]:
@@ -201,13 +208,18 @@ def union(intervals: Iterable[Interval]) -> list[Interval]:
 
 def measure(intervals: Iterable[Interval]) -> float:
     """Total length of the union of ``intervals``."""
-    return sum(b - a for a, b in union(intervals))
+    return _length(union(intervals))
+
+
+def _length(merged: list[Interval]) -> float:
+    """:func:`measure` of intervals that are already their union."""
+    return sum(b - a for a, b in merged)
 
 
 def clip(intervals: Iterable[Interval], window: Interval) -> list[Interval]:
     """The parts of ``intervals`` inside ``window``, merged."""
     lo, hi = window
-    return union((max(a, lo), min(b, hi)) for a, b in intervals)
+    return _merged([(max(a, lo), min(b, hi)) for a, b in intervals])
 
 
 def intersect(xs: Sequence[Interval], ys: Sequence[Interval]) -> list[Interval]:
@@ -229,9 +241,13 @@ def intersect(xs: Sequence[Interval], ys: Sequence[Interval]) -> list[Interval]:
 
 def subtract(xs: Sequence[Interval], ys: Sequence[Interval]) -> list[Interval]:
     """Points in ``xs`` and not in ``ys``."""
+    return _subtract_merged(union(xs), union(ys))
+
+
+def _subtract_merged(xs: list[Interval], holes: list[Interval]) -> list[Interval]:
+    """:func:`subtract` of two unions; the result is its own union too."""
     out: list[Interval] = []
-    holes = union(ys)
-    for a, b in union(xs):
+    for a, b in xs:
         cur = a
         for c, d in holes:
             if d <= cur or c >= b:

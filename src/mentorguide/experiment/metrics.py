@@ -43,12 +43,12 @@ from typing import Any
 from mentorguide.experiment.lifecycle import (
     ActionRecord,
     Interval,
+    _length,
     _speech_intervals,
+    _subtract_merged,
     _window,
     action_records,
     clip,
-    measure,
-    subtract,
 )
 from mentorguide.profile import Profile
 from mentorguide.trace import TraceEvent, timed
@@ -367,11 +367,12 @@ def compute_metrics(
     for name, res in chans.items():
         wanted = set(res)
         busy = clip((iv for r, iv in executing if not wanted.isdisjoint(r.resources)), window)
-        idle[name] = 100.0 * (1.0 - measure(busy) / duration) if duration > 0 else 100.0
+        idle[name] = 100.0 * (1.0 - _length(busy) / duration) if duration > 0 else 100.0
 
+    # clip merges: what it gives is its own union, measured and subtracted as it is
     speaking = clip(_speech_intervals(events), window)
     anything = clip((iv for _, iv in executing), window)
-    silent = measure(subtract(anything, speaking))
+    silent = _length(_subtract_merged(anything, speaking))
 
     return Metrics(
         duration_s=duration,
@@ -388,7 +389,7 @@ def compute_metrics(
         mean_delay_s=_mean(delays),
         cue_latency_s=_mean(latencies),
         tags=len(scenario),
-        speech_s=measure(speaking),
+        speech_s=_length(speaking),
         by_source=dict(by_source),
     )
 
