@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 import re
-from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -419,4 +418,4 @@ def load_corpus(folder: str | Path) -> Corpus:
 
 def bundled_corpus_path() -> Path:
     """The example corpus shipped with the package (a copy of the MENTOR-1 lab tour)."""
-    return Path(str(resources.files("mentorguide").joinpath("data/corpus")))
+    return Path(__file__).with_name("data") / "corpus"  # importlib.resources: 1 % of a lint

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -188,7 +189,7 @@ def test_lint_imports_no_network_or_event_loop_modules(tmp_path: Path) -> None:
     assert out[-1] == "[]"
 
 
-def _lint_in_a_process(scenario: Path, then: str) -> list[str]:
+def _lint_in_a_process(scenario: Path, then: str, env: dict[str, str] | None = None) -> list[str]:
     """The output lines of a fresh ``mentorguide lint SCENARIO`` process, then of ``then``
     run in it (``before``: the modules loaded before the lint began)."""
     probe = (
@@ -202,8 +203,36 @@ def _lint_in_a_process(scenario: Path, then: str) -> list[str]:
         "except SystemExit:\n    pass\n" + then
     )
     return subprocess.run(
-        [sys.executable, "-c", probe, str(scenario)], capture_output=True, text=True, check=True
+        [sys.executable, "-c", probe, str(scenario)],
+        capture_output=True,
+        text=True,
+        check=True,
+        env=env,
     ).stdout.splitlines()
+
+
+def test_lint_skips_the_pydantic_plugin_scan_unless_the_user_set_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 15: a lint sets PYDANTIC_DISABLE_PLUGINS=1 while it runs (pydantic's plugin
+    scan reads every installed distribution's metadata), unless the user set it: then
+    theirs holds (empty: plugins load). In-process, the variable is gone afterwards."""
+    scenario = _write(tmp_path, "Hello <facial:joy> there.")
+    then = (
+        "import os, pydantic.plugin._loader as p\n"
+        "print(p._plugins is None, os.environ.get('PYDANTIC_DISABLE_PLUGINS'))"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "PYDANTIC_DISABLE_PLUGINS"}
+    assert _lint_in_a_process(scenario, then, env)[-1] == "True None"  # never scanned
+    theirs = {**env, "PYDANTIC_DISABLE_PLUGINS": ""}
+    assert _lint_in_a_process(scenario, then, theirs)[-1] == "False "  # scanned, kept
+    monkeypatch.delenv("PYDANTIC_DISABLE_PLUGINS", raising=False)
+    assert main(["lint", str(scenario)]) == 0
+    assert "PYDANTIC_DISABLE_PLUGINS" not in os.environ
+    monkeypatch.setenv("PYDANTIC_DISABLE_PLUGINS", "logfire")
+    assert main(["lint", str(scenario)]) == 0
+    assert os.environ["PYDANTIC_DISABLE_PLUGINS"] == "logfire"
+    assert "1 valid tag, 0 errors" in capsys.readouterr().out
 
 
 def test_lint_offers_every_player_system() -> None:

@@ -36,3 +36,24 @@ def test_no_command_prints_help(capsys: pytest.CaptureFixture[str]) -> None:
     assert main([]) == 2
     assert "COMMAND" in capsys.readouterr().out
     assert build_parser().prog == "mentorguide"
+
+
+def test_only_the_command_line_freezes_what_it_imported(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A ``mentorguide`` process freezes the objects of its imports (gc.freeze: the
+    collector never walks them again, at exit included); a caller's ``main([...])``
+    leaves its process's collector as it was."""
+    import gc
+    import sys
+
+    frozen = gc.get_freeze_count()
+    assert main(["--version"]) == 0
+    assert gc.get_freeze_count() == frozen and gc.isenabled()
+    monkeypatch.setattr(sys, "argv", ["mentorguide", "--version"])
+    try:
+        assert main() == 0
+        assert gc.get_freeze_count() > frozen and gc.isenabled()
+    finally:
+        gc.unfreeze()
+    assert "mentorguide" in capsys.readouterr().out

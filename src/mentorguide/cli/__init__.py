@@ -8,6 +8,7 @@ Each subcommand lives in its own module of this package and exposes
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import sys
 from collections.abc import Sequence
@@ -69,7 +70,17 @@ def _command_module(argv: Sequence[str]) -> str | None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     arguments = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser(_command_module(arguments))
+    own_process = argv is None and gc.isenabled()  # the command line, not a caller's main()
+    if own_process:
+        gc.disable()  # importing makes no garbage worth a collection
+    try:
+        parser = build_parser(_command_module(arguments))
+    finally:
+        if own_process:
+            # What was just imported lives until exit: the collector need not walk it
+            # again, nor at exit (a lint: 803 M → 744 M instructions; docs/performance.md)
+            gc.freeze()
+            gc.enable()
     args = parser.parse_args(arguments)
     if args.version:
         from importlib.metadata import version

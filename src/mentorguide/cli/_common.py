@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
 from collections.abc import Coroutine
 from pathlib import Path
@@ -72,14 +71,15 @@ EXIT_ROBOT_LOST = 3
 EXIT_ROBOT_BUSY = 4
 """Exit code: another controller owns the robot."""
 
-EXIT_TERMINATED = 128 + signal.SIGTERM
-"""Exit code after SIGTERM (143), the shell's convention."""
+EXIT_TERMINATED = 128 + 15
+"""Exit code after SIGTERM (143), the shell's convention (``signal`` is imported where a
+handler is set: a lint never needs it)."""
 
 T = TypeVar("T")
 
 
-EXIT_INTERRUPTED = 128 + signal.SIGINT
-"""Exit code after Ctrl-C (130)."""
+EXIT_INTERRUPTED = 128 + 2
+"""Exit code after Ctrl-C (130): SIGINT is 2."""
 
 
 class Terminated(Exception):
@@ -101,6 +101,7 @@ async def until_terminated(main: Coroutine[Any, Any, T]) -> T:
     player preempts and moves to the safe pose, traces are written, sessions closed),
     then :class:`Terminated` is raised instead of the cancellation."""
     import asyncio  # here: lint and the other loop-free commands never import asyncio
+    import signal
 
     loop = asyncio.get_running_loop()
     task = asyncio.current_task()

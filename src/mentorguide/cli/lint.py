@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 from typing import Any
 
 from mentorguide.cli._common import (
@@ -46,6 +47,11 @@ a test keeps the two equal."""
 
 _WINDOW_BEFORE = 40
 _WINDOW_AFTER = 50
+
+_NO_PLUGINS = "PYDANTIC_DISABLE_PLUGINS"
+"""Set to ``1`` while a lint runs, unless the user set it: pydantic then skips its plugin
+scan (``importlib.metadata.entry_points`` over every installed distribution, ~3 % of a
+lint). Set it empty to keep plugins (docs/cli.md)."""
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -99,6 +105,17 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 
 def _run(args: argparse.Namespace) -> int:
+    ours = _NO_PLUGINS not in os.environ  # the user's setting wins
+    if ours:
+        os.environ[_NO_PLUGINS] = "1"
+    try:
+        return _lint(args)
+    finally:
+        if ours:
+            os.environ.pop(_NO_PLUGINS, None)
+
+
+def _lint(args: argparse.Namespace) -> int:
     try:
         source, name = read_scenario(args)
         profile, tour = load_profile_and_tour(args)  # the tour play uses (--tour or bundled)

@@ -8,7 +8,6 @@ Pauses become ``<break time="…ms"/>`` at the same kind of position.
 
 from __future__ import annotations
 
-from html import escape as _html_escape
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -16,9 +15,10 @@ if TYPE_CHECKING:
 
 
 def escape(text: str) -> str:
-    """``&``, ``<`` and ``>`` escaped, as ``xml.sax.saxutils.escape`` does — without
-    importing it, which pulls in ``urllib.request`` and ``ssl`` (25 ms of every lint)."""
-    return _html_escape(text, quote=False)
+    """``&``, ``<`` and ``>`` escaped, as ``xml.sax.saxutils.escape`` and ``html.escape``
+    do — without importing either: the first pulls in ``urllib.request`` and ``ssl``, the
+    second ``html.entities`` (25 ms and 1 % of every lint)."""
+    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
 
 
 def quoteattr(value: str) -> str:

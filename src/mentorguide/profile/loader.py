@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import tomllib
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +27,9 @@ def load_profile(source: str | Path = "mentor1") -> Profile:
     label: str
     if isinstance(source, str) and source in BUNDLED_PROFILES:
         label = f"{source}.toml"
-        text = resources.files("mentorguide.profile").joinpath(label).read_text("utf-8")
+        # beside this module, as importlib.resources.files would find it (its import and
+        # the file reader, zipfile and tempfile are 1 % of a lint)
+        text = Path(__file__).with_name(label).read_text(encoding="utf-8")
     else:
         path = Path(source)
         label = str(path)
