@@ -14,12 +14,21 @@ from __future__ import annotations
 import math
 import re
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from mentorguide._files import check_regular_file, decode_utf8
 from mentorguide.errors import ProfileError
+
+if TYPE_CHECKING:
+    from mentorguide._corpus import (
+        Corpus,
+        CorpusExhibit,
+        Expected,
+        ExpectedMistake,
+        GenerationParams,
+    )
 
 __all__ = [
     "EXHIBIT_ID",
@@ -230,57 +239,19 @@ class Tour(_Frozen):
         return bearing if self.robot_heading == 0.0 else _wrap(bearing - self.robot_heading)
 
 
-class GenerationParams(_Frozen):
-    """The paper's generation parameters for one exhibit's narrative."""
-
-    length: int = Field(default=1000, gt=0)
-    style: Literal["formal", "humorous"] = "formal"
-    audience: Literal["schoolchildren", "adults", "specialists"] = "adults"
-    language: str = "en"
+_CORPUS_MODELS = ("Corpus", "CorpusExhibit", "Expected", "ExpectedMistake", "GenerationParams")
+"""Built on first use, in :mod:`mentorguide._corpus`: a lint or a play never needs them
+(their classes are 1.6 % of a lint)."""
 
 
-class ExpectedMistake(_Frozen):
-    tag: str
-    kind: Literal["repair", "drop"]
-    expected: str = ""
+def __getattr__(name: str) -> Any:
+    if name in _CORPUS_MODELS:
+        from mentorguide import _corpus
 
-
-class Expected(_Frozen):
-    """Ground truth for a corpus scenario (test data)."""
-
-    narrative_chars: int
-    tags_total: int
-    mistakes: tuple[ExpectedMistake, ...] = Field(default=(), alias="mistake")
-
-    model_config = ConfigDict(frozen=True, extra="ignore", populate_by_name=True)
-
-
-class CorpusExhibit(_Frozen):
-    exhibit: Exhibit
-    folder: Path
-    description: str
-    scenario: str | None = None
-    baseline: str | None = None
-    generation: GenerationParams = Field(default_factory=GenerationParams)
-    expected: Expected | None = None
-
-    @property
-    def id(self) -> str:
-        return self.exhibit.id
-
-
-class Corpus(_Frozen):
-    folder: Path
-    tour: Tour
-    exhibits: tuple[CorpusExhibit, ...]
-
-    def get(self, exhibit_id: str) -> CorpusExhibit:
-        for e in self.exhibits:
-            if e.id == exhibit_id:
-                return e
-        raise KeyError(
-            f"corpus {self.folder}: no exhibit '{exhibit_id}'; it has {[e.id for e in self.exhibits]}"
-        )
+        value = getattr(_corpus, name)
+        globals()[name] = value  # the next access is a plain attribute
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
@@ -369,6 +340,8 @@ def load_tour(path: str | Path) -> Tour:
 
 def load_corpus(folder: str | Path) -> Corpus:
     """Load a corpus folder: its ``tour.toml`` and one sub-folder per exhibit."""
+    from mentorguide._corpus import Corpus, CorpusExhibit, Expected, GenerationParams
+
     root = Path(folder)
     if not (root / "tour.toml").is_file():
         raise ProfileError(
