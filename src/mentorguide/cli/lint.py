@@ -51,7 +51,7 @@ _WINDOW_AFTER = 50
 _NO_PLUGINS = "PYDANTIC_DISABLE_PLUGINS"
 """Set to ``1`` while a lint runs, unless the user set it: pydantic then skips its plugin
 scan (``importlib.metadata.entry_points`` over every installed distribution, ~3 % of a
-lint). Set it empty to keep plugins (docs/cli.md)."""
+lint). Set it empty to keep plugins (docs/scenario-language.md)."""
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
