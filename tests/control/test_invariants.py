@@ -93,6 +93,21 @@ def test_i1_two_holders_of_one_resource(profile: Profile) -> None:
     assert "I1" in _problems(profile, events)
 
 
+def test_i1_problems_come_in_the_same_order_in_every_process(profile: Profile) -> None:
+    # a set's order follows the per-process string hash: the holders and the resources of
+    # a start are reported sorted, so a report reads the same whatever PYTHONHASHSEED is
+    both = ("pose:right_arm;raised", 2, ["right_arm", "left_arm"])
+    events = []
+    for i in range(8):
+        events += [
+            _ev(0, "request", f"h{i}", *both, agent=f"x{i}"),
+            _ev(0, "start", f"h{i}", *both, agent=f"x{i}", duration=1.0),
+        ]
+    last = [p for p in check_trace(events, profile) if p.startswith("I1: h7 ")]
+    held = [(p.split("resource '")[1].split("'")[0], p.split(" held by ")[1][:2]) for p in last]
+    assert held == sorted(held) and len(held) == 14
+
+
 def test_i1_allows_a_part_on_its_parents_resources(profile: Profile) -> None:
     exh = ("exh:soft_gripper", 4, ["right_arm"])
     point = ("point:right_arm;soft_gripper", 4, ["right_arm"])

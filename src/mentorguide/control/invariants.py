@@ -167,11 +167,13 @@ def check_trace(events: Iterable[dict[str, Any]], profile: Profile) -> list[str]
             if stopped and a.source != "stop":
                 problems.append(f"I7: {aid} ({a.action}) started at t={t} while agents are stopped")
             family = parent_chain(a) if a.parent is not None else _NO_FAMILY
-            for r in a.resources:
+            # sorted where more than one: a problem list in the same order in every
+            # process (a set's order follows the per-process string hash)
+            for r in sorted(a.resources) if len(a.resources) > 1 else a.resources:
                 holders = executing.get(r)
                 if holders is None:
                     holders = executing[r] = set()
-                for other in holders:
+                for other in sorted(holders) if len(holders) > 1 else holders:
                     if other in family or aid in parent_chain(acts[other]):
                         continue
                     problems.append(
@@ -329,7 +331,7 @@ def _close_stop(
         return
     t, running = stop_starts.pop()
     stop_starts.clear()
-    for aid in running:
+    for aid in sorted(running):  # the same order in every process (a set's is not)
         a = acts[aid]
         if a.ended is None or a.ended > t + _EPS:
             problems.append(f"I6: {aid} ({a.action}) still executing after the stop at t={t}")
