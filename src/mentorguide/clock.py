@@ -26,8 +26,9 @@ import heapq
 import math
 import selectors
 import time
+from collections import deque
 from collections.abc import Awaitable, Callable, Coroutine
-from contextvars import copy_context
+from contextvars import Context, copy_context
 from typing import Any, TypeVar
 
 __all__ = [
@@ -104,25 +105,77 @@ def _on_grid(t: float) -> float:
 class _FifoTimerHandle(asyncio.TimerHandle):
     """A timer ordered by (due time, order of scheduling)."""
 
-    __slots__ = ("_seq",)  # set by VirtualEventLoop.call_at (no __init__: one frame less)
+    __slots__ = ("_seq",)  # set by VirtualEventLoop._timer (no __init__: one frame less)
+    # asyncio's fields, as Handle.__init__ and TimerHandle.__init__ set them
+    _callback: Callable[..., object] | None
+    _context: Context
+    _loop: Any
+    _repr: str | None
+    _scheduled: bool
+    _seq: int
+    _source_traceback: Any
+    _when: float
 
     def __lt__(self, other: object) -> bool:
         # every timer of a VirtualEventLoop is one of these (call_later goes through
         # call_at); a heap push or pop compares log n of them, so no tuples here
-        when: float = self._when  # type: ignore[attr-defined]
+        when = self._when
         other_when: float = other._when  # type: ignore[attr-defined]
         if when != other_when:
             return when < other_when
-        seq: int = self._seq  # type: ignore[attr-defined]
-        return seq < other._seq  # type: ignore[attr-defined, no-any-return]
+        return self._seq < other._seq  # type: ignore[attr-defined, no-any-return]
+
+
+class LazyStep(_FifoTimerHandle):
+    """A lazy timer that is its own wake-up (:meth:`VirtualEventLoop.call_lazy_step_at`):
+    when it fires it is queued again, now as the step, where a wake-up's timer queues a
+    new handle; one handle, one cancel, for both."""
+
+    __slots__ = ("_woken",)
+    _woken: bool
+
+    def _run(self) -> None:
+        if self._woken:
+            _run_handle(self)
+        else:  # the wake-up: queued at the back, as call_soon would queue the step
+            self._woken = True
+            self._loop._ready.append(self)
+
+    def woken(self) -> bool:
+        """The timer fired: the step is queued (a cancel now stops the step)."""
+        return self._woken
+
+
+def _run_handle(handle: Any) -> None:
+    """``Handle._run`` (an error goes to the loop's exception handler, as there)."""
+    try:
+        handle._context.run(handle._callback, *handle._args)
+    except (SystemExit, KeyboardInterrupt):
+        raise
+    except BaseException as exc:
+        _report(handle, exc)
+
+
+def _report(handle: Any, exc: BaseException) -> None:
+    from asyncio import format_helpers
+
+    cb = format_helpers._format_callback_source(handle._callback, handle._args)
+    context: dict[str, Any] = {
+        "message": f"Exception in callback {cb}",
+        "exception": exc,
+        "handle": handle,
+    }
+    if handle._source_traceback:
+        context["source_traceback"] = handle._source_traceback
+    handle._loop.call_exception_handler(context)
 
 
 _MAX_TIMEOUT = 24 * 3600.0
 """asyncio's longest select timeout (``base_events.MAXIMUM_SELECT_TIMEOUT``)."""
 
 
-_new_timer = _FifoTimerHandle.__new__
-_new_handle = asyncio.Handle.__new__
+_Handle = asyncio.Handle
+_new_handle = _Handle.__new__
 
 _H = TypeVar("_H", bound=asyncio.Handle)
 
@@ -143,6 +196,14 @@ def _filled(
 
 class VirtualEventLoop(asyncio.SelectorEventLoop):
     """An asyncio loop whose ``time()`` is virtual and jumps to the next timer."""
+
+    # BaseEventLoop's fields this loop reads (set by its __init__)
+    _clock_resolution: float
+    _debug: bool
+    _ready: deque[Any]
+    _scheduled: list[_FifoTimerHandle]
+    _stopping: bool
+    _timer_cancelled_count: int
 
     def __init__(self, start: float = 0.0) -> None:
         self._virtual_now = _on_grid(start)
@@ -171,36 +232,41 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         if when is None:
             raise TypeError("when cannot be None")
         self._check_closed()  # type: ignore[attr-defined]
-        if self._debug:  # type: ignore[attr-defined]
+        if self._debug:
             self._check_thread()  # type: ignore[attr-defined]
             self._check_callback(callback, "call_at")  # type: ignore[attr-defined]
         try:
             due = round(when / TICK) * TICK
         except OverflowError:  # past the grid (about 1e299 s, or inf): never reached
             due = when
-        timer = self._timer(due, callback, args, context)
-        heapq.heappush(self._scheduled, timer)  # type: ignore[attr-defined]
-        timer._scheduled = True  # type: ignore[attr-defined]
+        timer: _FifoTimerHandle = self._timer(due, callback, args, context)
+        heapq.heappush(self._scheduled, timer)
+        timer._scheduled = True
         return timer
 
     def _timer(
-        self, due: float, callback: Callable[..., object], args: tuple[Any, ...], context: Any
-    ) -> _FifoTimerHandle:
-        """A timer due at ``due``, numbered in the order of scheduling.
+        self,
+        due: float,
+        callback: Callable[..., object],
+        args: tuple[Any, ...],
+        context: Any,
+        kind: type[_FifoTimerHandle] = _FifoTimerHandle,
+    ) -> Any:
+        """A timer of ``kind`` due at ``due``, numbered in the order of scheduling.
 
         Outside debug mode its fields are set here, as ``TimerHandle.__init__`` sets
         them, without its two Python frames (a timer per robot tick, word and deadline).
         """
-        if self._debug:  # type: ignore[attr-defined]
-            timer = _FifoTimerHandle(due, callback, args, self, context)
-            if timer._source_traceback:  # type: ignore[attr-defined]
-                del timer._source_traceback[-1]  # type: ignore[attr-defined]
+        if self._debug:
+            timer = kind(due, callback, args, self, context)
+            if timer._source_traceback:
+                del timer._source_traceback[-1]
         else:
-            timer = _filled(_new_timer(_FifoTimerHandle), callback, args, self, context)
-            timer._when = due  # type: ignore[attr-defined]
-            timer._scheduled = False  # type: ignore[attr-defined]
+            timer = _filled(kind.__new__(kind), callback, args, self, context)
+            timer._when = due
+            timer._scheduled = False
         self._timer_count += 1
-        timer._seq = self._timer_count  # type: ignore[attr-defined]
+        timer._seq = self._timer_count
         return timer
 
     def _call_soon(
@@ -208,10 +274,10 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
     ) -> asyncio.Handle:
         """``BaseEventLoop._call_soon`` with the handle's fields set here outside debug
         mode (every queued step comes here)."""
-        if self._debug:  # type: ignore[attr-defined]
+        if self._debug:
             return super()._call_soon(callback, args, context)  # type: ignore[misc, no-any-return]
         handle = _filled(_new_handle(asyncio.Handle), callback, args, self, context)
-        self._ready.append(handle)  # type: ignore[attr-defined]
+        self._ready.append(handle)
         return handle
 
     def call_later(  # type: ignore[override]
@@ -243,7 +309,90 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         timer = self._timer(due, callback, args, None)
         heapq.heappush(self._lazy, (due, self._timer_count, timer))
         self._jumper.lazy = True
+        return timer  # type: ignore[no-any-return]
+
+    def call_lazy_step_at(self, when: float, step: Callable[[], object]) -> LazyStep:
+        """``call_lazy_at(when, call_soon, step)`` in one handle (the robot's ticks, the
+        recorded words): when the timer fires, the handle itself is queued as the step
+        where that wake-up would queue a new handle. ``cancel()`` stops the timer, or
+        the step once queued (:meth:`LazyStep.woken` says which)."""
+        try:
+            due = round(when / TICK) * TICK
+        except OverflowError:
+            due = when
+        timer: LazyStep = self._timer(due, step, (), None, LazyStep)
+        timer._woken = False
+        heapq.heappush(self._lazy, (due, self._timer_count, timer))
+        self._jumper.lazy = True
         return timer
+
+    def _run_once(self) -> None:
+        """``BaseEventLoop._run_once`` outside debug mode, with the queued handles run
+        here (:meth:`_run_ready`) and the clock read without calls."""
+        if self._debug:
+            super()._run_once()  # type: ignore[misc]
+            return
+        scheduled: list[_FifoTimerHandle] = self._scheduled
+        count = len(scheduled)
+        if count > 100 and self._timer_cancelled_count / count > 0.5:
+            # asyncio's thresholds: rebuild the heap when most timers are cancelled
+            kept = []
+            for timer in scheduled:
+                if timer._cancelled:
+                    timer._scheduled = False
+                else:
+                    kept.append(timer)
+            heapq.heapify(kept)
+            self._scheduled = scheduled = kept
+            self._timer_cancelled_count = 0
+        else:
+            self._drop_cancelled(scheduled)
+        ready = self._ready
+        timeout: float | None = None
+        if ready or self._stopping:
+            timeout = 0
+        elif scheduled:
+            timeout = min(max(0.0, scheduled[0]._when - self._virtual_now), _MAX_TIMEOUT)
+        self._process_events(self._selector.select(timeout))  # type: ignore[attr-defined]
+        end = self._virtual_now + self._clock_resolution
+        while scheduled:
+            if scheduled[0]._when >= end:
+                break
+            timer = heapq.heappop(scheduled)
+            timer._scheduled = False
+            ready.append(timer)
+        self._run_ready(ready)
+
+    def _drop_cancelled(self, scheduled: list[_FifoTimerHandle]) -> None:
+        """Cancelled timers off the head of the heap, as each pass of asyncio's drops them."""
+        while scheduled and scheduled[0]._cancelled:
+            self._timer_cancelled_count -= 1
+            heapq.heappop(scheduled)._scheduled = False
+
+    def _run_ready(self, ready: Any) -> None:
+        """Run the handles queued now (not those they queue), as a pass of asyncio's
+        does: ``Handle._run`` without its frame, a lazy step woken in its place."""
+        popleft = ready.popleft
+        for _ in range(len(ready)):
+            handle = popleft()
+            if handle._cancelled:
+                continue
+            kind = type(handle)
+            if kind is LazyStep:
+                if not handle._woken:
+                    handle._woken = True
+                    ready.append(handle)
+                    continue
+            elif kind is not _Handle and kind is not _FifoTimerHandle:
+                handle._run()  # a handle of another kind: its own _run
+                continue
+            try:
+                handle._context.run(handle._callback, *handle._args)
+            except (SystemExit, KeyboardInterrupt):
+                raise
+            except BaseException as exc:
+                _report(handle, exc)
+        handle = None  # no cycle kept through the last handle
 
     def _settle_lazy(self, timeout: float | None) -> float | None:
         """Before the clock moves (``timeout`` > 0), or before the due timers run
@@ -251,39 +400,43 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         their instant; move the lazy timers of the next other batch into the real ones.
         Returns the timeout to the next real timer (0: callbacks are queued now)."""
         lazy = self._lazy
-        ready = self._ready  # type: ignore[attr-defined]
-        scheduled: list[asyncio.TimerHandle] = self._scheduled  # type: ignore[attr-defined]
-        resolution: float = self._clock_resolution  # type: ignore[attr-defined]
+        ready = self._ready
+        scheduled: list[_FifoTimerHandle] = self._scheduled
+        resolution: float = self._clock_resolution
+        pop = heapq.heappop
         while lazy:
-            if lazy[0][2]._cancelled:
-                heapq.heappop(lazy)
+            first, _, timer = lazy[0]
+            if timer._cancelled:
+                pop(lazy)
                 continue
-            first = lazy[0][0]
-            real = scheduled[0]._when if scheduled else math.inf  # type: ignore[attr-defined]
+            if scheduled and scheduled[0]._cancelled:
+                self._drop_cancelled(scheduled)  # a cancelled timer is no instant of its own
+            real: float = scheduled[0]._when if scheduled else math.inf
             # the batch the loop pops next: what is due before its instant + resolution
-            now = self._virtual_now
-            at = now if timeout == 0 else min(first, real)
+            at = self._virtual_now if timeout == 0 else (first if first < real else real)
             end = at + resolution
             if first >= end:
                 break
-            if timeout == 0 or real < end or self._stopping:  # type: ignore[attr-defined]
+            if timeout == 0 or real < end or self._stopping:
                 while lazy and lazy[0][0] < end:  # they run as the timers they are
-                    timer = heapq.heappop(lazy)[2]
+                    timer = pop(lazy)[2]
                     if not timer._cancelled:
                         heapq.heappush(scheduled, timer)
-                        timer._scheduled = True  # type: ignore[attr-defined]
+                        timer._scheduled = True
                 break
             # only lazy timers due in this batch: the loop's two passes, here
             self._virtual_now = at
             while lazy and lazy[0][0] < end:
-                timer = heapq.heappop(lazy)[2]
-                if not timer._cancelled:
-                    timer._run()
-            for _ in range(len(ready)):
-                handle = ready.popleft()
-                if not handle._cancelled:
-                    handle._run()
-            if ready or self._stopping:  # type: ignore[attr-defined]
+                timer = pop(lazy)[2]
+                if timer._cancelled:
+                    continue
+                if type(timer) is LazyStep:
+                    timer._woken = True
+                    ready.append(timer)
+                else:
+                    _run_handle(timer)
+            self._run_ready(ready)
+            if ready or self._stopping:
                 timeout = 0  # the next pass runs them (lazy timers due now join it)
         if not lazy:
             self._jumper.lazy = False
@@ -291,7 +444,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
             return 0
         if not scheduled:
             return None
-        return min(max(0.0, scheduled[0]._when - self._virtual_now), _MAX_TIMEOUT)  # type: ignore[attr-defined]
+        return min(max(0.0, scheduled[0]._when - self._virtual_now), _MAX_TIMEOUT)
 
 
 class _ScalingSelector(selectors.DefaultSelector):

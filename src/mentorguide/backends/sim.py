@@ -31,7 +31,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from mentorguide.clock import sleep
+from mentorguide.clock import LazyStep, VirtualEventLoop, sleep
 from mentorguide.errors import ActuatorFailed, BackendUnavailable, NavigationFailed, RobotLost
 from mentorguide.profile import Profile
 from mentorguide.protocols import Command, ProgressCallback
@@ -724,7 +724,6 @@ class MotionHandle:
         "_command",
         "_done",
         "_handle",
-        "_lazy",
         "_loop",
         "_motion",
         "_must_cancel",
@@ -732,6 +731,7 @@ class MotionHandle:
         "_on_progress",
         "_robot",
         "_state",
+        "_virtual",
         "_waiter",
     )
 
@@ -744,7 +744,8 @@ class MotionHandle:
     ) -> None:
         loop = asyncio.get_running_loop()
         self._loop = loop
-        self._lazy: Callable[..., asyncio.TimerHandle] | None = getattr(loop, "call_lazy_at", None)
+        # on a virtual loop a tick's timer is a lazy step: no loop pass when alone at its instant
+        self._virtual = loop if isinstance(loop, VirtualEventLoop) else None
         self._robot = robot
         self._command = command
         self._on_progress = on_progress
@@ -772,6 +773,9 @@ class MotionHandle:
         if self._done or self._must_cancel:
             return
         self._must_cancel = True
+        handle = self._handle
+        if self._state == "timer" and isinstance(handle, LazyStep) and handle.woken():
+            return  # the tick's step is queued already: it handles the cancel
         if self._state in ("timer", "hang"):  # the sleep is cancelled: its task woke
             if self._handle is not None:
                 self._handle.cancel()
@@ -813,9 +817,9 @@ class MotionHandle:
             self._handle = self._loop.call_soon(self._step)
             self._state = "step"
             return
-        lazy = self._lazy
-        if lazy is not None:  # a virtual loop: no pass of its own when alone at its instant
-            self._handle = lazy(now + delay, self._wake)
+        virtual = self._virtual
+        if virtual is not None:
+            self._handle = virtual.call_lazy_step_at(now + delay, self._step)
         else:
             self._handle = self._loop.call_later(delay, self._wake)
         self._state = "timer"
@@ -830,7 +834,8 @@ class MotionHandle:
         self._state = ""
         motion = self._motion
         assert motion is not None
-        now = self._loop.time()
+        virtual = self._virtual
+        now = virtual._virtual_now if virtual is not None else self._loop.time()
         if self._must_cancel:
             motion.cancelled(now)
             motion.release()

@@ -879,7 +879,8 @@ class _Recorder:
                 if delay > 0:
                     loop = self._loop
                     if type(loop) is VirtualEventLoop:  # a word alone at its instant: no pass
-                        self._handle = loop.call_lazy_at(loop.time() + delay, self._wake)
+                        self._woken = True  # (when the step runs, the timer has fired)
+                        self._handle = loop.call_lazy_step_at(loop.time() + delay, self._step)
                     else:
                         self._handle = loop.call_later(delay, self._wake)
                     return
