@@ -94,6 +94,25 @@ progress, text, since."""
 
 Sink = Callable[[TraceEvent], None]
 
+_HALF_EVEN = 1.5 * 2.0**52
+"""``(y + _HALF_EVEN) - _HALF_EVEN`` is ``y`` rounded to an integer, half to even (|y| < 2⁵¹)."""
+
+
+def round6(t: float) -> float:
+    """``round(t, 6)``, the same float, at a third of its cost (trace times are rounded
+    to the microsecond: one a record).
+
+    ``t`` × 10⁶ rounded to an integer ``n`` is what ``round`` rounds the exact value to
+    unless it lies within a rounding error of a half; then ``n / 1e6`` is the float
+    nearest to ``n`` µs, as ``round`` gives. Near a half, at 0 (the sign of zero), past
+    5·10⁵ s and for anything but a float, ``round`` itself.
+    """
+    y = t * 1e6
+    n = (y + _HALF_EVEN) - _HALF_EVEN
+    if -0.499 < y - n < 0.499 and n and -5e11 < y < 5e11 and type(t) is float:
+        return n / 1e6
+    return round(t, 6)
+
 
 def make_header(
     *,
@@ -221,7 +240,7 @@ class Trace:
         """
         if t is None:
             t = self._clock() if self._clock is not None else 0.0
-        stamp = round(t, 6)
+        stamp = round6(t)
         if stamp < self._last_t:
             stamp = self._last_t
         else:
@@ -243,7 +262,13 @@ class Trace:
         copy per event were half the cost of a decision); ``t`` is kept non-decreasing
         here exactly as :meth:`emit` keeps it.
         """
-        stamp = round(record["t"], 6)
+        t = record["t"]
+        y = t * 1e6  # round6(t), inlined: a call is a third of its cost
+        n = (y + _HALF_EVEN) - _HALF_EVEN
+        if -0.499 < y - n < 0.499 and n and -5e11 < y < 5e11 and type(t) is float:
+            stamp = n / 1e6
+        else:
+            stamp = round(t, 6)
         if stamp < self._last_t:
             stamp = self._last_t
         else:

@@ -48,7 +48,7 @@ from mentorguide.protocols import (
     SpeechMark,
     Utterance,
 )
-from mentorguide.trace import Trace
+from mentorguide.trace import Trace, round6
 
 __all__ = ["PlayResult", "Player", "PreparingSpeechEngine"]
 
@@ -553,12 +553,12 @@ class _Run:
             controller = p.controller
             if len(group) > 1 and isinstance(controller, BatchController):
                 controller.request_many(
-                    [Ask(c.tag.action, offset=c.tag.offset, planned_t=round(t, 6)) for c in group]
+                    [Ask(c.tag.action, offset=c.tag.offset, planned_t=round6(t)) for c in group]
                 )
                 return
             for c in group:
                 controller.request(
-                    c.tag.action, source="scenario", offset=c.tag.offset, planned_t=round(t, 6)
+                    c.tag.action, source="scenario", offset=c.tag.offset, planned_t=round6(t)
                 )
 
         def on_event(event: SpeechEvent) -> None:
@@ -736,7 +736,7 @@ class _Run:
                         self.recorder = _Recorder(self, items, event.t)
         elif event.kind == "mark":
             name = event.name or ""
-            p.trace.emit("speech_mark", mark=name, offset=event.offset, planned_t=round(event.t, 6))
+            p.trace.emit("speech_mark", mark=name, offset=event.offset, planned_t=round6(event.t))
             cue = self.cues.get(name)
             if cue is not None and name not in self.sent:
                 self._send(cue, event.t)
@@ -821,14 +821,14 @@ class _Run:
         if len(cues) > 1 and isinstance(controller, BatchController):
             controller.request_many(
                 [
-                    Ask(c.tag.action, offset=c.tag.offset, planned_t=round(planned, 6))
+                    Ask(c.tag.action, offset=c.tag.offset, planned_t=round6(planned))
                     for c, planned in cues
                 ]
             )
             return
         for c, planned in cues:
             controller.request(
-                c.tag.action, source="scenario", offset=c.tag.offset, planned_t=round(planned, 6)
+                c.tag.action, source="scenario", offset=c.tag.offset, planned_t=round6(planned)
             )
 
     def _send_unsent(self) -> None:
