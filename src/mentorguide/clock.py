@@ -311,16 +311,29 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         self._jumper.lazy = True
         return timer  # type: ignore[no-any-return]
 
-    def call_lazy_step_at(self, when: float, step: Callable[[], object]) -> LazyStep:
+    def call_lazy_step_at(
+        self, when: float, step: Callable[[], object], again: asyncio.Handle | None = None
+    ) -> LazyStep:
         """``call_lazy_at(when, call_soon, step)`` in one handle (the robot's ticks, the
         recorded words): when the timer fires, the handle itself is queued as the step
         where that wake-up would queue a new handle. ``cancel()`` stops the timer, or
-        the step once queued (:meth:`LazyStep.woken` says which)."""
+        the step once queued (:meth:`LazyStep.woken` says which).
+
+        ``again``: the handle whose step is running now; when it is one of these, it is
+        scheduled once more (its step, its context) instead of a new one being built.
+        """
         try:
             due = round(when / TICK) * TICK
         except OverflowError:
             due = when
-        timer: LazyStep = self._timer(due, step, (), None, LazyStep)
+        timer: LazyStep
+        if type(again) is LazyStep and again._woken and not again._cancelled:
+            timer = again  # spent: its step is the one running
+            timer._when = due
+            self._timer_count += 1
+            timer._seq = self._timer_count
+        else:
+            timer = self._timer(due, step, (), None, LazyStep)
         timer._woken = False
         heapq.heappush(self._lazy, (due, self._timer_count, timer))
         self._jumper.lazy = True
@@ -494,6 +507,11 @@ class LoopClock:
     def __init__(self) -> None:
         self._origin: float | None = None
         self._time: Callable[[], float] | None = None  # the started loop's time()
+        self._virtual: VirtualEventLoop | None = None  # that loop, when it is virtual
+
+    def _read(self, loop: asyncio.AbstractEventLoop) -> None:
+        self._time = loop.time
+        self._virtual = loop if type(loop) is VirtualEventLoop else None
 
     def _loop_time(self) -> float:
         return asyncio.get_running_loop().time()
@@ -502,9 +520,11 @@ class LoopClock:
         """Set t = 0 to the loop's present moment (called at scenario start).
 
         The clock keeps the running loop's ``time`` from here on: ``now()`` is read for
-        every trace event and decision, and one bound-method call is what it costs.
+        every trace event and decision: on a virtual loop its time is read without a
+        call, else one bound-method call is what it costs.
         """
-        self._time = asyncio.get_running_loop().time
+        self._read(asyncio.get_running_loop())
+        assert self._time is not None
         self._origin = self._time()
 
     def peek(self) -> float:
@@ -520,6 +540,9 @@ class LoopClock:
 
     def now(self) -> float:
         """Seconds since :meth:`start` (starts itself on first use)."""
+        virtual = self._virtual
+        if virtual is not None:
+            return virtual._virtual_now - self._origin  # type: ignore[operator]
         time = self._time
         if time is None:
             self.start()
@@ -627,7 +650,7 @@ async def _as_coro(
     if clock is not None and clock._time is not None:
         # A clock started in an earlier run reads this run's loop from now on (its
         # origin stays: times go on from where that run left them).
-        clock._time = asyncio.get_running_loop().time
+        clock._read(asyncio.get_running_loop())
     if callable(main):
         return await main()
     return await main

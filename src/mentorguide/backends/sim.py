@@ -274,43 +274,57 @@ class SimRobot:
         if kind in ("pose", "anim", "point"):
             for leaf in leaves:
                 st.pointing.pop(leaf, None)
-        gaze0 = st.gaze
-        torso0 = st.torso_deg
+        # one apply per kind (it runs at every tick)
+        if kind in ("pose", "anim", "point"):
+            what = f"{kind}:{command.name}" if kind != "point" else "point"
 
-        def apply(fraction: float) -> None:
-            done = fraction >= 1.0
-            if kind in ("pose", "anim", "point"):
-                what = f"{kind}:{command.name}" if kind != "point" else "point"
-                for leaf in leaves:
-                    if done:
-                        st.partial.pop(leaf, None)
-                        st.animating.pop(leaf, None)
-                        if kind == "pose":
-                            st.poses[leaf] = command.name or st.poses.get(leaf, "neutral")
-                        elif kind == "point":
-                            st.poses[leaf] = "point"
-                            assert command.target is not None
-                            st.pointing[leaf] = command.target
-                    else:
+            def apply(fraction: float) -> None:
+                if fraction < 1.0:
+                    for leaf in leaves:
                         st.partial[leaf] = (what, fraction)
-            elif kind == "facial":
-                if done:
-                    st.expression = command.name or "neutral"
-            elif kind == "brows":
-                if done:
-                    st.brows = command.name or "neutral"
-            elif kind == "eyes":
-                if done:
-                    st.eyes = command.name or "neutral"
-            elif kind == "look":
-                assert command.target is not None
-                if done or gaze0 is None:
-                    st.gaze = command.target if done else gaze0
+                    return
+                for leaf in leaves:
+                    st.partial.pop(leaf, None)
+                    st.animating.pop(leaf, None)
+                    if kind == "pose":
+                        st.poses[leaf] = command.name or st.poses.get(leaf, "neutral")
+                    elif kind == "point":
+                        st.poses[leaf] = "point"
+                        assert command.target is not None
+                        st.pointing[leaf] = command.target
+
+        elif kind in ("facial", "brows", "eyes"):
+            field = "expression" if kind == "facial" else kind
+
+            def apply(fraction: float) -> None:
+                if fraction >= 1.0:
+                    setattr(st, field, command.name or "neutral")
+
+        elif kind == "look":
+            gaze0 = st.gaze
+            target = command.target
+            assert target is not None
+
+            def apply(fraction: float) -> None:
+                if fraction >= 1.0:
+                    st.gaze = target
+                elif gaze0 is not None:
+                    st.gaze = _lerp3(gaze0, target, fraction)
                 else:
-                    st.gaze = _lerp3(gaze0, command.target, fraction)
-            elif kind == "turn":
-                assert command.angle_deg is not None
-                st.torso_deg = torso0 + (command.angle_deg - torso0) * min(fraction, 1.0)
+                    st.gaze = gaze0
+
+        elif kind == "turn":
+            torso0 = st.torso_deg
+            angle = command.angle_deg
+            assert angle is not None
+
+            def apply(fraction: float) -> None:
+                st.torso_deg = torso0 + (angle - torso0) * min(fraction, 1.0)
+
+        else:
+
+            def apply(fraction: float) -> None:
+                return None
 
         return apply
 
@@ -809,7 +823,9 @@ class MotionHandle:
             return
         self._wait(now)
 
-    def _wait(self, now: float) -> None:
+    def _wait(self, now: float, running: asyncio.Handle | None = None) -> None:
+        """Sleep to the next tick (``running``: the handle of the step that ends here,
+        scheduled again on a virtual loop)."""
         motion = self._motion
         assert motion is not None
         delay = motion.delay(now)
@@ -819,7 +835,7 @@ class MotionHandle:
             return
         virtual = self._virtual
         if virtual is not None:
-            self._handle = virtual.call_lazy_step_at(now + delay, self._step)
+            self._handle = virtual.call_lazy_step_at(now + delay, self._step, running)
         else:
             self._handle = self._loop.call_later(delay, self._wake)
         self._state = "timer"
@@ -830,6 +846,7 @@ class MotionHandle:
         self._state = "step"
 
     def _step(self) -> None:
+        running = self._handle  # the handle this step runs from
         self._handle = None
         self._state = ""
         motion = self._motion
@@ -858,7 +875,7 @@ class MotionHandle:
             motion.completed(now)
             self._end(None)
             return
-        self._wait(now)
+        self._wait(now, running)
 
     def _end(self, error: BaseException | None) -> None:
         self._done = True  # first: a cancel from on_end comes too late (the task was ending)

@@ -845,9 +845,11 @@ class _Recorder:
     Callbacks on the loop rather than a task: what a task sleeping from item to item
     did (a step queued at start, a timer to each item's time, a step queued when it
     fires), in the same order, without a future and a coroutine resumption per word.
+    On a virtual loop each timer is a lazy step, the one handle scheduled again from
+    item to item.
     """
 
-    __slots__ = ("_handle", "_i", "_items", "_loop", "_run", "_t0", "_woken")
+    __slots__ = ("_handle", "_i", "_items", "_loop", "_run", "_t0", "_virtual", "_woken")
 
     def __init__(self, run: _Run, items: list[tuple[float, dict[str, Any]]], t0: float) -> None:
         self._run = run
@@ -855,8 +857,10 @@ class _Recorder:
         self._t0 = t0
         self._i = 0
         self._woken = False
-        self._loop = asyncio.get_running_loop()
-        self._handle: asyncio.Handle | None = self._loop.call_soon(self._step)
+        loop = asyncio.get_running_loop()
+        self._loop = loop
+        self._virtual = loop if type(loop) is VirtualEventLoop else None
+        self._handle: asyncio.Handle | None = loop.call_soon(self._step)
 
     def cancel(self) -> None:
         if self._handle is not None:
@@ -864,60 +868,74 @@ class _Recorder:
             self._handle = None
 
     def _wake(self) -> None:
-        self._woken = True
         self._handle = self._loop.call_soon(self._step)
 
     def _step(self) -> None:
+        running = self._handle  # the handle this step runs from
         self._handle = None
         run, items = self._run, self._items
         clock, trace = run.p.clock, run.p.trace
-        while self._i < len(items):
-            at, fields = items[self._i]
-            t = self._t0 + at
+        virtual = self._virtual
+        i, t0 = self._i, self._t0
+        while i < len(items):
+            at, record = items[i]
+            t = t0 + at
             if not self._woken:
                 delay = t - clock.now()
                 if delay > 0:
-                    loop = self._loop
-                    if type(loop) is VirtualEventLoop:  # a word alone at its instant: no pass
-                        self._woken = True  # (when the step runs, the timer has fired)
-                        self._handle = loop.call_lazy_step_at(loop.time() + delay, self._step)
+                    self._i = i
+                    self._woken = True  # (when the step runs, the timer has fired)
+                    if virtual is not None:  # a word alone at its instant: no loop pass
+                        self._handle = virtual.call_lazy_step_at(
+                            virtual._virtual_now + delay, self._step, running
+                        )
                     else:
-                        self._handle = loop.call_later(delay, self._wake)
+                        self._handle = self._loop.call_later(delay, self._wake)
                     return
             self._woken = False
             if run.stop_at is not None and t >= run.stop_at - 1e-9:
+                self._i = i
                 return  # the pause point: the rest is recorded after resume
-            record: dict[str, Any] = {"t": t, "event": "speech_mark"}
-            record.update(fields)  # no None values in them (what emit would leave out)
+            record["t"] = t  # built whole by speech_items (no None values in it)
             trace.append(record)
-            self._i += 1
+            i += 1
+        self._i = i
 
 
 def speech_items(
     plan: SpeechPlan, text: str, language: str, *, base: int = 0, words: bool = True
 ) -> list[tuple[float, dict[str, Any]]]:
     """A plan's pauses (estimated from word onsets if it has none) and, with ``words``,
-    its words, as (seconds from speech start, ``speech_mark`` fields, none of them
-    ``None``); offsets + ``base``."""
+    its words, as (seconds from speech start, its ``speech_mark`` record, none of the
+    values ``None``; ``t`` is set when it is written); offsets + ``base``."""
     pauses: tuple[Pause, ...] | None = plan.pauses
     if pauses is None:
         onsets = [(w.t, _word_text(text, w)) for w in plan.words]
         pauses = pauses_from_onsets(onsets, plan.duration, language)
     items: list[tuple[float, dict[str, Any]]] = [
-        (at, {"mark": "pause", "pause": seconds}) for at, seconds in pauses
+        (at, {"t": at, "event": "speech_mark", "mark": "pause", "pause": seconds})
+        for at, seconds in pauses
     ]
     if words:
         items += [
             (
                 w.t,
                 {
+                    "t": w.t,
+                    "event": "speech_mark",
                     "mark": "word",
                     "offset": (w.offset or 0) + base,
                     "length": w.length,
                     "text": _word_text(text, w),
                 }
                 if w.length is not None
-                else {"mark": "word", "offset": (w.offset or 0) + base, "text": ""},
+                else {
+                    "t": w.t,
+                    "event": "speech_mark",
+                    "mark": "word",
+                    "offset": (w.offset or 0) + base,
+                    "text": "",
+                },
             )
             for w in plan.words
         ]
