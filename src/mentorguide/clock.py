@@ -102,6 +102,12 @@ def _on_grid(t: float) -> float:
     return round(t / TICK) * TICK
 
 
+_HALF_EVEN = 1.5 * 2.0**52
+"""``(x + _HALF_EVEN) - _HALF_EVEN`` is ``round(x)`` as a float, for ``|x|`` < 2⁵¹ (one
+addition and one subtraction where ``round`` is a call)."""
+_GRID_SPAN = 2.0**51
+
+
 class _FifoTimerHandle(asyncio.TimerHandle):
     """A timer ordered by (due time, order of scheduling)."""
 
@@ -322,10 +328,14 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         ``again``: the handle whose step is running now; when it is one of these, it is
         scheduled once more (its step, its context) instead of a new one being built.
         """
-        try:
-            due = round(when / TICK) * TICK
-        except OverflowError:
-            due = when
+        x = when / TICK
+        if -_GRID_SPAN < x < _GRID_SPAN:  # round(x) * TICK: the nearest grid point
+            due = ((x + _HALF_EVEN) - _HALF_EVEN) * TICK
+        else:
+            try:
+                due = round(x) * TICK
+            except OverflowError:
+                due = when
         timer: LazyStep
         if type(again) is LazyStep and again._woken and not again._cancelled:
             timer = again  # spent: its step is the one running
@@ -439,15 +449,29 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
                 break
             # only lazy timers due in this batch: the loop's two passes, here
             self._virtual_now = at
-            while lazy and lazy[0][0] < end:
+            pop(lazy)
+            if type(timer) is LazyStep and not (lazy and lazy[0][0] < end):
+                # alone in its batch (most often): woken, then run as the second pass would
+                timer._woken = True
+                try:
+                    timer._context.run(timer._callback)  # type: ignore[arg-type]
+                except (SystemExit, KeyboardInterrupt):
+                    raise
+                except BaseException as exc:
+                    _report(timer, exc)
+                if ready or self._stopping:
+                    timeout = 0  # the next pass runs them (lazy timers due now join it)
+                continue
+            while True:  # the wake-ups in order (a lazy step's: itself queued), then the steps
+                if not timer._cancelled:
+                    if type(timer) is LazyStep:
+                        timer._woken = True
+                        ready.append(timer)
+                    else:
+                        _run_handle(timer)
+                if not (lazy and lazy[0][0] < end):
+                    break
                 timer = pop(lazy)[2]
-                if timer._cancelled:
-                    continue
-                if type(timer) is LazyStep:
-                    timer._woken = True
-                    ready.append(timer)
-                else:
-                    _run_handle(timer)
             self._run_ready(ready)
             if ready or self._stopping:
                 timeout = 0  # the next pass runs them (lazy timers due now join it)
