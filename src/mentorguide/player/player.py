@@ -531,9 +531,11 @@ class _Run:
         items = speech_items(plan, utterance.text, utterance.language) if plan else []
 
         async def record(t0: float) -> None:
-            for at, fields in items:
+            for at, record in items:
                 await p.clock.sleep_until(t0 + at)
-                p.trace.emit("speech_mark", t=t0 + at, **fields, interjection=True)
+                record["t"] = t0 + at
+                record["interjection"] = True
+                p.trace.append(record)
 
         def word_mark(t: float, w: SpeechEvent) -> None:
             p.trace.emit(
