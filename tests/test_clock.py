@@ -214,7 +214,7 @@ def test_peek_reads_the_clock_from_another_thread() -> None:
     assert 0.04 <= seen[0] <= end
 
 
-def _wakeup_program(lazy: bool, seed: int) -> tuple[list[tuple[float, str]], int]:
+def _wakeup_program(lazy: bool | str, seed: int) -> tuple[list[tuple[float, str]], int]:
     """Chains of steps each woken by a timer (as a sleeping task is), among plain timers
     and queued callbacks at coinciding instants; returns what ran when, and the passes."""
     import random
@@ -237,6 +237,8 @@ def _wakeup_program(lazy: bool, seed: int) -> tuple[list[tuple[float, str]], int
         left = [6]
 
         def chain(name: str, steps: int) -> None:
+            handle: list[asyncio.Handle | None] = [None]
+
             def step() -> None:
                 log.append((loop.time(), f"{name} step"))
                 nonlocal steps
@@ -255,7 +257,9 @@ def _wakeup_program(lazy: bool, seed: int) -> tuple[list[tuple[float, str]], int
                 def wake() -> None:
                     loop.call_soon(step)
 
-                if lazy:
+                if lazy == "step":  # the step's own handle, scheduled again
+                    handle[0] = loop.call_lazy_step_at(at, step, handle[0])
+                elif lazy:
                     loop.call_lazy_at(at, wake)
                 else:
                     loop.call_at(at, wake)
@@ -271,11 +275,37 @@ def _wakeup_program(lazy: bool, seed: int) -> tuple[list[tuple[float, str]], int
 
 
 def test_lazy_timers_run_as_timers_would_in_fewer_passes() -> None:
-    for seed in range(20):
+    for seed in range(60):
         by_timers, passes = _wakeup_program(lazy=False, seed=seed)
         by_lazy, lazy_passes = _wakeup_program(lazy=True, seed=seed)
+        by_steps, step_passes = _wakeup_program(lazy="step", seed=seed)
         assert by_lazy == by_timers
+        assert by_steps == by_timers
         assert lazy_passes < passes
+        assert step_passes < passes
+
+
+def test_a_lazy_step_cancelled_before_or_after_its_timer_never_runs() -> None:
+    async def main() -> list[str]:
+        loop = asyncio.get_running_loop()
+        assert isinstance(loop, VirtualEventLoop)
+        ran: list[str] = []
+        early = loop.call_lazy_step_at(loop.time() + 1.0, lambda: ran.append("early"))
+        early.cancel()
+        woken = loop.call_lazy_step_at(loop.time() + 2.0, lambda: ran.append("woken"))
+        seen: list[bool] = []
+
+        def cancel_it() -> None:  # due with it: runs after its wake-up, before its step
+            seen.append(woken.woken())
+            woken.cancel()
+
+        loop.call_at(loop.time() + 2.0, cancel_it)
+        loop.call_lazy_step_at(loop.time() + 3.0, lambda: ran.append("kept"))
+        await asyncio.sleep(4.0)
+        assert seen == [True]
+        return ran
+
+    assert VirtualClock().run(main) == ["kept"]
 
 
 def test_a_cancelled_lazy_timer_never_runs_nor_moves_the_clock() -> None:

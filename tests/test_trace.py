@@ -146,3 +146,23 @@ def test_a_header_after_the_first_line_is_refused(tmp_path: Path) -> None:
         read_trace(path)
     with pytest.raises(ValueError, match="make_header"):
         Trace().set_header({"t": 0.0, "event": "header"})
+
+
+def test_round6_is_round_to_six_digits_bit_for_bit() -> None:
+    import math
+    import random
+    import struct
+
+    from mentorguide.trace import round6
+
+    rng = random.Random(6)
+    values = [0.0, -0.0, 5e-7, -5e-7, 1e-7, 4.9999995e5, 5e5, 1e12, math.inf, -math.inf, 3, True]
+    for _ in range(20000):
+        values.append(rng.randint(-(2**36), 2**46) * 2.0**-30)  # virtual-loop times
+        values.append((rng.randint(-(10**9), 10**11) + 0.5) / 1e6)  # near a half
+        values.append(math.nextafter(values[-1], rng.choice([0.0, 1e300])))
+        values.append(rng.uniform(-1e6, 1e6))
+    for t in values:
+        got, expected = round6(t), round(t, 6)
+        assert type(got) is type(expected), t
+        assert struct.pack("d", got) == struct.pack("d", expected), t

@@ -131,6 +131,15 @@ class _FifoTimerHandle(asyncio.TimerHandle):
             return when < other_when
         return self._seq < other._seq  # type: ignore[attr-defined, no-any-return]
 
+    def __gt__(self, other: object) -> bool:
+        # what ``timer < lazy_step`` calls (a subclass's reflected method goes first):
+        # TimerHandle's would compare the due times only
+        when = self._when
+        other_when: float = other._when  # type: ignore[attr-defined]
+        if when != other_when:
+            return when > other_when
+        return self._seq > other._seq  # type: ignore[attr-defined, no-any-return]
+
 
 class LazyStep(_FifoTimerHandle):
     """A lazy timer that is its own wake-up (:meth:`VirtualEventLoop.call_lazy_step_at`):
