@@ -17,6 +17,7 @@ from __future__ import annotations
 import asyncio
 from collections import OrderedDict, deque
 from collections.abc import Callable, Sequence
+from functools import partial
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 from mentorguide.control.agent import Agent, Outcome, Run
@@ -173,6 +174,9 @@ class AgentForest:
             "stop": pr.safety,
         }
         self._requests: dict[tuple[str, int, str, bool], Request] = {}
+        # what a command names as its resources (a run's sorted resources as a tuple)
+        self._resource_tuples = {a: tuple(r) for a, r in self._sorted_resources.items()}
+        self._round6: dict[float, float] = {}
 
     # ------------------------------------------------------------------ public
 
@@ -551,12 +555,12 @@ class AgentForest:
             action,
             agent=run.agent,
             duration=run.duration,
-            resources=tuple(run.trace_resources),
+            resources=self._resource_tuples.get(run.agent) or tuple(run.trace_resources),
         )
         run.command = command
         self._hold(run)
         record = self._record("start", run, now)
-        record["duration"] = round(run.duration, 6)
+        record["duration"] = self._rounded(run.duration)
         _add_chosen(record, command)
         self.trace.append(record)
         agent.begin(run)
@@ -564,10 +568,9 @@ class AgentForest:
         loop = asyncio.get_running_loop()
         start_motion = self._start_motion
         if start_motion is not None:
+            # partials, not lambdas: a progress report (every tick) is one frame, not two
             motion = start_motion(
-                command,
-                lambda f: self._progress(run, f),
-                lambda error: self._performed(run, error),
+                command, partial(self._progress, run), partial(self._performed, run)
             )
             run.task = motion
             if len(self._motions) >= 64:
@@ -581,7 +584,7 @@ class AgentForest:
         # One timer per action: at the deadline the task is cancelled (a timeout), and
         # only then is the backstop armed, for a backend that swallows the cancellation.
         deadline = run.duration * self.timeout_factor + self.timeout_margin
-        run.deadline = loop.call_later(deadline, self._deadline_passed, run, deadline)
+        run.deadline = loop.call_at(loop.time() + deadline, self._deadline_passed, run, deadline)
 
     def _plan_duration(self, plan: ExhibitPlan) -> float:
         longest = 0.0
@@ -593,7 +596,7 @@ class AgentForest:
         command = run.command
         assert command is not None
         try:
-            await self.actuator.perform(command, lambda f: self._progress(run, f))
+            await self.actuator.perform(command, partial(self._progress, run))
         except asyncio.CancelledError as exc:
             timeout = run.timed_out and not run.ended  # our deadline cancelled it
             if timeout:
@@ -812,6 +815,16 @@ class AgentForest:
         if run.parent is not None:
             record["parent"] = run.parent
         return record
+
+    def _rounded(self, value: float) -> float:
+        """``round(value, 6)``, remembered per value: a catalogue has few durations and
+        ``round`` to digits formats the float (a few thousand instructions)."""
+        rounded = self._round6.get(value)
+        if rounded is None or not rounded:  # not 0.0: -0.0 == 0.0 shares a key
+            if len(self._round6) >= 4096:
+                self._round6.clear()
+            rounded = self._round6[value] = round(value, 6)
+        return rounded
 
     def _priority(self, action: Action, source: str) -> int:
         p = self.priorities
