@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 
@@ -10,7 +11,9 @@ import pytest
 from mentorguide.control.commands import CommandBuilder, build_command, exhibit_plan, wrap_deg
 from mentorguide.errors import ScenarioError
 from mentorguide.language import parse_action
+from mentorguide.language.actions import Point
 from mentorguide.profile import Profile
+from mentorguide.protocols import Command
 from mentorguide.tour import Tour
 
 
@@ -20,6 +23,35 @@ def test_listener_is_another_one_than_before(profile: Profile, tour: Tour) -> No
     assert all(p in tour.audience for p in picks)
     assert all(x != y for x, y in itertools.pairwise(picks))
     assert len(set(picks)) > 2
+
+
+@pytest.mark.parametrize(
+    "tag",
+    [
+        "pose:right_arm;raised",
+        "anim:right_arm;wave;2",
+        "facial:joy",
+        "brows:up",
+        "eyes:warm",
+        "look:listener",
+        "look:soft_gripper",
+        "turn:30",
+        "point",
+    ],
+)
+def test_built_commands_equal_commands_made_by_init(profile: Profile, tour: Tour, tag: str) -> None:
+    """The builder sets a command's slots itself (no frozen ``__init__``): every field
+    set, the same object ``Command(...)`` makes from them."""
+    action = (
+        Point(agent="right_arm", target="soft_gripper")
+        if tag == "point"
+        else parse_action(tag, profile)
+    )
+    built = CommandBuilder(profile, tour, seed=2).build("a7", action)
+    values = {f.name: getattr(built, f.name) for f in dataclasses.fields(Command)}
+    assert type(built) is Command
+    assert built == Command(**values) and hash(built) == hash(Command(**values))
+    assert values["kind"] == tag.split(":")[0] and values["action_id"] == "a7"
 
 
 def test_exhibit_targets_become_positions_and_bearings(profile: Profile, tour: Tour) -> None:

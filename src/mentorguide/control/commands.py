@@ -16,16 +16,14 @@ from __future__ import annotations
 import math
 import random
 from collections.abc import Callable
+from dataclasses import fields
 
 from mentorguide.audience.gaze import choose_person, group_centre
 from mentorguide.errors import ScenarioError
 from mentorguide.language.actions import (
     Action,
     Anim,
-    Brows,
     Exh,
-    Eyes,
-    Facial,
     Look,
     Pause,
     Point,
@@ -214,14 +212,17 @@ class CommandBuilder:
         if kind in _CATALOG_KINDS:
             spec = tags.get(kind)
             return 0.0 if spec is None or spec.duration is None else spec.duration
-        if isinstance(action, Anim):
-            return self.profile.animation_duration(agent, action.name) * action.times
-        if isinstance(action, Turn):
-            return self.turn_duration(self.turn_angle(action.target))
-        if isinstance(action, Point):
+        if kind == "anim":
+            anim: Anim = action  # type: ignore[assignment]
+            return self.profile.animation_duration(agent, anim.name) * anim.times
+        if kind == "turn":
+            turn: Turn = action  # type: ignore[assignment]
+            return self.turn_duration(self.turn_angle(turn.target))
+        if kind == "point":
             return tags["exh"].point_duration or 2.5 if "exh" in tags else 2.5
-        if isinstance(action, Pause):
-            return action.seconds
+        if kind == "pause":
+            pause: Pause = action  # type: ignore[assignment]
+            return pause.seconds
         spec = tags.get(action.type)
         if spec is None or spec.duration is None:
             return 0.0
@@ -244,56 +245,67 @@ class CommandBuilder:
             else tuple(sorted(self.profile.subtree_resources[name]))
         )
         dur = self.duration(action, name) if duration is None else duration
+        # dispatched on the tag type: isinstance on a pydantic model is an ABC check
         kind = action.type
         if kind in _FIXED_KINDS:  # facial, brows, eyes: one name, nothing to resolve
             value = action.params()[0]
-            return Command(action_id, name, kind, value, duration=dur, resources=res)
-        if isinstance(action, Pose | Anim):
-            times = action.times if isinstance(action, Anim) else 1
-            return Command(
-                action_id, name, action.type, action.name, times, duration=dur, resources=res
+            return _command(action_id, name, kind, value, 1, None, None, dur, res, None)
+        if kind == "anim":
+            anim: Anim = action  # type: ignore[assignment]
+            return _command(
+                action_id, name, kind, anim.name, anim.times, None, None, dur, res, None
             )
-        if isinstance(action, Facial):
-            return Command(action_id, name, "facial", action.emotion, duration=dur, resources=res)
-        if isinstance(action, Brows):
-            return Command(action_id, name, "brows", action.position, duration=dur, resources=res)
-        if isinstance(action, Eyes):
-            return Command(action_id, name, "eyes", action.tint, duration=dur, resources=res)
-        if isinstance(action, Look):
-            target, person = self.resolve_look(action.target)
-            return Command(
-                action_id,
-                name,
-                "look",
-                action.target,
-                target=target,
-                duration=dur,
-                resources=res,
-                person=person,
-            )
-        if isinstance(action, Turn):
-            angle = self.turn_angle(action.target)
+        if kind == "pose":
+            pose: Pose = action  # type: ignore[assignment]
+            return _command(action_id, name, kind, pose.name, 1, None, None, dur, res, None)
+        if kind == "look" or kind == "point":
+            aimed: Look | Point = action  # type: ignore[assignment]
+            target, person = self.resolve_look(aimed.target)
+            return _command(action_id, name, kind, aimed.target, 1, target, None, dur, res, person)
+        if kind == "turn":
+            turn: Turn = action  # type: ignore[assignment]
+            angle = self.turn_angle(turn.target)
             self.heading_deg = wrap_deg(angle)
-            return Command(
-                action_id, name, "turn", action.target, angle_deg=angle, duration=dur, resources=res
-            )
-        if isinstance(action, Point):
-            target, person = self.resolve_look(action.target)
-            return Command(
-                action_id,
-                name,
-                "point",
-                action.target,
-                target=target,
-                duration=dur,
-                resources=res,
-                person=person,
-            )
+            return _command(action_id, name, kind, turn.target, 1, None, angle, dur, res, None)
         raise ScenarioError(
             f"control: {action.render()} is not a command for one agent "
             f"({'a composite of the android' if isinstance(action, Exh) else 'speech only'}); "
             "request it through the dispatcher"
         )
+
+
+_new_command = object.__new__
+_COMMAND_FIELDS = tuple(Command.__dict__[f.name].__set__ for f in fields(Command))
+
+
+def _command(
+    action_id: str,
+    agent: str,
+    kind: str,
+    name: str | None,
+    times: int,
+    target: Vec3 | None,
+    angle_deg: float | None,
+    duration: float,
+    resources: tuple[str, ...],
+    person: str | int | None,
+) -> Command:
+    """``Command(...)`` with every field given in order, set through its slots: a frozen
+    dataclass's ``__init__`` goes through ``object.__setattr__`` per field, twice as slow
+    (one command per started action; a test checks both build equal commands)."""
+    command: Command = _new_command(Command)
+    s0, s1, s2, s3, s4, s5, s6, s7, s8, s9 = _COMMAND_FIELDS
+    s0(command, action_id)
+    s1(command, agent)
+    s2(command, kind)
+    s3(command, name)
+    s4(command, times)
+    s5(command, target)
+    s6(command, angle_deg)
+    s7(command, duration)
+    s8(command, resources)
+    s9(command, person)
+    return command
 
 
 _CATALOG_KINDS = frozenset({"pose", "facial", "brows", "eyes", "look"})
