@@ -58,6 +58,8 @@ _PREPARED_CACHE = 4096
 recently used first out; a profile with a larger catalogue gets room for it twice)."""
 
 
+_NO_RESOURCES: frozenset[str] = frozenset()
+
 _PROGRESS_STEP = 0.25
 """The trace records an action's progress at the first report at or after each quarter."""
 
@@ -174,6 +176,8 @@ class AgentForest:
             "stop": pr.safety,
         }
         self._requests: dict[tuple[str, int, str, bool], Request] = {}
+        self._on_progress = self._progress  # bound once: a start binds them to its run
+        self._on_end = self._performed
         # what a command names as its resources (a run's sorted resources as a tuple)
         self._resource_tuples = {a: tuple(r) for a, r in self._sorted_resources.items()}
         self._round6: dict[float, float] = {}
@@ -385,7 +389,7 @@ class AgentForest:
             priority = self.uniform_priority
         elif priority is None:
             priority = self._source_priority.get(source, prepared.priority)
-        resources = self._resources.get(name, frozenset())
+        resources = self._resources.get(name, _NO_RESOURCES)
         run = Run(
             aid,
             name,
@@ -393,12 +397,13 @@ class AgentForest:
             resources,
             source,
             0.0,
-            parent=parent,
-            action=action,
-            tag=tag,
-            trace_resources=self._sorted_resources.get(name, []),
-            override_duration=duration,
-            from_parent=from_parent,
+            None,  # started
+            parent,
+            action,
+            tag,
+            self._sorted_resources.get(name, []),
+            duration,  # override_duration
+            from_parent,
         )
         if problem is None and prepared.kind == "exh":
             self._plan_exhibit(run, action)  # type: ignore[arg-type]  # the request names the resources it will hold
@@ -561,16 +566,18 @@ class AgentForest:
         self._hold(run)
         record = self._record("start", run, now)
         record["duration"] = self._rounded(run.duration)
-        _add_chosen(record, command)
+        if command.kind in _CHOSEN_KINDS or command.person is not None:
+            _add_chosen(record, command)
         self.trace.append(record)
         agent.begin(run)
-        self._notify_start(run)
+        for listener in self.listeners:
+            listener.on_start(run)
         loop = asyncio.get_running_loop()
         start_motion = self._start_motion
         if start_motion is not None:
             # partials, not lambdas: a progress report (every tick) is one frame, not two
             motion = start_motion(
-                command, partial(self._progress, run), partial(self._performed, run)
+                command, partial(self._on_progress, run), partial(self._on_end, run)
             )
             run.task = motion
             if len(self._motions) >= 64:
@@ -801,17 +808,29 @@ class AgentForest:
     def _record(self, event: str, run: Run, t: float | None) -> TraceEvent:
         """An event's common fields, built in place in the trace's key order (the hot
         path of every decision); the caller adds its own and appends it."""
-        record: TraceEvent = {
-            "t": self.clock.now() if t is None else t,
-            "event": event,
-            "agent": run.agent,
-            "action_id": run.action_id,
-            "action": run.tag,
-        }
+        # one literal each (a dict built at its size, not grown key by key)
+        record: TraceEvent
         if self.uniform_priority is None:
-            record["priority"] = run.priority
-        record["resources"] = run.trace_resources
-        record["source"] = run.source
+            record = {
+                "t": self.clock.now() if t is None else t,
+                "event": event,
+                "agent": run.agent,
+                "action_id": run.action_id,
+                "action": run.tag,
+                "priority": run.priority,
+                "resources": run.trace_resources,
+                "source": run.source,
+            }
+        else:
+            record = {
+                "t": self.clock.now() if t is None else t,
+                "event": event,
+                "agent": run.agent,
+                "action_id": run.action_id,
+                "action": run.tag,
+                "resources": run.trace_resources,
+                "source": run.source,
+            }
         if run.parent is not None:
             record["parent"] = run.parent
         return record
@@ -890,6 +909,10 @@ class AgentForest:
                 f"{where}: the tour '{self.tour.name}' has no exhibit '{target}' "
                 f"(it has {list(self.tour.exhibit_ids)})"
             )
+
+
+_CHOSEN_KINDS = frozenset({"look", "point", "turn"})
+"""The command kinds whose start records a target chosen at run time."""
 
 
 def _add_chosen(record: TraceEvent, command: Command) -> None:

@@ -127,9 +127,10 @@ def conflicting(request: Request, holders: Mapping[str, Iterable[Entry]]) -> lis
     skip = request.ancestors if request.from_parent else _NOTHING
     resources = request.resources
     if len(resources) == 1:  # the common case: a leaf's action, no duplicates possible
-        return [
-            e for e in holders.get(resources[0], ()) if e.agent in scope and e.agent not in skip
-        ]
+        held = holders.get(resources[0])
+        if not held:  # nothing holds it (most starts): no comprehension to run
+            return []
+        return [e for e in held if e.agent in scope and e.agent not in skip]
     found: dict[int, Entry] = {}
     for resource in resources:
         for e in holders.get(resource, ()):
