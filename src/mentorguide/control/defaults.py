@@ -17,6 +17,7 @@ import asyncio
 import random
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 from mentorguide.control.agent import Run
 from mentorguide.control.commands import action_agent, action_tag
@@ -42,6 +43,8 @@ class _AgentDefaults:
     in_default: bool = False
     default_timer: asyncio.TimerHandle | None = None
     background_timer: asyncio.TimerHandle | None = None
+    fire_default: Callable[[], None] | None = None  # the timers' callbacks, bound once
+    fire_background: Callable[[], None] | None = None
 
 
 class Defaults:
@@ -71,11 +74,15 @@ class Defaults:
                 background_delay=spec.background_delay or 0.0,
                 resent=isinstance(default, Look) and default.target == "listener",
             )
+            state.fire_default = partial(self._fire_default, state)
+            state.fire_background = partial(self._fire_background, state)
             self._states.append(state)
             for r in sorted(state.resources):
                 by_resource[r].append(state)
         self._by_resource = {r: tuple(s) for r, s in by_resource.items()}
         self._affected_by: dict[tuple[str, ...], tuple[_AgentDefaults, ...]] = {}
+        self._affected_by_agent: dict[str, tuple[_AgentDefaults, ...]] = {}
+        self._clock_call_at = getattr(forest.clock, "call_at", None)
         forest.listeners.append(self)
 
     # ------------------------------------------------------------------ control
@@ -131,7 +138,16 @@ class Defaults:
     def _affected(self, run: Run) -> tuple[_AgentDefaults, ...]:
         """The agents whose quiet period ``run`` touches, in the order of its sorted
         resources (timers are set in a fixed order); worked out once per resource set
-        (every start and end asks)."""
+        (every start and end asks), found by agent for a run without a plan (its
+        resources are its agent's)."""
+        if run.plan is None:
+            found = self._affected_by_agent.get(run.agent)
+            if found is None:
+                found = self._affected_by_agent[run.agent] = self._affected_by_resources(run)
+            return found
+        return self._affected_by_resources(run)
+
+    def _affected_by_resources(self, run: Run) -> tuple[_AgentDefaults, ...]:
         resources = tuple(run.trace_resources)
         found = self._affected_by.get(resources)
         if found is None:
@@ -172,19 +188,21 @@ class Defaults:
                 state.in_default = True
                 self._schedule_background(state)
             return
-        self._cancel(state, "default_timer")
-        state.default_timer = self._call_later(state.delay, lambda: self._fire_default(state))
+        timer = state.default_timer
+        if timer is not None:
+            timer.cancel()
+        assert state.fire_default is not None
+        state.default_timer = self._call_later(state.delay, state.fire_default)
 
     def _schedule_background(self, state: _AgentDefaults) -> None:
         if not state.background or state.background_timer is not None:
             return
-        state.background_timer = self._call_later(
-            state.background_delay, lambda: self._fire_background(state)
-        )
+        assert state.fire_background is not None
+        state.background_timer = self._call_later(state.background_delay, state.fire_background)
 
     def _call_later(self, delay: float, callback: Callable[[], None]) -> asyncio.TimerHandle:
         clock = self.forest.clock
-        call_at = getattr(clock, "call_at", None)
+        call_at = self._clock_call_at
         if call_at is not None:
             handle: asyncio.TimerHandle = call_at(clock.now() + delay, callback)
             return handle
