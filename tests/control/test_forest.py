@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import pytest
 
 from mentorguide.backends.sim import Fault
 from mentorguide.clock import LoopClock
+from mentorguide.control.agent import Run, new_run
 
 
 def test_two_gestures_on_the_same_arm(make: Any, run: Any) -> None:
@@ -553,3 +555,25 @@ def test_two_seeds_look_at_different_listeners_in_the_trace(make: Any, run: Any)
         return seen
 
     assert len(set(run(body))) > 1
+
+
+def test_new_run_is_the_dataclass_run() -> None:
+    """The forest builds its runs without the dataclass ``__init__``: every field set, to
+    what ``Run(...)`` sets it, with lists of its own."""
+    args: dict[str, Any] = {
+        "action_id": "a1",
+        "agent": "head",
+        "priority": 3,
+        "resources": frozenset({"head"}),
+        "source": "scenario",
+        "parent": "a0",
+        "action": None,
+        "tag": "pose:head;up",
+        "trace_resources": ["head"],
+        "override_duration": 1.5,
+        "from_parent": True,
+    }
+    fast, slow = new_run(**args), Run(duration=0.0, **args)
+    for f in dataclasses.fields(Run):
+        assert getattr(fast, f.name) == getattr(slow, f.name), f.name
+    assert fast.parts is not new_run(**args).parts and fast.parts is not fast.waiting

@@ -70,6 +70,54 @@ class Run(Entry):
     ended: bool = False
 
 
+_new_run = object.__new__
+
+
+def new_run(
+    action_id: str,
+    agent: str,
+    priority: int,
+    resources: frozenset[str],
+    source: str,
+    parent: str | None,
+    action: Action | None,
+    tag: str,
+    trace_resources: list[str],
+    override_duration: float | None,
+    from_parent: bool,
+) -> Run:
+    """``Run(...)`` of a new request (not started, duration 0, the other fields their
+    defaults), its slots set here: the dataclass ``__init__`` of 23 fields costs three
+    times as much, once per request (a test checks both make the same run)."""
+    run: Run = _new_run(Run)
+    run.action_id = action_id
+    run.agent = agent
+    run.priority = priority
+    run.resources = resources
+    run.source = source
+    run.duration = 0.0
+    run.started = None
+    run.parent = parent
+    run.action = action
+    run.tag = tag
+    run.trace_resources = trace_resources
+    run.override_duration = override_duration
+    run.from_parent = from_parent
+    run.command = None
+    run.task = None
+    run.deadline = None
+    run.timed_out = False
+    run.plan = None
+    run.parts = []
+    run.open_parts = 0
+    run.part_failed = False
+    run.waiting = []
+    run.waits_for = None
+    run.next_mark = 0.25
+    run.ended = False
+    return run
+
+
 class Agent:
     """One agent of the forest: its spec, whether it is stopped, its pending action.
 

@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 from functools import partial
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
-from mentorguide.control.agent import Agent, Outcome, Run
+from mentorguide.control.agent import Agent, Outcome, Run, new_run
 from mentorguide.control.android import AndroidAgent, ExhibitPlan
 from mentorguide.control.commands import CommandBuilder, action_agent, action_tag
 from mentorguide.control.policy import Policy, Request, resolve
@@ -178,6 +178,7 @@ class AgentForest:
         self._requests: dict[tuple[str, int, str, bool], Request] = {}
         self._on_progress = self._progress  # bound once: a start binds them to its run
         self._on_end = self._performed
+        self._on_deadline = self._deadline_passed
         # what a command names as its resources (a run's sorted resources as a tuple)
         self._resource_tuples = {a: tuple(r) for a, r in self._sorted_resources.items()}
         self._round6: dict[float, float] = {}
@@ -390,14 +391,12 @@ class AgentForest:
         elif priority is None:
             priority = self._source_priority.get(source, prepared.priority)
         resources = self._resources.get(name, _NO_RESOURCES)
-        run = Run(
+        run = new_run(
             aid,
             name,
             priority,
             resources,
             source,
-            0.0,
-            None,  # started
             parent,
             action,
             tag,
@@ -591,7 +590,7 @@ class AgentForest:
         # One timer per action: at the deadline the task is cancelled (a timeout), and
         # only then is the backstop armed, for a backend that swallows the cancellation.
         deadline = run.duration * self.timeout_factor + self.timeout_margin
-        run.deadline = loop.call_at(loop.time() + deadline, self._deadline_passed, run, deadline)
+        run.deadline = loop.call_at(loop.time() + deadline, self._on_deadline, run, deadline)
 
     def _plan_duration(self, plan: ExhibitPlan) -> float:
         longest = 0.0
