@@ -182,6 +182,7 @@ class AgentForest:
         # what a command names as its resources (a run's sorted resources as a tuple)
         self._resource_tuples = {a: tuple(r) for a, r in self._sorted_resources.items()}
         self._round6: dict[float, float] = {}
+        self._durations: dict[tuple[int, str], tuple[Action, float]] = {}
 
     # ------------------------------------------------------------------ public
 
@@ -199,10 +200,14 @@ class AgentForest:
         duration: float | None = None,
     ) -> str:
         """Decide one action now (SPEC §4) and return its id; see the trace for the rest."""
-        run = self._request(
-            action, source, priority, offset, planned_t, from_parent, parent, agent, duration
+        now = self.clock.now()  # _request's body here: a frame less on every request
+        run = self._open(
+            action, source, priority, offset, planned_t, from_parent, parent, agent, duration, now
         )
-        self._drain()
+        if not run.ended:
+            self._handle(run, now)
+        if self._queue:
+            self._drain()
         return run.action_id
 
     def request_many(self, asks: Sequence[Ask]) -> list[str]:
@@ -553,7 +558,17 @@ class AgentForest:
         if run.override_duration is not None:
             run.duration = run.override_duration
         else:
-            run.duration = self.builder.duration(action, run.agent)
+            # the catalog's, remembered per action object; a turn's follows the heading
+            key = (id(action), run.agent)
+            known = self._durations.get(key)
+            if known is not None and known[0] is action:
+                run.duration = known[1]
+            else:
+                run.duration = self.builder.duration(action, run.agent)
+                if action.type != "turn":
+                    if len(self._durations) >= self._prepared_max:
+                        self._durations.clear()
+                    self._durations[key] = (action, run.duration)
         command = self.builder.build(
             run.action_id,
             action,
@@ -564,7 +579,9 @@ class AgentForest:
         run.command = command
         self._hold(run)
         record = self._record("start", run, now)
-        record["duration"] = self._rounded(run.duration)
+        duration = run.duration
+        rounded = self._round6.get(duration)
+        record["duration"] = rounded if rounded else self._rounded(duration)
         if command.kind in _CHOSEN_KINDS or command.person is not None:
             _add_chosen(record, command)
         self.trace.append(record)

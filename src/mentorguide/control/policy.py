@@ -160,6 +160,9 @@ def resolve(
     if stopped and request.source != "stop":
         return _STOPPED
 
+    resources = request.resources
+    if len(resources) == 1 and not holders.get(resources[0]):
+        return _NO_CONFLICT  # nothing holds a leaf's one resource (most starts)
     found = conflicting(request, holders)
     if not found:
         return _NO_CONFLICT
