@@ -690,7 +690,9 @@ class AgentForest:
             return
         while run.next_mark <= fraction and run.next_mark < 1.0:
             run.next_mark += _PROGRESS_STEP
-        self._emit("progress", run, progress=round(min(fraction, 1.0), 3))
+        record = self._record("progress", run, None)  # no _emit: no keyword dict per tick
+        record["progress"] = round(min(fraction, 1.0), 3)
+        self.trace.append(record)
 
     def _finish(
         self, run: Run, outcome: Outcome, reason: str | None = None, now: float | None = None
@@ -704,7 +706,10 @@ class AgentForest:
             run.deadline.cancel()
         self._release(run)
         event = _OUTCOME_EVENT[outcome]
-        self._emit(event, run, now, reason=reason)
+        record = self._record(event, run, now)
+        if reason is not None:
+            record["reason"] = reason
+        self.trace.append(record)
         for part in run.parts:
             if not part.ended:
                 self._finish(
@@ -882,14 +887,15 @@ class AgentForest:
         priority = self._tag_priority(action)
         try:
             name = agent if agent is not None else action_agent(action, self.profile)
-            self._check(action, name)
+            self._check(action, name, tag)
         except ScenarioError as exc:
             return _Prepared(action, tag, agent or "", str(exc), priority)
         return _Prepared(action, tag, name, None, priority)
 
-    def _check(self, action: Action, agent: str) -> None:
-        """Raise :class:`ScenarioError` when ``action`` cannot run on ``agent``."""
-        where = f"<{action_tag(action)}> on agent '{agent}'"
+    def _check(self, action: Action, agent: str, tag: str) -> None:
+        """Raise :class:`ScenarioError` when ``action`` (tag text ``tag``) cannot run on
+        ``agent``."""
+        where = f"<{tag}> on agent '{agent}'"
         spec = self.profile.agent_map.get(agent)
         if spec is None:
             raise ScenarioError(f"{where}: no such agent in profile {self.profile.source}")
