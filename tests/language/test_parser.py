@@ -66,6 +66,31 @@ def test_dropped_tag_is_kept_out_of_speech(profile: Profile) -> None:
     assert s.spans == ((2, 18),)
 
 
+@pytest.mark.parametrize(
+    ("source", "spoken"),
+    [
+        ("Hi <<:>facial", "Hi facial"),  # found by test_render_is_a_fixed_point
+        ("a < <:>b", "a  b"),
+        ("a <<:><:>b", "a b"),
+        ("<<facial:joy><<:>b", "<b"),  # the tag at 1 keeps the first '<' apart
+    ],
+)
+def test_a_less_than_joined_to_text_by_a_drop_is_not_spoken(source: str, spoken: str) -> None:
+    # the '<' before a dropped tag would start a tag with the text after it, and no render
+    # could write it as text: left out with a warning at the dropped tag, not lost on re-read
+    s = parse(source)
+    assert s.text == spoken
+    (warning,) = s.warnings
+    assert warning.code == "stray-bracket" and warning.col == source.index("<:>") + 1
+    again = parse(s.render())
+    assert again.text == spoken and again.render() == s.render() and not again.has_errors
+
+
+def test_a_less_than_before_a_drop_and_no_letter_stays_spoken() -> None:
+    s = parse("a<<:> 3 <:>")
+    assert s.text == "a< 3 " and s.warnings == ()
+
+
 def test_render_is_canonical() -> None:
     s = parse("**<FACIAL:Joy>** Hi <anim: head ; nodding> there")
     assert s.render() == "<facial:joy> Hi <anim:head;nodding;1> there"

@@ -47,6 +47,11 @@ CODES: dict[str, tuple[Severity, str]] = {
         "warning",
         "bidirectional control characters (U+202A-U+202E, U+2066-U+2069) removed from speech",
     ),
+    "stray-bracket": (
+        "warning",
+        "a '<' before a dropped tag left out of speech: joined to the text after the tag it "
+        "would read as a tag",
+    ),
     # drops (the tag is not executed)
     "syntax": ("error", "the tag text does not follow <TYPE:PARAM;PARAM...>"),
     "unclosed-tag": ("error", "a '<' opens a tag that is not closed on its line"),

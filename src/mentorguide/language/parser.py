@@ -68,6 +68,12 @@ _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*:[^;<>\s\\]+(?:;[^;<>\s\\]+)*")
 _SPACE = re.compile(r"\s")
 _NEWLINE = re.compile("\n")
 
+_STRAY_TAIL = re.compile(r"<[<\t ]*\Z")
+"""Spoken text ending in ``<`` (and blanks): a tag start once text of a tag's first
+character is joined to it (see :func:`_unjoined`)."""
+
+_TAG_HEAD = re.compile(r"[ \t]*[A-Za-z_:]")
+
 _WRAPPER_LAST_CHARS = frozenset(opening[-1] for opening, _, _ in WRAPPERS)
 
 
@@ -456,6 +462,8 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
     raws: dict[str, str] = {}
     raw_ix: dict[str, int] = {}
     prev = 0
+    tag_floor = 0  # the last valid tag's offset in the spoken text
+    dropped_at: tuple[int, int] | None = None  # a dropped tag's place since that tag
     for m in _CANDIDATE.finditer(scan):
         start, end = m.span()
         closed = scan[end - 1] == ">"
@@ -465,6 +473,11 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
             wrapper = None
         span_start, span_end = (wrapper[0], wrapper[1]) if wrapper else (start, end)
         if span_start > prev:
+            if dropped_at is not None:
+                spoken = _unjoined(
+                    spoken, cleaned[prev:span_start], tag_floor, dropped_at, diagnostics
+                )
+                dropped_at = None
             spoken += cleaned[prev:span_start]
         prev = span_end
         src_start, src_end, src_tag = to_src(span_start), to_src_end(span_end), to_src(start)
@@ -512,6 +525,7 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
                     shorten(f"<{body.strip()}>"),
                 )
             )
+            dropped_at = dropped_at or (line, tag_col)
             continue
         reading = _read(scan[start + 1 : end - 1], validator)
         outcome = reading.outcome
@@ -528,22 +542,59 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
                     err.fix,
                 )
             )
+            dropped_at = dropped_at or (line, tag_col)
             continue
         if wrapper is not None or outcome.notes:
             _report(diagnostics, outcome, reading, wrapper, raw, line, col, tag_col)
         ix = action_ix.setdefault(id(outcome.action), len(actions))
         if ix == len(actions):
             actions.append(outcome.action)
-        tag_ints.extend((len(spoken), line, col))
+        tag_floor = len(spoken)
+        dropped_at = None  # a tag between: the render keeps the two apart
+        tag_ints.extend((tag_floor, line, col))
         tag_refs.extend((ix, raw_ix.setdefault(raw, len(raw_ix))))
     if prev == 0:
         spoken = cleaned
     else:
+        if dropped_at is not None and prev < len(cleaned):
+            spoken = _unjoined(spoken, cleaned[prev:], tag_floor, dropped_at, diagnostics)
         spoken += cleaned[prev:]
     if removed:
         diagnostics = sorted([*_bidi_warnings(source, removed), *diagnostics], key=_where)
     tags = Tags._packed(tag_ints, tag_refs, tuple(actions), tuple(raw_ix))
     return Scenario(source, spoken, tags, tuple(diagnostics), Spans(spans))
+
+
+def _unjoined(
+    spoken: str,
+    piece: str,
+    floor: int,
+    dropped_at: tuple[int, int],
+    diagnostics: list[Diagnostic],
+) -> str:
+    """``spoken`` without the ``<`` at its end that ``piece`` would make a tag start of.
+
+    A ``<`` before a dropped tag is text (``<<:>facial`` speaks ``<``): joined to the text
+    after the dropped span it reads as a tag, which the canonical render cannot write as
+    text (the language has no escape), so a render read again would lose it. The stray
+    ``<`` is broken markup, not speech: it is left out with a warning at the dropped tag.
+    """
+    tail = _STRAY_TAIL.search(spoken, floor)
+    if tail is None or _TAG_HEAD.match(piece) is None:
+        return spoken
+    line, col = dropped_at
+    diagnostics.append(
+        Diagnostic(
+            "warning",
+            "stray-bracket",
+            "a '<' before the dropped tag here would start a tag with the text after it; "
+            "it is not spoken",
+            line,
+            col,
+            None,
+        )
+    )
+    return spoken[: tail.start()] + tail.group().replace("<", "")
 
 
 def _where(d: Diagnostic) -> tuple[int, int]:
