@@ -67,21 +67,25 @@ def test_dropped_tag_is_kept_out_of_speech(profile: Profile) -> None:
 
 
 @pytest.mark.parametrize(
-    ("source", "spoken"),
+    ("source", "spoken", "dropped_col"),
     [
-        ("Hi <<:>facial", "Hi facial"),  # found by test_render_is_a_fixed_point
-        ("a < <:>b", "a  b"),
-        ("a <<:><:>b", "a b"),
-        ("<<facial:joy><<:>b", "<b"),  # the tag at 1 keeps the first '<' apart
+        ("Hi <<:>facial", "Hi facial", 5),  # found by test_render_is_a_fixed_point
+        ("a < <:>b", "a  b", 5),
+        ("a <<:><:>b", "a b", 4),  # the warning at the first tag dropped
+        ("<<facial:joy><<:>b", "<b", 15),  # the tag at 1 keeps the first '<' apart
+        ("\uff1c<:>facial\uff1a", "facial\uff1a", 2),  # a look-alike '<': one in a tag
+        ("\uff1cfacial<facial>\uff1a", "facial\uff1a", 8),  # ＜facial：, a look-alike tag
     ],
 )
-def test_a_less_than_joined_to_text_by_a_drop_is_not_spoken(source: str, spoken: str) -> None:
+def test_a_less_than_joined_to_text_by_a_drop_is_not_spoken(
+    source: str, spoken: str, dropped_col: int
+) -> None:
     # the '<' before a dropped tag would start a tag with the text after it, and no render
     # could write it as text: left out with a warning at the dropped tag, not lost on re-read
     s = parse(source)
     assert s.text == spoken
     (warning,) = s.warnings
-    assert warning.code == "stray-bracket" and warning.col == source.index("<:>") + 1
+    assert warning.code == "stray-bracket" and warning.col == dropped_col
     again = parse(s.render())
     assert again.text == spoken and again.render() == s.render() and not again.has_errors
 
@@ -89,6 +93,12 @@ def test_a_less_than_joined_to_text_by_a_drop_is_not_spoken(source: str, spoken:
 def test_a_less_than_before_a_drop_and_no_letter_stays_spoken() -> None:
     s = parse("a<<:> 3 <:>")
     assert s.text == "a< 3 " and s.warnings == ()
+
+
+def test_doubled_angle_brackets_are_a_wrapper() -> None:
+    s = parse("Hi <<facial:joy>> there")
+    assert s.text == "Hi  there" and [t.canonical for t in s.tags] == ["<facial:joy>"]
+    assert [w.code for w in s.warnings] == ["wrapper"] and s.spans == ((3, 17),)
 
 
 def test_render_is_canonical() -> None:
@@ -134,7 +144,7 @@ def test_parse_action_rejects_anything_but_one_valid_tag(profile: Profile, text:
         ("<a:", "", "unclosed-tag"),
         ("<a:;;;>", "", "unknown-type"),
         ("<a:b\\>", "", "unknown-type"),
-        ("<<<a:b>>>", "<<>>", "unknown-type"),
+        ("<<<a:b>>>", "<>", "unknown-type"),  # one pair of doubled brackets is a wrapper
         ("\x00<x:\ud800>", "\x00", "unknown-type"),
     ],
 )

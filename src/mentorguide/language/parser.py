@@ -31,6 +31,7 @@ from mentorguide.errors import ScenarioError
 from mentorguide.language.actions import Action, Pause
 from mentorguide.language.diagnostics import Diagnostic, shorten
 from mentorguide.language.repair import (
+    LOOKALIKES,
     WRAPPERS,
     find_wrapper,
     normalize_lookalikes,
@@ -68,11 +69,10 @@ _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*:[^;<>\s\\]+(?:;[^;<>\s\\]+)*")
 _SPACE = re.compile(r"\s")
 _NEWLINE = re.compile("\n")
 
-_STRAY_TAIL = re.compile(r"<[<\t ]*\Z")
-"""Spoken text ending in ``<`` (and blanks): a tag start once text of a tag's first
-character is joined to it (see :func:`_unjoined`)."""
-
-_TAG_HEAD = re.compile(r"[ \t]*[A-Za-z_:]")
+_OPENERS = "<" + "".join(c for c, ascii_form in LOOKALIKES.items() if ascii_form == "<")
+_LAST_OPENER = re.compile(f"[{_OPENERS}][^{_OPENERS}\r\n]*\\Z")
+"""The last ``<`` (or look-alike) of spoken text on its line and what follows it: a tag
+start once the right text is joined to it (see :func:`_unjoined`)."""
 
 _WRAPPER_LAST_CHARS = frozenset(opening[-1] for opening, _, _ in WRAPPERS)
 
@@ -572,29 +572,38 @@ def _unjoined(
     dropped_at: tuple[int, int],
     diagnostics: list[Diagnostic],
 ) -> str:
-    """``spoken`` without the ``<`` at its end that ``piece`` would make a tag start of.
+    """``spoken`` without the ``<`` that ``piece`` would make a tag start of.
 
     A ``<`` before a dropped tag is text (``<<:>facial`` speaks ``<``): joined to the text
     after the dropped span it reads as a tag, which the canonical render cannot write as
     text (the language has no escape), so a render read again would lose it. The stray
     ``<`` is broken markup, not speech: it is left out with a warning at the dropped tag.
+    Only text after the last kept tag (``floor``) is looked at: the render writes that tag
+    between.
     """
-    tail = _STRAY_TAIL.search(spoken, floor)
-    if tail is None or _TAG_HEAD.match(piece) is None:
-        return spoken
-    line, col = dropped_at
-    diagnostics.append(
-        Diagnostic(
-            "warning",
-            "stray-bracket",
-            "a '<' before the dropped tag here would start a tag with the text after it; "
-            "it is not spoken",
-            line,
-            col,
-            None,
+    found = False
+    while (last := _LAST_OPENER.search(spoken, floor)) is not None:
+        head = last.group()
+        joint, _ = normalize_lookalikes(head + piece[:256])  # a look-alike tag is one too
+        tag = _CANDIDATE.match(joint)
+        if tag is None or tag.end() <= len(head):
+            break
+        spoken = spoken[: last.start()] + spoken[last.start() + 1 :]
+        found = True
+    if found:
+        line, col = dropped_at
+        diagnostics.append(
+            Diagnostic(
+                "warning",
+                "stray-bracket",
+                "a '<' before the dropped tag here would start a tag with the text after "
+                "it; it is not spoken",
+                line,
+                col,
+                None,
+            )
         )
-    )
-    return spoken[: tail.start()] + tail.group().replace("<", "")
+    return spoken
 
 
 def _where(d: Diagnostic) -> tuple[int, int]:

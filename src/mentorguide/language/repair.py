@@ -42,6 +42,7 @@ WRAPPERS: tuple[tuple[str, str, str], ...] = (
     ("*", "*", "markdown italics"),
     ("``", "``", "markdown code"),
     ("`", "`", "markdown code"),
+    ("<", ">", "doubled angle brackets"),  # <<facial:joy>>: spoken, they read "<>"
 )
 """(opening, closing, description) pairs, the longest first so the widest one wins."""
 
