@@ -214,15 +214,18 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
 
     # BaseEventLoop's fields this loop reads (set by its __init__)
     _clock_resolution: float
+    _current_handle: asyncio.Handle | None
     _debug: bool
     _ready: deque[Any]
-    _scheduled: list[_FifoTimerHandle]
     _stopping: bool
     _timer_cancelled_count: int
 
     def __init__(self, start: float = 0.0) -> None:
         self._virtual_now = _on_grid(start)
         self._timer_count = 0
+        # the timers as (due, order of scheduling, timer): a heap of tuples compares in C
+        # (asyncio's _scheduled, a heap of the handles, stays empty)
+        self._timers: list[tuple[float, int, _FifoTimerHandle]] = []
         self._lazy: list[tuple[float, int, _FifoTimerHandle]] = []
         self._jumper = _JumpingSelector(self._advance, self._settle_lazy)
         super().__init__(self._jumper)
@@ -250,12 +253,16 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         if self._debug:
             self._check_thread()  # type: ignore[attr-defined]
             self._check_callback(callback, "call_at")  # type: ignore[attr-defined]
-        try:
-            due = round(when / TICK) * TICK
-        except OverflowError:  # past the grid (about 1e299 s, or inf): never reached
-            due = when
+        x = when / TICK
+        if -_GRID_SPAN < x < _GRID_SPAN:  # round(x) * TICK: the nearest grid point
+            due = ((x + _HALF_EVEN) - _HALF_EVEN) * TICK
+        else:
+            try:
+                due = round(x) * TICK
+            except OverflowError:  # past the grid (about 1e299 s, or inf): never reached
+                due = when
         timer: _FifoTimerHandle = self._timer(due, callback, args, context)
-        heapq.heappush(self._scheduled, timer)
+        heapq.heappush(self._timers, (due, self._timer_count, timer))
         timer._scheduled = True
         return timer
 
@@ -359,47 +366,48 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         return timer
 
     def _run_once(self) -> None:
-        """``BaseEventLoop._run_once`` outside debug mode, with the queued handles run
-        here (:meth:`_run_ready`) and the clock read without calls."""
-        if self._debug:
-            super()._run_once()  # type: ignore[misc]
-            return
-        scheduled: list[_FifoTimerHandle] = self._scheduled
-        count = len(scheduled)
+        """``BaseEventLoop._run_once`` on this loop's heap of timers, with the queued
+        handles run here (:meth:`_run_ready`) and the clock read without calls."""
+        timers = self._timers
+        count = len(timers)
         if count > 100 and self._timer_cancelled_count / count > 0.5:
             # asyncio's thresholds: rebuild the heap when most timers are cancelled
             kept = []
-            for timer in scheduled:
-                if timer._cancelled:
-                    timer._scheduled = False
+            for entry in timers:
+                if entry[2]._cancelled:
+                    entry[2]._scheduled = False
                 else:
-                    kept.append(timer)
+                    kept.append(entry)
             heapq.heapify(kept)
-            self._scheduled = scheduled = kept
+            timers[:] = kept
             self._timer_cancelled_count = 0
         else:
-            self._drop_cancelled(scheduled)
+            self._drop_cancelled(timers)
         ready = self._ready
         timeout: float | None = None
         if ready or self._stopping:
             timeout = 0
-        elif scheduled:
-            timeout = min(max(0.0, scheduled[0]._when - self._virtual_now), _MAX_TIMEOUT)
+        elif timers:
+            timeout = min(max(0.0, timers[0][0] - self._virtual_now), _MAX_TIMEOUT)
         self._process_events(self._selector.select(timeout))  # type: ignore[attr-defined]
         end = self._virtual_now + self._clock_resolution
-        while scheduled:
-            if scheduled[0]._when >= end:
+        pop = heapq.heappop
+        while timers:
+            if timers[0][0] >= end:
                 break
-            timer = heapq.heappop(scheduled)
+            timer = pop(timers)[2]
             timer._scheduled = False
             ready.append(timer)
-        self._run_ready(ready)
+        if self._debug:
+            self._run_ready_debug(ready)
+        else:
+            self._run_ready(ready)
 
-    def _drop_cancelled(self, scheduled: list[_FifoTimerHandle]) -> None:
+    def _drop_cancelled(self, timers: list[tuple[float, int, _FifoTimerHandle]]) -> None:
         """Cancelled timers off the head of the heap, as each pass of asyncio's drops them."""
-        while scheduled and scheduled[0]._cancelled:
+        while timers and timers[0][2]._cancelled:
             self._timer_cancelled_count -= 1
-            heapq.heappop(scheduled)._scheduled = False
+            heapq.heappop(timers)[2]._scheduled = False
 
     def _run_ready(self, ready: Any) -> None:
         """Run the handles queued now (not those they queue), as a pass of asyncio's
@@ -426,6 +434,32 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
                 _report(handle, exc)
         handle = None  # no cycle kept through the last handle
 
+    def _run_ready_debug(self, ready: Any) -> None:
+        """:meth:`_run_ready` in debug mode, as asyncio's pass runs them there (the
+        current handle kept, slow callbacks logged)."""
+        from asyncio.base_events import _format_handle  # type: ignore[attr-defined]
+        from asyncio.log import logger
+
+        for _ in range(len(ready)):
+            handle = ready.popleft()
+            if handle._cancelled:
+                continue
+            try:
+                self._current_handle = handle
+                t0 = self.time()
+                handle._run()
+                dt = self.time() - t0
+                if dt >= self.slow_callback_duration:
+                    logger.warning("Executing %s took %.3f seconds", _format_handle(handle), dt)
+            finally:
+                self._current_handle = None
+        handle = None
+
+    def close(self) -> None:
+        super().close()
+        self._timers.clear()
+        self._lazy.clear()
+
     def _settle_lazy(self, timeout: float | None) -> float | None:
         """Before the clock moves (``timeout`` > 0), or before the due timers run
         (``timeout`` 0): run the batches of lazy timers due alone, with their steps, at
@@ -433,7 +467,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         Returns the timeout to the next real timer (0: callbacks are queued now)."""
         lazy = self._lazy
         ready = self._ready
-        scheduled: list[_FifoTimerHandle] = self._scheduled
+        timers = self._timers
         resolution: float = self._clock_resolution
         pop = heapq.heappop
         while lazy:
@@ -441,9 +475,9 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
             if timer._cancelled:
                 pop(lazy)
                 continue
-            if scheduled and scheduled[0]._cancelled:
-                self._drop_cancelled(scheduled)  # a cancelled timer is no instant of its own
-            real: float = scheduled[0]._when if scheduled else math.inf
+            if timers and timers[0][2]._cancelled:
+                self._drop_cancelled(timers)  # a cancelled timer is no instant of its own
+            real: float = timers[0][0] if timers else math.inf
             # the batch the loop pops next: what is due before its instant + resolution
             at = self._virtual_now if timeout == 0 else (first if first < real else real)
             end = at + resolution
@@ -451,9 +485,10 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
                 break
             if timeout == 0 or real < end or self._stopping:
                 while lazy and lazy[0][0] < end:  # they run as the timers they are
-                    timer = pop(lazy)[2]
+                    entry = pop(lazy)
+                    timer = entry[2]
                     if not timer._cancelled:
-                        heapq.heappush(scheduled, timer)
+                        heapq.heappush(timers, entry)
                         timer._scheduled = True
                 break
             # only lazy timers due in this batch: the loop's two passes, here
@@ -488,9 +523,9 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
             self._jumper.lazy = False
         if timeout == 0:
             return 0
-        if not scheduled:
+        if not timers:
             return None
-        return min(max(0.0, scheduled[0]._when - self._virtual_now), _MAX_TIMEOUT)
+        return min(max(0.0, timers[0][0] - self._virtual_now), _MAX_TIMEOUT)
 
 
 class _ScalingSelector(selectors.DefaultSelector):

@@ -821,14 +821,11 @@ class MotionHandle:
             motion.release()
             self._end(exc)
             return
-        self._wait(now)
+        self._wait(now, motion.delay(now))
 
-    def _wait(self, now: float, running: asyncio.Handle | None = None) -> None:
-        """Sleep to the next tick (``running``: the handle of the step that ends here,
-        scheduled again on a virtual loop)."""
-        motion = self._motion
-        assert motion is not None
-        delay = motion.delay(now)
+    def _wait(self, now: float, delay: float, running: asyncio.Handle | None = None) -> None:
+        """Sleep ``delay`` to the next tick (``running``: the handle of the step that ends
+        here, scheduled again on a virtual loop)."""
         if delay <= 0:  # asyncio.sleep(0) is a bare yield: the step is queued again
             self._handle = self._loop.call_soon(self._step)
             self._state = "step"
@@ -875,7 +872,12 @@ class MotionHandle:
             motion.completed(now)
             self._end(None)
             return
-        self._wait(now, running)
+        delay = motion.delay(now)
+        if delay > 0 and virtual is not None:  # _wait's lazy step (every tick: a frame less)
+            self._handle = virtual.call_lazy_step_at(now + delay, self._step, running)
+            self._state = "timer"
+            return
+        self._wait(now, delay, running)
 
     def _end(self, error: BaseException | None) -> None:
         self._done = True  # first: a cancel from on_end comes too late (the task was ending)
