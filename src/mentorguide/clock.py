@@ -63,15 +63,16 @@ class _JumpingSelector(selectors.DefaultSelector):
         self,
         loop_time: Callable[[float], None],
         settle: Callable[[float | None], float | None] | None = None,
+        lazy: list[Any] | None = None,
     ) -> None:
         super().__init__()
         self._advance = loop_time
         self._settle = settle
         self._skipped = 0
-        self.lazy = False  # set while the loop holds lazy timers
+        self._lazy = lazy if lazy is not None else []  # the loop's lazy timers (settle's)
 
     def select(self, timeout: float | None = None) -> list[tuple[selectors.SelectorKey, int]]:
-        if timeout is None and not self.lazy:
+        if timeout is None and not self._lazy:
             # Nothing scheduled: only I/O (e.g. another thread) can wake us. Block for real.
             return super().select(None)
         if len(self._fd_to_key) <= 1 and self._skipped < self._POLL_EVERY:  # type: ignore[attr-defined]
@@ -82,7 +83,7 @@ class _JumpingSelector(selectors.DefaultSelector):
             ready = super().select(0)
         if ready:
             return ready
-        if self.lazy and self._settle is not None:
+        if self._lazy and self._settle is not None:
             timeout = self._settle(timeout)
             if timeout is None:
                 return super().select(None)
@@ -227,7 +228,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         # (asyncio's _scheduled, a heap of the handles, stays empty)
         self._timers: list[tuple[float, int, _FifoTimerHandle]] = []
         self._lazy: list[tuple[float, int, _FifoTimerHandle]] = []
-        self._jumper = _JumpingSelector(self._advance, self._settle_lazy)
+        self._jumper = _JumpingSelector(self._advance, self._settle_lazy, self._lazy)
         super().__init__(self._jumper)
 
     def _advance(self, seconds: float) -> None:
@@ -330,7 +331,6 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
             due = when
         timer = self._timer(due, callback, args, None)
         heapq.heappush(self._lazy, (due, self._timer_count, timer))
-        self._jumper.lazy = True
         return timer  # type: ignore[no-any-return]
 
     def call_lazy_step_at(
@@ -362,7 +362,6 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
             timer = self._timer(due, step, (), None, LazyStep)
         timer._woken = False
         heapq.heappush(self._lazy, (due, self._timer_count, timer))
-        self._jumper.lazy = True
         return timer
 
     def _run_once(self) -> None:
@@ -519,8 +518,6 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
             self._run_ready(ready)
             if ready or self._stopping:
                 timeout = 0  # the next pass runs them (lazy timers due now join it)
-        if not lazy:
-            self._jumper.lazy = False
         if timeout == 0:
             return 0
         if not timers:

@@ -235,31 +235,32 @@ class SimRobot:
 
     def _validate(self, command: Command) -> None:
         p = self.profile
-        where = f"sim robot '{p.name}', command {command.action_id!r}"
-        if command.kind not in COMMAND_KINDS:
-            raise ActuatorFailed(
-                f"{where}: kind must be one of {sorted(COMMAND_KINDS)} (got {command.kind!r})"
+        kind = command.kind
+        problem: str | None = None  # the message is built only for a command refused
+        if kind not in COMMAND_KINDS:
+            problem = f"kind must be one of {sorted(COMMAND_KINDS)} (got {kind!r})"
+        elif command.agent not in p.agent_map:
+            problem = (
+                f"no agent {command.agent!r} in the profile (agents: {', '.join(p.agent_map)})"
             )
-        if command.agent not in p.agent_map:
-            raise ActuatorFailed(
-                f"{where}: no agent {command.agent!r} in the profile "
-                f"(agents: {', '.join(p.agent_map)})"
-            )
-        spec = p.agent(command.agent)
-        if command.kind == "pose" and command.name not in spec.poses:
-            raise ActuatorFailed(
-                f"{where}: agent {command.agent!r} has no pose {command.name!r} "
-                f"(poses: {', '.join(spec.poses) or 'none'})"
-            )
-        if command.kind == "anim" and command.name not in spec.animations:
-            raise ActuatorFailed(
-                f"{where}: agent {command.agent!r} has no animation {command.name!r} "
-                f"(animations: {', '.join(spec.animations) or 'none'})"
-            )
-        if command.kind in ("look", "point") and command.target is None:
-            raise ActuatorFailed(f"{where}: a {command.kind} command needs a target (got None)")
-        if command.kind == "turn" and command.angle_deg is None:
-            raise ActuatorFailed(f"{where}: a turn command needs angle_deg (got None)")
+        else:
+            spec = p.agent(command.agent)
+            if kind == "pose" and command.name not in spec.poses:
+                problem = (
+                    f"agent {command.agent!r} has no pose {command.name!r} "
+                    f"(poses: {', '.join(spec.poses) or 'none'})"
+                )
+            elif kind == "anim" and command.name not in spec.animations:
+                problem = (
+                    f"agent {command.agent!r} has no animation {command.name!r} "
+                    f"(animations: {', '.join(spec.animations) or 'none'})"
+                )
+            elif kind in ("look", "point") and command.target is None:
+                problem = f"a {kind} command needs a target (got None)"
+            elif kind == "turn" and command.angle_deg is None:
+                problem = "a turn command needs angle_deg (got None)"
+        if problem is not None:
+            raise ActuatorFailed(f"sim robot '{p.name}', command {command.action_id!r}: {problem}")
 
     # ------------------------------------------------------------------ state
 

@@ -928,7 +928,7 @@ def speech_items(
                     "mark": "word",
                     "offset": (w.offset or 0) + base,
                     "length": w.length,
-                    "text": _word_text(text, w),
+                    "text": text[w.offset or 0 : (w.offset or 0) + w.length],  # _word_text's
                 }
                 if w.length is not None
                 else {
