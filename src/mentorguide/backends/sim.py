@@ -676,7 +676,10 @@ class _Motion:
     def delay(self, now: float) -> float:
         """Seconds to the next tick (shortened to the start of a scheduled loss)."""
         robot = self.robot
-        step = min(robot.progress_interval, max(0.0, self.total - (now - self.start)))
+        step = robot.progress_interval  # min(interval, max(0.0, left)), without the calls
+        left = self.total - (now - self.start)
+        if left < step:
+            step = left if left > 0.0 else 0.0
         return robot._step(step, now) if robot._lost else step
 
     def tick(self, now: float) -> float:

@@ -26,7 +26,7 @@ import re
 from bisect import bisect_left, bisect_right
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Protocol, TypeGuard, runtime_checkable
 
 from mentorguide.clock import VirtualEventLoop
 from mentorguide.errors import RobotLost
@@ -346,6 +346,7 @@ class _Run:
         self.interjections: set[asyncio.Future[float]] = set()  # answers spoken while paused
         self.silent_since: float | None = None  # speech stopped for a pause (not recorded yet)
         self.lost: RobotLost | None = None  # the robot went away during the run
+        self._batch: bool | None = None  # the controller is a BatchController (asked once)
 
     # ------------------------------------------------------------------ the run
 
@@ -820,7 +821,7 @@ class _Run:
         for cue, _ in cues:
             self.sent.add(cue.mark)
         controller = self.p.controller
-        if len(cues) > 1 and isinstance(controller, BatchController):
+        if len(cues) > 1 and self._batches(controller):
             controller.request_many(
                 [
                     Ask(c.tag.action, offset=c.tag.offset, planned_t=round6(planned))
@@ -832,6 +833,13 @@ class _Run:
             controller.request(
                 c.tag.action, source="scenario", offset=c.tag.offset, planned_t=round6(planned)
             )
+
+    def _batches(self, controller: Controller) -> TypeGuard[BatchController]:
+        """``isinstance(controller, BatchController)``, asked once a run (a protocol's
+        isinstance looks up each of its members)."""
+        if self._batch is None:
+            self._batch = isinstance(controller, BatchController)
+        return self._batch
 
     def _send_unsent(self) -> None:
         """Tags whose marks an engine failed to report, sent now: one instant."""
