@@ -303,6 +303,19 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         self._ready.append(handle)
         return handle
 
+    def call_soon(  # type: ignore[override]
+        self, callback: Callable[..., object], *args: Any, context: Any = None
+    ) -> asyncio.Handle:
+        """``BaseEventLoop.call_soon`` without its two further calls outside debug mode
+        (a future's callbacks, a task's steps come here)."""
+        if self._debug:
+            return super().call_soon(callback, *args, context=context)
+        if self._closed:  # type: ignore[attr-defined]
+            raise RuntimeError("Event loop is closed")
+        handle = _filled(_new_handle(_Handle), callback, args, self, context)
+        self._ready.append(handle)
+        return handle
+
     def call_later(  # type: ignore[override]
         self, delay: float, callback: Callable[..., object], *args: Any, context: Any = None
     ) -> asyncio.TimerHandle:
