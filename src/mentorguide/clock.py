@@ -99,14 +99,22 @@ exactly in floating point, so a run gives the same trace whatever moment it star
 never decided by rounding noise."""
 
 
-def _on_grid(t: float) -> float:
-    return round(t / TICK) * TICK
-
-
 _HALF_EVEN = 1.5 * 2.0**52
 """``(x + _HALF_EVEN) - _HALF_EVEN`` is ``round(x)`` as a float, for ``|x|`` < 2⁵¹ (one
-addition and one subtraction where ``round`` is a call)."""
+addition and one subtraction where ``round`` is a call; one per timer)."""
 _GRID_SPAN = 2.0**51
+
+
+def _on_grid(t: float) -> float:
+    """The grid point nearest ``t`` (``round(t / TICK) * TICK``); ``t`` itself past the
+    grid (about 1e299 s, or inf: a time never reached)."""
+    x = t / TICK
+    if -_GRID_SPAN < x < _GRID_SPAN:
+        return ((x + _HALF_EVEN) - _HALF_EVEN) * TICK
+    try:
+        return round(x) * TICK
+    except OverflowError:
+        return t
 
 
 class _FifoTimerHandle(asyncio.TimerHandle):
@@ -254,14 +262,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         if self._debug:
             self._check_thread()  # type: ignore[attr-defined]
             self._check_callback(callback, "call_at")  # type: ignore[attr-defined]
-        x = when / TICK
-        if -_GRID_SPAN < x < _GRID_SPAN:  # round(x) * TICK: the nearest grid point
-            due = ((x + _HALF_EVEN) - _HALF_EVEN) * TICK
-        else:
-            try:
-                due = round(x) * TICK
-            except OverflowError:  # past the grid (about 1e299 s, or inf): never reached
-                due = when
+        due = _on_grid(when)
         timer: _FifoTimerHandle = self._timer(due, callback, args, context)
         heapq.heappush(self._timers, (due, self._timer_count, timer))
         timer._scheduled = True
@@ -338,10 +339,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         recorded word). Anything else due at that instant and it runs as the timer it
         is. ``cancel()`` the returned handle as any timer's.
         """
-        try:
-            due = round(when / TICK) * TICK
-        except OverflowError:
-            due = when
+        due = _on_grid(when)
         timer = self._timer(due, callback, args, None)
         heapq.heappush(self._lazy, (due, self._timer_count, timer))
         return timer  # type: ignore[no-any-return]
@@ -357,14 +355,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         ``again``: the handle whose step is running now; when it is one of these, it is
         scheduled once more (its step, its context) instead of a new one being built.
         """
-        x = when / TICK
-        if -_GRID_SPAN < x < _GRID_SPAN:  # round(x) * TICK: the nearest grid point
-            due = ((x + _HALF_EVEN) - _HALF_EVEN) * TICK
-        else:
-            try:
-                due = round(x) * TICK
-            except OverflowError:
-                due = when
+        due = _on_grid(when)
         timer: LazyStep
         if type(again) is LazyStep and again._woken and not again._cancelled:
             timer = again  # spent: its step is the one running
