@@ -876,12 +876,7 @@ class MotionHandle:
             motion.completed(now)
             self._end(None)
             return
-        delay = motion.delay(now)
-        if delay > 0 and virtual is not None:  # _wait's lazy step (every tick: a frame less)
-            self._handle = virtual.call_lazy_step_at(now + delay, self._step, running)
-            self._state = "timer"
-            return
-        self._wait(now, delay, running)
+        self._wait(now, motion.delay(now), running)
 
     def _end(self, error: BaseException | None) -> None:
         self._done = True  # first: a cancel from on_end comes too late (the task was ending)
