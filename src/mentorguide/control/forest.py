@@ -42,7 +42,7 @@ from mentorguide.language.actions import (
 from mentorguide.profile.model import Profile
 from mentorguide.protocols import Actuator, Ask, Clock, Command, PeopleSource
 from mentorguide.tour import Tour
-from mentorguide.trace import Trace, TraceEvent
+from mentorguide.trace import Trace, TraceEvent, round6
 
 if TYPE_CHECKING:
     from mentorguide.backends.sim import MotionHandle
@@ -181,7 +181,6 @@ class AgentForest:
         self._on_deadline = self._deadline_passed
         # what a command names as its resources (a run's sorted resources as a tuple)
         self._resource_tuples = {a: tuple(r) for a, r in self._sorted_resources.items()}
-        self._round6: dict[float, float] = {}
         self._durations: dict[tuple[int, str], tuple[Action, float]] = {}
 
     # ------------------------------------------------------------------ public
@@ -579,9 +578,7 @@ class AgentForest:
         run.command = command
         self._hold(run)
         record = self._record("start", run, now)
-        duration = run.duration
-        rounded = self._round6.get(duration)
-        record["duration"] = rounded if rounded else self._rounded(duration)
+        record["duration"] = round6(run.duration)
         if command.kind in _CHOSEN_KINDS or command.person is not None:
             _add_chosen(record, command)
         self.trace.append(record)
@@ -856,16 +853,6 @@ class AgentForest:
             record["parent"] = run.parent
         return record
 
-    def _rounded(self, value: float) -> float:
-        """``round(value, 6)``, remembered per value: a catalogue has few durations and
-        ``round`` to digits formats the float (a few thousand instructions)."""
-        rounded = self._round6.get(value)
-        if rounded is None or not rounded:  # not 0.0: -0.0 == 0.0 shares a key
-            if len(self._round6) >= 4096:
-                self._round6.clear()
-            rounded = self._round6[value] = round(value, 6)
-        return rounded
-
     def _priority(self, action: Action, source: str) -> int:
         p = self.priorities
         if source == "default":
@@ -943,8 +930,8 @@ def _add_chosen(record: TraceEvent, command: Command) -> None:
     kind = command.kind
     if kind == "look" or kind == "point":
         if command.target is not None:
-            record["target"] = [round(v, 6) for v in command.target]
+            record["target"] = [round6(v) for v in command.target]
     elif kind == "turn" and command.angle_deg is not None:
-        record["heading"] = round(command.angle_deg, 6)
+        record["heading"] = round6(command.angle_deg)
     if command.person is not None:
         record["person"] = command.person
