@@ -185,31 +185,6 @@ def _controller(
     raise ScenarioError(f"experiment: unknown system {system!r}; use one of {list(SYSTEMS)}")
 
 
-async def run_scenario(
-    scenario: Scenario,
-    system: System,
-    profile: Profile,
-    tour: Tour,
-    *,
-    clock: Clock,
-    language: str = "en",
-    seed: int = 0,
-    words: bool = True,
-) -> list[TraceEvent]:
-    """Play one parsed scenario on one system (SimRobot, timing model); its trace events.
-
-    The player records the speech pauses (and, with ``words``, every word) of the
-    timing plan in the trace as ``speech_mark`` events.
-
-    The first record is the trace header (:func:`mentorguide.trace.make_header`).
-
-    Must run on a loop whose clock is ``clock`` (a :class:`VirtualClock` for experiments).
-    """
-    return await _run_scenario(
-        scenario, system, profile, tour, clock=clock, language=language, seed=seed, words=words
-    )
-
-
 class _PlansOfOneExperiment(TimingModel):
     """The timing model (words left out, as in :func:`run_scenario`) of one
     :func:`run_experiment` call. A plan is a pure function of the utterance, and every
@@ -227,7 +202,7 @@ class _PlansOfOneExperiment(TimingModel):
         return plan
 
 
-async def _run_scenario(
+async def run_scenario(
     scenario: Scenario,
     system: System,
     profile: Profile,
@@ -237,9 +212,19 @@ async def _run_scenario(
     language: str = "en",
     seed: int = 0,
     words: bool = True,
-    engine: TimingModel | None = None,
+    speech: TimingModel | None = None,
 ) -> list[TraceEvent]:
-    """:func:`run_scenario`, on ``engine`` when given (else a fresh timing model)."""
+    """Play one parsed scenario on one system (SimRobot, timing model); its trace events.
+
+    The player records the speech pauses (and, with ``words``, every word) of the
+    timing plan in the trace as ``speech_mark`` events. ``speech``: the timing model to
+    speak through (a fresh one, words left out, when not given; :func:`run_experiment`
+    gives every run of a call one that plans each utterance once).
+
+    The first record is the trace header (:func:`mentorguide.trace.make_header`).
+
+    Must run on a loop whose clock is ``clock`` (a :class:`VirtualClock` for experiments).
+    """
     trace = Trace(
         clock.now,
         header=make_header(
@@ -253,9 +238,9 @@ async def _run_scenario(
     )
     robot = SimRobot(profile)
     controller = _controller(system, profile, robot, clock, trace, tour, seed)
-    if engine is None:
-        engine = TimingModel(clock, words=False)  # the player records words from the plan
-    player = Player(controller, engine, clock=clock, trace=trace, words=words)
+    if speech is None:
+        speech = TimingModel(clock, words=False)  # the player records words from the plan
+    player = Player(controller, speech, clock=clock, trace=trace, words=words)
     try:
         async with asyncio.timeout(_RUN_TIMEOUT):
             await player.play(scenario, language=language)
@@ -324,7 +309,7 @@ def run_experiment(
                     t_wall = time.perf_counter()
                     scenario = parsed[(item.id, system)]
                     language = item.exhibit.language
-                    events = await _run_scenario(
+                    events = await run_scenario(
                         scenario,
                         system,
                         profile,
@@ -332,7 +317,7 @@ def run_experiment(
                         clock=clock,
                         language=language,
                         seed=seed,
-                        engine=speech,
+                        speech=speech,
                     )
                     problems: tuple[str, ...] = ()
                     if check:
