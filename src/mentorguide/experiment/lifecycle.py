@@ -122,18 +122,6 @@ def action_records(events: Iterable[TraceEvent]) -> list[ActionRecord]:
             rec = records[aid] = ActionRecord(action_id=aid)
         kind = e["event"]
         t = float(e["t"])
-        if kind == "progress":  # the most frequent: only the fields any event may set
-            if not rec.action and "action" in e:
-                rec.action = str(e["action"])
-            if rec.request_t is None:
-                if "source" in e:
-                    rec.source = str(e["source"])
-                rec.request_t = t
-            if e.get("priority") is not None:
-                rec.priority = int(e["priority"])
-            if e.get("parent") is not None:
-                rec.parent = str(e["parent"])
-            continue
         is_request = kind == "request"
         if "action" in e and (not rec.action or is_request or kind == "start"):
             rec.action = str(e["action"])
