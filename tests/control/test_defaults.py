@@ -207,3 +207,26 @@ def test_defaults_exh_restarts_only_the_quiet_periods_of_what_it_uses(make: Any,
         assert right["t"] == pytest.approx(end + 10.0)
 
     run(body)
+
+
+def test_profile_derived_is_kept_per_profile_object_while_it_lives(profile: Any) -> None:
+    import gc
+
+    from mentorguide.control import forest as forest_module
+    from mentorguide.control.defaults import _parsed_defaults
+    from mentorguide.control.forest import profile_derived
+
+    first = profile_derived(profile, _parsed_defaults)
+    assert profile_derived(profile, _parsed_defaults) is first
+
+    def build(p: Any) -> list[str]:
+        return [a.name for a in p.agents]
+
+    copy = profile.model_copy()  # equal, but another object: worked out again
+    names = profile_derived(copy, build)
+    assert profile_derived(copy, build) is names
+    assert profile_derived(profile, build) is not names
+    key = (id(copy), build)
+    del copy
+    gc.collect()
+    assert key not in forest_module._DERIVED

@@ -21,9 +21,10 @@ from functools import partial
 
 from mentorguide.control.agent import Run
 from mentorguide.control.commands import action_agent, action_tag
-from mentorguide.control.forest import AgentForest
+from mentorguide.control.forest import AgentForest, profile_derived
 from mentorguide.language import parse_action
 from mentorguide.language.actions import Action, Look
+from mentorguide.profile.model import Profile
 
 __all__ = ["Defaults"]
 
@@ -47,6 +48,45 @@ class _AgentDefaults:
     fire_background: Callable[[], None] | None = None
 
 
+_Static = tuple[
+    str, frozenset[str], Action | None, str | None, float, float | None,
+    tuple[Action, ...], float, bool,
+]  # fmt: skip
+"""The fields of an :class:`_AgentDefaults` that come from the profile, in order."""
+
+
+def _parsed_defaults(
+    profile: Profile,
+) -> tuple[tuple[_Static, ...], dict[str, tuple[int, ...]]]:
+    """Each agent's default and background, parsed, and per resource the indices of the
+    agents holding it (see :func:`~mentorguide.control.forest.profile_derived`)."""
+    found: list[_Static] = []
+    by_resource: dict[str, list[int]] = {r: [] for r in profile.resources}
+    for spec in profile.agents:
+        if spec.default is None and not spec.background:
+            continue
+        default = parse_action(spec.default, profile) if spec.default is not None else None
+        background = tuple(parse_action(text, profile) for text in spec.background)
+        agent = action_agent(default, profile) if default is not None else spec.name
+        resources = profile.subtree_resources[agent]
+        for r in sorted(resources):
+            by_resource[r].append(len(found))
+        found.append(
+            (
+                agent,
+                resources,
+                default,
+                action_tag(default) if default is not None else None,
+                spec.default_delay or 0.0,
+                spec.default_duration,
+                background,
+                spec.background_delay or 0.0,
+                isinstance(default, Look) and default.target == "listener",
+            )
+        )
+    return tuple(found), {r: tuple(indices) for r, indices in by_resource.items()}
+
+
 class Defaults:
     """Schedules each agent's default and background actions; a forest listener."""
 
@@ -54,32 +94,16 @@ class Defaults:
         self.forest = forest
         self.rng = random.Random(f"mentorguide-background-{seed}")
         self.active = False
-        profile = forest.profile
+        statics, by_resource = profile_derived(forest.profile, _parsed_defaults)
         self._states: list[_AgentDefaults] = []
-        by_resource: dict[str, list[_AgentDefaults]] = {r: [] for r in profile.resources}
-        for spec in profile.agents:
-            if spec.default is None and not spec.background:
-                continue
-            default = parse_action(spec.default, profile) if spec.default is not None else None
-            background = tuple(parse_action(text, profile) for text in spec.background)
-            agent = action_agent(default, profile) if default is not None else spec.name
-            state = _AgentDefaults(
-                agent=agent,
-                resources=profile.subtree_resources[agent],
-                default=default,
-                default_tag=action_tag(default) if default is not None else None,
-                delay=spec.default_delay or 0.0,
-                duration=spec.default_duration,
-                background=background,
-                background_delay=spec.background_delay or 0.0,
-                resent=isinstance(default, Look) and default.target == "listener",
-            )
+        for static in statics:
+            state = _AgentDefaults(*static)
             state.fire_default = partial(self._fire_default, state)
             state.fire_background = partial(self._fire_background, state)
             self._states.append(state)
-            for r in sorted(state.resources):
-                by_resource[r].append(state)
-        self._by_resource = {r: tuple(s) for r, s in by_resource.items()}
+        self._by_resource = {
+            r: tuple(self._states[i] for i in indices) for r, indices in by_resource.items()
+        }
         self._affected_by: dict[tuple[str, ...], tuple[_AgentDefaults, ...]] = {}
         self._affected_by_agent: dict[str, tuple[_AgentDefaults, ...]] = {}
         self._clock_call_at = getattr(forest.clock, "call_at", None)

@@ -15,10 +15,11 @@ decision out and writes the trace (SPEC §7). An actuator call runs under
 from __future__ import annotations
 
 import asyncio
+import weakref
 from collections import OrderedDict, deque
 from collections.abc import Callable, Sequence
 from functools import partial
-from typing import TYPE_CHECKING, Any, Literal, Protocol
+from typing import TYPE_CHECKING, Any, Literal, Protocol, TypeVar
 
 from mentorguide.control.agent import Agent, Outcome, Run, new_run
 from mentorguide.control.android import AndroidAgent, ExhibitPlan
@@ -59,6 +60,73 @@ recently used first out; a profile with a larger catalogue gets room for it twic
 
 
 _NO_RESOURCES: frozenset[str] = frozenset()
+
+_T = TypeVar("_T")
+_DERIVED: dict[tuple[int, Callable[[Profile], Any]], tuple[weakref.ref[Profile], Any]] = {}
+
+
+def profile_derived(profile: Profile, build: Callable[[Profile], _T]) -> _T:
+    """``build(profile)``, worked out once per profile object and kept while it lives: a
+    profile is immutable, and a forest (a dispatcher) is built per play."""
+    key = (id(profile), build)
+    known = _DERIVED.get(key)
+    if known is not None and known[0]() is profile:
+        value: _T = known[1]
+        return value
+    value = build(profile)
+
+    def forget(ref: weakref.ref[Profile]) -> None:
+        if _DERIVED.get(key, (None,))[0] is ref:
+            del _DERIVED[key]
+
+    _DERIVED[key] = (weakref.ref(profile, forget), value)
+    return value
+
+
+class _Shape:
+    """What a forest reads of its profile's agent tree, per agent (see :func:`profile_derived`)."""
+
+    __slots__ = (
+        "ancestors",
+        "prepared_max",
+        "resource_tuples",
+        "resources",
+        "scope",
+        "sorted_resources",
+    )
+
+    def __init__(self, profile: Profile) -> None:
+        self.ancestors = {a: frozenset(anc) for a, anc in profile.ancestors.items()}
+        self.scope = {
+            a: frozenset((a, *profile.ancestors[a], *profile.descendants[a]))
+            for a in profile.agent_map
+        }
+        self.resources = profile.subtree_resources
+        self.sorted_resources = {a: sorted(r) for a, r in self.resources.items()}
+        # what a command names as its resources (a run's sorted resources as a tuple)
+        self.resource_tuples = {a: tuple(r) for a, r in self.sorted_resources.items()}
+        catalogue = sum(len(a.poses) + len(a.animations) for a in profile.agents)
+        self.prepared_max = max(_PREPARED_CACHE, 2 * catalogue)
+
+
+def _safe_waves(profile: Profile) -> tuple[tuple[Action, ...], ...]:
+    """The agents' safe actions in waves (see :meth:`AgentForest.halt`; parsed at the first
+    halt, then kept: see :func:`profile_derived`)."""
+    waves: list[tuple[set[str], list[Action]]] = []
+    for spec in profile.agents:
+        text = spec.safe_action
+        if text is None:
+            continue
+        action = parse_action(text, profile)
+        held = set(profile.subtree_resources[action_agent(action, profile)])
+        later = [i for i, (used, _) in enumerate(waves) if used & held]
+        index = later[-1] + 1 if later else 0
+        if index == len(waves):
+            waves.append((set(), []))
+        waves[index][0].update(held)
+        waves[index][1].append(action)
+    return tuple(tuple(actions) for _, actions in waves)
+
 
 _PROGRESS_STEP = 0.25
 """The trace records an action's progress at the first report at or after each quarter."""
@@ -147,13 +215,11 @@ class AgentForest:
                 agent = Agent(spec, profile)
             agent.setup()
             self.agents[spec.name] = agent
-        self._ancestors = {a: frozenset(anc) for a, anc in profile.ancestors.items()}
-        self._scope = {
-            a: frozenset((a, *profile.ancestors[a], *profile.descendants[a]))
-            for a in profile.agent_map
-        }
-        self._resources = profile.subtree_resources
-        self._sorted_resources = {a: sorted(r) for a, r in self._resources.items()}
+        shape = profile_derived(profile, _Shape)
+        self._ancestors = shape.ancestors
+        self._scope = shape.scope
+        self._resources = shape.resources
+        self._sorted_resources = shape.sorted_resources
         self.holders: dict[str, list[Run]] = {r: [] for r in profile.resources}
         self.alive: dict[str, Run] = {}
         self.listeners: list[ForestListener] = []
@@ -167,8 +233,7 @@ class AgentForest:
         self._waiters: list[asyncio.Future[None]] = []
         # by the action object's id: hashing a pydantic model costs more than the check
         self._prepared: OrderedDict[tuple[int, str | None], _Prepared] = OrderedDict()
-        catalogue = sum(len(a.poses) + len(a.animations) for a in profile.agents)
-        self._prepared_max = max(_PREPARED_CACHE, 2 * catalogue)
+        self._prepared_max = shape.prepared_max
         pr = self.priorities
         self._source_priority = {
             "default": pr.default,
@@ -179,8 +244,7 @@ class AgentForest:
         self._on_progress = self._progress  # bound once: a start binds them to its run
         self._on_end = self._performed
         self._on_deadline = self._deadline_passed
-        # what a command names as its resources (a run's sorted resources as a tuple)
-        self._resource_tuples = {a: tuple(r) for a, r in self._sorted_resources.items()}
+        self._resource_tuples = shape.resource_tuples
         self._durations: dict[tuple[int, str], tuple[Action, float]] = {}
 
     # ------------------------------------------------------------------ public
@@ -271,27 +335,11 @@ class AgentForest:
         self.set_stopped(True)
         self.cancel_all(by)
         await self.join()
-        for wave in self._safe_waves():
+        for wave in profile_derived(self.profile, _safe_waves):
             for action in wave:
                 self.request(action, source="stop")
             await self.wait_until(lambda: not self.alive)
         await self.join()
-
-    def _safe_waves(self) -> list[list[Action]]:
-        waves: list[tuple[set[str], list[Action]]] = []
-        for spec in self.profile.agents:
-            text = spec.safe_action
-            if text is None:
-                continue
-            action = parse_action(text, self.profile)
-            held = set(self.profile.subtree_resources[action_agent(action, self.profile)])
-            later = [i for i, (used, _) in enumerate(waves) if used & held]
-            index = later[-1] + 1 if later else 0
-            if index == len(waves):
-                waves.append((set(), []))
-            waves[index][0].update(held)
-            waves[index][1].append(action)
-        return [actions for _, actions in waves]
 
     def busy(self, resources: frozenset[str], above: int | None = None) -> bool:
         """Whether an action (of priority > ``above``, if given) holds one of ``resources``."""
