@@ -16,6 +16,7 @@ player watches it and ends a run ``robot_lost``).
 from __future__ import annotations
 
 import importlib
+import weakref
 from collections.abc import AsyncIterator, Awaitable, Callable
 from contextlib import asynccontextmanager
 from types import ModuleType
@@ -122,7 +123,25 @@ def backend_name(actuator: Actuator) -> str:
     return type(actuator).__name__
 
 
+_CONFORMS: weakref.WeakKeyDictionary[type, dict[type, bool]] = weakref.WeakKeyDictionary()
+"""Per backend class, whether it is each runtime-checkable protocol asked about (a
+protocol's members are the class's methods and properties; an ``isinstance`` against a
+protocol looks up every member, ~90 k instructions, once per scenario)."""
+
+
+def conforms(actuator: object, protocol: type) -> bool:
+    """``isinstance(actuator, protocol)`` for a runtime-checkable protocol, worked out once
+    per class of actuator."""
+    known = _CONFORMS.get(type(actuator))
+    if known is None:
+        known = _CONFORMS[type(actuator)] = {}
+    result = known.get(protocol)
+    if result is None:
+        result = known[protocol] = isinstance(actuator, protocol)
+    return result
+
+
 def robot_liveness(actuator: Actuator) -> RobotLiveness | None:
     """The backend as a :class:`~mentorguide.protocols.RobotLiveness` when it can tell
     whether its robot is there (Zenoh, sim), else None."""
-    return actuator if isinstance(actuator, RobotLiveness) else None
+    return cast(RobotLiveness, actuator) if conforms(actuator, RobotLiveness) else None

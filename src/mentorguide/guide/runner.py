@@ -24,12 +24,12 @@ import math
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import py_trees
 
 from mentorguide.audience.scripted import ShiftedPeople
-from mentorguide.backends import robot_liveness
+from mentorguide.backends import conforms, robot_liveness
 from mentorguide.clock import LoopClock
 from mentorguide.errors import BackendUnavailable, NavigationFailed, RobotLost, ScenarioError
 from mentorguide.guide.present import ScenarioChooser
@@ -248,8 +248,8 @@ class TourRunner:
         self._questions: QuestionFlow | None = None
         self.liveness = robot_liveness(actuator)
         nav = (
-            actuator
-            if isinstance(actuator, Navigator) and getattr(actuator, "can_navigate", True)
+            cast(Navigator, actuator)
+            if conforms(actuator, Navigator) and getattr(actuator, "can_navigate", True)
             else None
         )
         self.navigator: Navigator | None = nav
