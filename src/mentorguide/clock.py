@@ -21,11 +21,14 @@ browser test) watches a tour at 4× while every timer keeps its order.
 
 from __future__ import annotations
 
+import _signal  # type: ignore[import-not-found]
 import asyncio
 import heapq
 import math
 import selectors
+import threading
 import time
+from asyncio.runners import _cancel_all_tasks  # type: ignore[attr-defined]
 from collections import deque
 from collections.abc import Awaitable, Callable, Coroutine
 from contextvars import Context, copy_context
@@ -222,9 +225,11 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
     """An asyncio loop whose ``time()`` is virtual and jumps to the next timer."""
 
     # BaseEventLoop's fields this loop reads (set by its __init__)
+    _asyncgens: Any
     _clock_resolution: float
     _current_handle: asyncio.Handle | None
     _debug: bool
+    _default_executor: Any
     _ready: deque[Any]
     _stopping: bool
     _timer_cancelled_count: int
@@ -669,8 +674,7 @@ class VirtualClock(LoopClock):
     virtual = True
 
     def run(self, main: Coroutine[Any, Any, T] | Callable[[], Awaitable[T]]) -> T:
-        with asyncio.Runner(loop_factory=VirtualEventLoop) as runner:
-            return runner.run(_as_coro(main, self))
+        return _run_virtual(_as_coro(main, self))
 
 
 class ScaledClock(LoopClock):
@@ -691,6 +695,59 @@ class ScaledClock(LoopClock):
     def run(self, main: Coroutine[Any, Any, T] | Callable[[], Awaitable[T]]) -> T:
         with asyncio.Runner(loop_factory=lambda: ScaledEventLoop(self.scale)) as runner:
             return runner.run(_as_coro(main, self))
+
+
+def _run_virtual(main: Coroutine[Any, Any, T]) -> T:
+    """``asyncio.Runner(loop_factory=VirtualEventLoop).run(main)`` and its close, less
+    what has nothing to do: async generators and the default executor are shut down
+    only when there are any, and Ctrl-C's handler is set through ``_signal``, which
+    ``signal`` wraps in enum conversions (half the Runner's cost: 0.32 M of a 0.65 M
+    run of nothing, which a 70 s play pays too).
+    """
+    if asyncio._get_running_loop() is not None:
+        raise RuntimeError("Runner.run() cannot be called from a running event loop")
+    loop = VirtualEventLoop()
+    try:
+        task = loop.create_task(main, context=copy_context())
+        interrupts = 0
+
+        def on_sigint(signum: int, frame: object) -> None:  # Runner._on_sigint
+            nonlocal interrupts
+            interrupts += 1
+            if interrupts == 1 and not task.done():
+                task.cancel()
+                loop.call_soon_threadsafe(lambda: None)  # wake a loop blocked in select()
+                return
+            raise KeyboardInterrupt()
+
+        handler: Callable[[int, object], None] | None = None
+        if (
+            threading.current_thread() is threading.main_thread()
+            and _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler
+        ):
+            try:
+                _signal.signal(_signal.SIGINT, on_sigint)
+                handler = on_sigint
+            except ValueError:  # an interpreter without signals (as Runner.run)
+                pass
+        try:
+            return loop.run_until_complete(task)
+        except asyncio.CancelledError:
+            if interrupts > 0 and task.uncancel() == 0:
+                raise KeyboardInterrupt()  # noqa: B904 (as Runner.run raises it)
+            raise
+        finally:
+            if handler is not None and _signal.getsignal(_signal.SIGINT) is handler:
+                _signal.signal(_signal.SIGINT, _signal.default_int_handler)
+    finally:
+        try:  # Runner.close
+            _cancel_all_tasks(loop)
+            if loop._asyncgens:
+                loop.run_until_complete(loop.shutdown_asyncgens())
+            if loop._default_executor is not None:
+                loop.run_until_complete(loop.shutdown_default_executor())
+        finally:
+            loop.close()
 
 
 async def sleep(delay: float) -> None:
