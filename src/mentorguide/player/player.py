@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import re
 from bisect import bisect_left, bisect_right
 from collections.abc import Callable
@@ -326,7 +327,6 @@ class _Run:
         self.recorder: _Recorder | None = None
         self.last_word: tuple[float, str] | None = None  # live words (no plan)
         # segments and pause state
-        self.words: tuple[Word, ...] = split_words(utterance.text)
         self.base = 0  # offset of the current segment in the whole text
         self.segment = utterance
         self.seg_t0: float | None = None
@@ -347,6 +347,11 @@ class _Run:
         self.silent_since: float | None = None  # speech stopped for a pause (not recorded yet)
         self.lost: RobotLost | None = None  # the robot went away during the run
         self._batch: bool | None = None  # the controller is a BatchController (asked once)
+
+    @functools.cached_property
+    def words(self) -> tuple[Word, ...]:
+        """The whole utterance's words: only pausing needs them, split when first asked."""
+        return split_words(self.utterance.text)
 
     # ------------------------------------------------------------------ the run
 

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import re
 from bisect import bisect_right
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from mentorguide.protocols import SpeechEvent, Utterance
 
@@ -37,23 +38,27 @@ class Word:
     text: str
 
 
-# A Word filled through its slots, as its __init__ would (which costs a frame and three
-# object.__setattr__ calls a word: split_words runs on every scenario text of a play)
-_new_word = Word.__new__
-_set_start: Callable[[Word, int], None] = Word.__dict__["start"].__set__
-_set_end: Callable[[Word, int], None] = Word.__dict__["end"].__set__
-_set_text: Callable[[Word, str], None] = Word.__dict__["text"].__set__
+def _slots_twin(cls: type) -> Any:
+    """A plain class with the slots of the frozen slots dataclass ``cls`` (the same
+    layout): one of its instances, filled by plain attribute stores and then given
+    ``cls`` as ``__class__``, is what ``cls(...)`` makes, at about a third of the cost
+    (no ``__init__`` frame, no ``object.__setattr__`` call a field). For the words and
+    speech events built by the hundred a play."""
+    return type(f"_{cls.__name__}Twin", (), {"__slots__": cls.__dict__["__slots__"]})
+
+
+_WordTwin = _slots_twin(Word)
+_EventTwin = _slots_twin(SpeechEvent)
 
 
 def split_words(text: str) -> tuple[Word, ...]:
     """The words of ``text`` in order (punctuation and white space are not words)."""
     words: list[Word] = []
     for m in _WORD.finditer(text):
-        word = _new_word(Word)
-        start, end = m.span()
-        _set_start(word, start)
-        _set_end(word, end)
-        _set_text(word, m.group())
+        word = _WordTwin()  # Word(start, end, text), see _slots_twin
+        word.start, word.end = m.span()
+        word.text = m.group()
+        word.__class__ = Word
         words.append(word)
     return tuple(words)
 

@@ -11,14 +11,16 @@ which makes it work the same in virtual and in real time.
 
 from __future__ import annotations
 
+import math
 import re
-from bisect import bisect_right
+from bisect import bisect_left, bisect_right
 from collections.abc import Mapping
 from dataclasses import dataclass
 from operator import attrgetter
 
-from mentorguide.player.speech.plan import _WORD, SpeechPlan, Word
+from mentorguide.player.speech.plan import _WORD, SpeechPlan, Word, _EventTwin
 from mentorguide.protocols import Clock, SpeechEvent, SpeechListener, Utterance
+from mentorguide.trace import round6
 
 __all__ = [
     "LANGUAGE_RATES",
@@ -49,16 +51,21 @@ _VOWEL_GROUP = re.compile(f"[{_VOWELS}]+")
 _DIGIT = re.compile(r"\d")
 _STOP = re.compile(r"[.!?…]")
 _COMMA = re.compile(r"[,;:—–]| - ")
+_GAP_WORD = re.compile(rf"(\W*)({_WORD.pattern})")
+"""A word and the gap before it: between two of ``_WORD``'s matches is only non-word text."""
+_NEVER = math.inf  # no pause left
 
 
 def _syllables(word: str, language: str) -> float:
     """Syllables in a word: vowel groups (English silent final e), ~1.2 per digit."""
     lower = word.lower()
     groups = len(_VOWEL_GROUP.findall(lower))
-    digits = 0 if lower.isalpha() else len(_DIGIT.findall(lower))  # letters are no digits
-    if language == "en" and groups > 1 and lower.endswith("e") and not lower.endswith("le"):
+    if groups > 1 and lower[-1] == "e" and language == "en" and lower[-2] != "l":
         groups -= 1
-    return max(1.0, groups + 1.2 * digits)
+    if lower.isalpha():  # letters are no digits
+        return groups if groups > 1 else 1.0
+    syllables = groups + 1.2 * len(_DIGIT.findall(lower))
+    return syllables if syllables > 1.0 else 1.0
 
 
 def word_seconds(text: str, rate: LanguageRate, language: str, min_word: float = 0.12) -> float:
@@ -139,34 +146,40 @@ class TimingModel:
         silences: list[tuple[float, float]] = []  # from a word's end to the next start
         t = 0.0
         pi = 0
-        next_pause = pauses[0][0] if pauses else None
+        next_pause = pauses[0][0] if pauses else _NEVER
         rate = self.rate(language)
         min_word = self.min_word
         per_syllable, mean_syllables = 60.0 / rate.wpm, rate.mean_syllables
         # within this plan a text repeats its words and its gaps: each worked out once
         seconds: dict[str, float] = {}
-        gap_pauses: dict[str, float] = {}
-        previous_end = 0  # offset after the previous word
+        gap_pauses: dict[str, float] = {}  # a gap's pause / speed
         word_end = 0.0  # when the previous word ended
-        first = True
-        for m in _WORD.finditer(text):
-            w_start, w_end = m.span()
-            if not first:
-                gap = text[previous_end:w_start]
+        w_end = 0
+        # one pass over the text: each word with the gap before it (_WORD's own matches)
+        for gap, word in _GAP_WORD.findall(text):
+            w_start = w_end + len(gap)
+            w_end = w_start + len(word)
+            if events:  # (the gap before the first word asks for no pause)
                 pause = gap_pauses.get(gap)
                 if pause is None:
-                    pause = gap_pauses[gap] = _gap_pause(gap, comma_pause, stop_pause)
-                t += pause / speed
-            while next_pause is not None and next_pause < w_end:
+                    pause = gap_pauses[gap] = _gap_pause(gap, comma_pause, stop_pause) / speed
+                t += pause
+            while next_pause < w_end:
                 t += max(0.0, pauses[pi][1])
                 pi += 1
-                next_pause = pauses[pi][0] if pi < n_pauses else None
-            if not first and t - word_end > 1e-6:
-                silences.append((round(word_end, 6), round(t - word_end, 6)))
+                next_pause = pauses[pi][0] if pi < n_pauses else _NEVER
+            if t - word_end > 1e-6 and events:
+                silences.append((round6(word_end), round6(t - word_end)))
             starts.append(t)
             ends.append(w_end)
-            events.append(SpeechEvent("word", t, None, w_start, w_end - w_start))
-            word = m.group()
+            event = _EventTwin()  # SpeechEvent("word", t, None, w_start, w_end - w_start),
+            event.kind = "word"  # built as plan._slots_twin says (this runs once a word)
+            event.t = t
+            event.name = None
+            event.offset = w_start
+            event.length = w_end - w_start
+            event.__class__ = SpeechEvent
+            events.append(event)
             took = seconds.get(word)
             if took is None:  # what word_duration gives, worked out once per word text
                 syllables = _syllables(word, language)  # word_seconds, without its frame:
@@ -174,15 +187,13 @@ class TimingModel:
                 seconds[word] = took
             t += took
             word_end = t
-            previous_end = w_end
-            first = False
         while pi < n_pauses:
             t += max(0.0, pauses[pi][1])
             pi += 1
         duration = t
-        if not first:
+        if events:
             if duration - word_end > 1e-6:
-                silences.append((round(word_end, 6), round(duration - word_end, 6)))
+                silences.append((round6(word_end), round6(duration - word_end)))
         elif duration > 0:
             silences.append((0.0, duration))
         marks: list[SpeechEvent] = []
@@ -215,13 +226,12 @@ def _merge(
         keyed.sort(key=lambda item: item[:3])
         return tuple(item[3] for item in keyed)
     out: list[SpeechEvent] = []
-    j, n = 0, len(words)
+    j = 0
     for mark in sorted(marks, key=_time):  # stable: marks of one time in their order
-        at = mark.t
-        while j < n and starts[j] < at:
-            out.append(words[j])
-            j += 1
+        k = bisect_left(starts, mark.t, j)  # the words before it
+        out += words[j:k]
         out.append(mark)
+        j = k
     out += words[j:]
     return tuple(out)
 
