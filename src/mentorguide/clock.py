@@ -241,8 +241,8 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         # (asyncio's _scheduled, a heap of the handles, stays empty)
         self._timers: list[tuple[float, int, _FifoTimerHandle]] = []
         self._lazy: list[tuple[float, int, _FifoTimerHandle]] = []
-        self._jumper = _JumpingSelector(self._advance, self._settle_lazy, self._lazy)
-        super().__init__(self._jumper)
+        # held as the loop's _selector only, which close() drops: no cycle outlives the loop
+        super().__init__(_JumpingSelector(self._advance, self._settle_lazy, self._lazy))
 
     def _advance(self, seconds: float) -> None:
         self._virtual_now = _on_grid(self._virtual_now + seconds)

@@ -885,9 +885,16 @@ class MotionHandle:
 
     def _finish(self) -> None:
         self._done = True
+        # the forest's callbacks hold its run, which holds this handle: let go of them
+        # (nothing calls them now), so a motion dies by reference counting, not by gc
+        self._on_progress = self._on_end = _ended
         waiter = self._waiter
         if waiter is not None and not waiter.done():
             waiter.set_result(None)
+
+
+def _ended(*_: object) -> None:
+    """What a finished :class:`MotionHandle` calls back (nothing: it no longer does)."""
 
 
 MotionStarter = Callable[..., MotionHandle]
