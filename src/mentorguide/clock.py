@@ -125,7 +125,9 @@ class _FifoTimerHandle(asyncio.TimerHandle):
 
     __slots__ = ("_seq",)  # set by VirtualEventLoop._timer (no __init__: one frame less)
     # asyncio's fields, as Handle.__init__ and TimerHandle.__init__ set them
+    _args: Any
     _callback: Callable[..., object] | None
+    _cancelled: bool
     _context: Context
     _loop: Any
     _repr: str | None
@@ -133,6 +135,21 @@ class _FifoTimerHandle(asyncio.TimerHandle):
     _seq: int
     _source_traceback: Any
     _when: float
+
+    def cancel(self) -> None:
+        """``TimerHandle.cancel`` in one frame outside debug mode (its three calls: every
+        action's deadline is cancelled when the action ends)."""
+        if self._cancelled:
+            return
+        loop = self._loop
+        if loop._debug:
+            super().cancel()
+            return
+        if self._scheduled:  # BaseEventLoop._timer_handle_cancelled
+            loop._timer_cancelled_count += 1
+        self._cancelled = True
+        self._callback = None
+        self._args = None
 
     def __lt__(self, other: object) -> bool:
         # every timer of a VirtualEventLoop is one of these (call_later goes through
@@ -358,12 +375,14 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         the step once queued (:meth:`LazyStep.woken` says which).
 
         ``again``: the handle whose step is running now; when it is one of these, it is
-        scheduled once more (its step, its context) instead of a new one being built.
+        scheduled once more (now for ``step``, in its context) instead of a new one
+        being built.
         """
         due = _on_grid(when)
         timer: LazyStep
         if type(again) is LazyStep and again._woken and not again._cancelled:
             timer = again  # spent: its step is the one running
+            timer._callback = step
             timer._when = due
             self._timer_count += 1
             timer._seq = self._timer_count
@@ -371,6 +390,19 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
             timer = self._timer(due, step, (), None, LazyStep)
         timer._woken = False
         heapq.heappush(self._lazy, (due, self._timer_count, timer))
+        return timer
+
+    def call_soon_step(self, step: Callable[[], object]) -> asyncio.Handle:
+        """``call_soon(step)``, queued as a lazy step already woken: when ``step`` goes on
+        with :meth:`call_lazy_step_at` (``again``: this handle), its handle is the one
+        scheduled (the simulated robot's first step of a motion, then its ticks)."""
+        if self._debug:
+            return self.call_soon(step)
+        if self._closed:  # type: ignore[attr-defined]
+            raise RuntimeError("Event loop is closed")
+        timer: LazyStep = self._timer(self._virtual_now, step, (), None, LazyStep)
+        timer._woken = True
+        self._ready.append(timer)
         return timer
 
     def _run_once(self) -> None:

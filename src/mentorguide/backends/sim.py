@@ -345,13 +345,15 @@ class SimRobot:
         entry = LogEntry(command=command, started=now)
         self.log.append(entry)
         try:
-            self._check_reachable(f"command {command.action_id!r}", now)
+            if self._lost:  # the message is built only when a loss may be on
+                self._check_reachable(f"command {command.action_id!r}", now)
             self._validate(command)
         except (ActuatorFailed, BackendUnavailable) as exc:
             entry.outcome, entry.ended, entry.error = "failed", now, str(exc)
             raise
-        fault = self._fault_for(command)
-        entry.fault = fault.kind if fault is not None else None
+        fault = self._fault_for(command) if self.faults else None
+        if fault is not None:
+            entry.fault = fault.kind
         for res in command.resources:
             holder = self._busy.get(res)
             if holder is not None:
@@ -773,7 +775,10 @@ class MotionHandle:
         self._done = False
         self._waiter: asyncio.Future[None] | None = None
         self._state = "begin"  # begin | timer | step | hang | "" (running its step or done)
-        self._handle: asyncio.Handle | None = loop.call_soon(self._begin)
+        virtual = self._virtual  # a virtual loop schedules this handle again for the ticks
+        self._handle: asyncio.Handle | None = (
+            loop.call_soon(self._begin) if virtual is None else virtual.call_soon_step(self._begin)
+        )
 
     def done(self) -> bool:
         return self._done
@@ -803,6 +808,7 @@ class MotionHandle:
     # ------------------------------------------------------------------ steps
 
     def _begin(self) -> None:
+        running = self._handle  # the handle this step runs from
         self._handle = None
         self._state = ""
         if self._must_cancel:  # cancelled before its first step: perform never ran
@@ -825,7 +831,7 @@ class MotionHandle:
             motion.release()
             self._end(exc)
             return
-        self._wait(now, motion.delay(now))
+        self._wait(now, motion.delay(now), running)
 
     def _wait(self, now: float, delay: float, running: asyncio.Handle | None = None) -> None:
         """Sleep ``delay`` to the next tick (``running``: the handle of the step that ends
