@@ -316,15 +316,17 @@ class Scenario:
         """What a speech engine says: marks ``t<index>`` at tags, pauses as silences."""
         from mentorguide.protocols import SpeechMark, Utterance  # not on a lint's path
 
-        marks = tuple(
-            SpeechMark(f"t{t.index}", t.offset)
-            for t in self.tags
-            if not isinstance(t.action, Pause)
+        marks: list[SpeechMark] = []
+        pauses: list[tuple[int, float]] = []
+        for t in self.tags:  # one pass: each Tag of a Tags is built as it is read
+            action = t.action
+            if isinstance(action, Pause):
+                pauses.append((t.offset, action.seconds))
+            else:
+                marks.append(SpeechMark(f"t{t.index}", t.offset))
+        return Utterance(
+            text=self.text, language=language, marks=tuple(marks), pauses=tuple(pauses)
         )
-        pauses = tuple(
-            (t.offset, t.action.seconds) for t in self.tags if isinstance(t.action, Pause)
-        )
-        return Utterance(text=self.text, language=language, marks=marks, pauses=pauses)
 
     def to_ssml(self, language: str = "en") -> str:
         """SSML with ``<mark name="t<index>"/>`` before each tag's word, breaks for pauses."""

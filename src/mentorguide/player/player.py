@@ -27,6 +27,7 @@ import re
 from bisect import bisect_left, bisect_right
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from operator import itemgetter
 from typing import Any, Protocol, TypeGuard, runtime_checkable
 
 from mentorguide.clock import VirtualEventLoop
@@ -932,30 +933,34 @@ def speech_items(
         for at, seconds in pauses
     ]
     if words:
-        items += [
-            (
-                w.t,
-                {
-                    "t": w.t,
+        append = items.append
+        for w in plan.events:  # (plan.words, without its tuple)
+            if w.kind != "word":
+                continue
+            at, offset, length = w.t, w.offset or 0, w.length
+            if length is not None:
+                record = {
+                    "t": at,
                     "event": "speech_mark",
                     "mark": "word",
-                    "offset": (w.offset or 0) + base,
-                    "length": w.length,
-                    "text": text[w.offset or 0 : (w.offset or 0) + w.length],  # _word_text's
+                    "offset": offset + base,
+                    "length": length,
+                    "text": text[offset : offset + length],  # _word_text's
                 }
-                if w.length is not None
-                else {
-                    "t": w.t,
+            else:
+                record = {
+                    "t": at,
                     "event": "speech_mark",
                     "mark": "word",
-                    "offset": (w.offset or 0) + base,
+                    "offset": offset + base,
                     "text": "",
-                },
-            )
-            for w in plan.words
-        ]
-        items.sort(key=lambda item: item[0])  # stable: a pause before a word at one time
+                }
+            append((at, record))
+        items.sort(key=_first)  # stable: a pause before a word at one time
     return items
+
+
+_first = itemgetter(0)
 
 
 def _word_text(text: str, event: SpeechEvent) -> str:

@@ -114,40 +114,50 @@ def summarize(events: Iterable[Mapping[str, Any]]) -> PlaySummary:
         kind = e.get("event")
         if kind not in _COUNTED:  # speech marks, progress, ...: nothing to count
             continue
-        source = e.get("source")
-        action_id = e.get("action_id")
-        if e.get("parent") is not None or str(e.get("action", "")).startswith("pause:"):
-            continue  # a part counts with its composite; a pause is no action
-        if kind == "speech_start" and start_t is None:
-            start_t = float(e["t"])
-        elif kind == "done":
-            done_t = float(e["t"])
-        elif kind == "request" and source == "scenario" and e.get("parent") is None:
-            tags += 1
-            if action_id is not None and e.get("planned_t") is not None:
-                planned[action_id] = float(e["planned_t"])
-        elif kind == "start":
+        if e.get("parent") is not None:
+            continue  # a part counts with its composite
+        action = e.get("action")
+        if action is not None and str(action).startswith("pause:"):
+            continue  # a pause is no action
+        # (the kinds most frequent first)
+        if kind == "start":
             started += 1
+            source = e.get("source")
             if source == "default":
                 defaults += 1
             elif source == "background":
                 background += 1
             elif source == "stop":
                 safe_moves += 1
+            action_id = e.get("action_id")
             if action_id is not None:
                 started_ids.add(action_id)
                 if action_id in planned:
                     latencies.append(float(e["t"]) - planned[action_id])
+        elif kind == "request":
+            if e.get("source") == "scenario":
+                tags += 1
+                action_id = e.get("action_id")
+                if action_id is not None and e.get("planned_t") is not None:
+                    planned[action_id] = float(e["planned_t"])
         elif kind == "complete":
             completed += 1
-        elif kind == "ignore" and source == "scenario":
-            ignored += 1
-            key = str(e.get("rule") or _short_reason(e.get("reason")))
-            reasons[key] = reasons.get(key, 0) + 1
-        elif kind == "delay" and source == "scenario":
-            delayed += 1
-        elif kind == "cancel" and source == "scenario" and action_id in started_ids:
-            interrupted += 1
+        elif kind == "speech_start":
+            if start_t is None:
+                start_t = float(e["t"])
+        elif kind == "done":
+            done_t = float(e["t"])
+        elif kind == "ignore":
+            if e.get("source") == "scenario":
+                ignored += 1
+                key = str(e.get("rule") or _short_reason(e.get("reason")))
+                reasons[key] = reasons.get(key, 0) + 1
+        elif kind == "delay":
+            if e.get("source") == "scenario":
+                delayed += 1
+        elif kind == "cancel":
+            if e.get("source") == "scenario" and e.get("action_id") in started_ids:
+                interrupted += 1
         elif kind == "fail":
             failed += 1
         elif kind == "delegate":

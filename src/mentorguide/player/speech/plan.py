@@ -51,6 +51,24 @@ _WordTwin = _slots_twin(Word)
 _EventTwin = _slots_twin(SpeechEvent)
 
 
+def _speech_event(
+    kind: str,
+    t: float,
+    name: str | None = None,
+    offset: int | None = None,
+    length: int | None = None,
+) -> SpeechEvent:
+    """``SpeechEvent(kind, t, name, offset, length)``, built through its slots twin."""
+    event = _EventTwin()
+    event.kind = kind
+    event.t = t
+    event.name = name
+    event.offset = offset
+    event.length = length
+    event.__class__ = SpeechEvent
+    return event  # type: ignore[no-any-return]
+
+
 def split_words(text: str) -> tuple[Word, ...]:
     """The words of ``text`` in order (punctuation and white space are not words)."""
     words: list[Word] = []

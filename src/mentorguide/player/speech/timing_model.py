@@ -18,7 +18,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from operator import attrgetter
 
-from mentorguide.player.speech.plan import _WORD, SpeechPlan, Word, _EventTwin
+from mentorguide.player.speech.plan import _WORD, SpeechPlan, Word, _EventTwin, _speech_event
 from mentorguide.protocols import Clock, SpeechEvent, SpeechListener, Utterance
 from mentorguide.trace import round6
 
@@ -172,8 +172,9 @@ class TimingModel:
                 silences.append((round6(word_end), round6(t - word_end)))
             starts.append(t)
             ends.append(w_end)
-            event = _EventTwin()  # SpeechEvent("word", t, None, w_start, w_end - w_start),
-            event.kind = "word"  # built as plan._slots_twin says (this runs once a word)
+            # _speech_event("word", t, None, w_start, w_end - w_start) inlined: once a word
+            event = _EventTwin()
+            event.kind = "word"
             event.t = t
             event.name = None
             event.offset = w_start
@@ -201,7 +202,7 @@ class TimingModel:
         for mark in utterance.marks:
             anchor = bisect_right(ends, mark.offset)  # anchor_word's rule
             at = starts[anchor] if anchor < n_words else duration
-            marks.append(SpeechEvent("mark", at, mark.name, mark.offset))
+            marks.append(_speech_event("mark", at, mark.name, mark.offset))
         return SpeechPlan(
             utterance, duration, _merge(marks, events, starts), pauses=tuple(silences)
         )
@@ -245,10 +246,8 @@ loop until the moment: an asyncio timer alone is up to ~2 ms late (epoll rounds 
 timeout to whole milliseconds), yielding costs a little CPU and lands within microseconds."""
 
 
-async def _sleep_until(clock: Clock, at: float, precise: bool) -> None:
-    if not precise:
-        await clock.sleep_until(at)
-        return
+async def _sleep_precisely(clock: Clock, at: float) -> None:
+    """Sleep until ``at`` on a real-time clock: a timer to ``SPIN`` before, then yields."""
     if at - clock.now() > SPIN:
         await clock.sleep_until(at - SPIN)
     while clock.now() < at:
@@ -262,17 +261,25 @@ async def replay_plan(
     ``words=False`` reports only start, marks and end.
 
     On a real-time loop the last ``SPIN`` seconds before each event are spent yielding,
-    so events land within microseconds of their time; virtual time needs no such care.
+    so events land within microseconds of their time; virtual time needs no such care
+    (and sleeps on the clock itself, a coroutine level less an event).
     """
     precise = getattr(clock, "is_virtual", True) is False
     t0 = clock.now()
-    listener(SpeechEvent("start", t0))
+    listener(_speech_event("start", t0))
     for event in plan.events:
-        if not words and event.kind == "word":
+        kind = event.kind
+        if not words and kind == "word":
             continue
         at = t0 + event.t
-        await _sleep_until(clock, at, precise)
-        listener(SpeechEvent(event.kind, at, event.name, event.offset, event.length))
+        if precise:
+            await _sleep_precisely(clock, at)
+        else:
+            await clock.sleep_until(at)
+        listener(_speech_event(kind, at, event.name, event.offset, event.length))
     end = t0 + plan.duration
-    await _sleep_until(clock, end, precise)
-    listener(SpeechEvent("end", end))
+    if precise:
+        await _sleep_precisely(clock, end)
+    else:
+        await clock.sleep_until(end)
+    listener(_speech_event("end", end))
