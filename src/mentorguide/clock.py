@@ -421,7 +421,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
             heapq.heapify(kept)
             timers[:] = kept
             self._timer_cancelled_count = 0
-        else:
+        elif timers and timers[0][2]._cancelled:
             self._drop_cancelled(timers)
         ready = self._ready
         timeout: float | None = None
@@ -429,7 +429,9 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
             timeout = 0
         elif timers:
             timeout = min(max(0.0, timers[0][0] - self._virtual_now), _MAX_TIMEOUT)
-        self._process_events(self._selector.select(timeout))  # type: ignore[attr-defined]
+        events = self._selector.select(timeout)  # type: ignore[attr-defined]
+        if events:  # most passes poll nothing (see _JumpingSelector)
+            self._process_events(events)  # type: ignore[attr-defined]
         end = self._virtual_now + self._clock_resolution
         pop = heapq.heappop
         while timers:
