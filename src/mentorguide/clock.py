@@ -497,6 +497,10 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
                 self._current_handle = None
         handle = None
 
+    def _has_work(self) -> bool:
+        """A callback queued or a timer (maybe cancelled) scheduled."""
+        return bool(self._ready or self._timers or self._lazy)
+
     def close(self) -> None:
         super().close()
         self._timers.clear()
@@ -734,7 +738,8 @@ class ScaledClock(LoopClock):
 def _run_virtual(main: Coroutine[Any, Any, T]) -> T:
     """``asyncio.Runner(loop_factory=VirtualEventLoop).run(main)`` and its close, less
     what has nothing to do: async generators and the default executor are shut down
-    only when there are any, and Ctrl-C's handler is set through ``_signal``, which
+    only when there are any (or callbacks or timers left, which those steps' loop
+    passes would run), and Ctrl-C's handler is set through ``_signal``, which
     ``signal`` wraps in enum conversions (half the Runner's cost: 0.32 M of a 0.65 M
     run of nothing, which a 70 s play pays too).
     """
@@ -774,11 +779,11 @@ def _run_virtual(main: Coroutine[Any, Any, T]) -> T:
             if handler is not None and _signal.getsignal(_signal.SIGINT) is handler:
                 _signal.signal(_signal.SIGINT, _signal.default_int_handler)
     finally:
-        try:  # Runner.close
+        try:  # Runner.close (each step's passes also run what is left queued or due)
             _cancel_all_tasks(loop)
-            if loop._asyncgens:
+            if loop._asyncgens or loop._has_work():
                 loop.run_until_complete(loop.shutdown_asyncgens())
-            if loop._default_executor is not None:
+            if loop._default_executor is not None or loop._has_work():
                 loop.run_until_complete(loop.shutdown_default_executor())
         finally:
             loop.close()
