@@ -28,8 +28,9 @@ from bisect import bisect_left, bisect_right
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from operator import itemgetter
-from typing import Any, Protocol, TypeGuard, runtime_checkable
+from typing import Any, Protocol, TypeGuard, cast, runtime_checkable
 
+from mentorguide.backends import conforms
 from mentorguide.clock import VirtualEventLoop
 from mentorguide.errors import RobotLost
 from mentorguide.language import Action, Scenario
@@ -425,8 +426,8 @@ class _Run:
         """Plan the current segment (the engine resynthesises it) and its cue times."""
         p = self.p
         plan: SpeechPlan | None = None
-        if isinstance(p.speech, PreparingSpeechEngine):
-            plan = await p.speech.prepare(self.segment)
+        if conforms(p.speech, PreparingSpeechEngine):  # (isinstance, once per class)
+            plan = await cast(PreparingSpeechEngine, p.speech).prepare(self.segment)
         self.plan = plan
         self.timeline = Timeline.build(self.scenario, plan, lead=p.lead, is_long=p.is_long)
         self.cues = self.timeline.by_mark()
@@ -842,9 +843,9 @@ class _Run:
 
     def _batches(self, controller: Controller) -> TypeGuard[BatchController]:
         """``isinstance(controller, BatchController)``, asked once a run (a protocol's
-        isinstance looks up each of its members)."""
+        isinstance looks up each of its members; worked out once per class)."""
         if self._batch is None:
-            self._batch = isinstance(controller, BatchController)
+            self._batch = conforms(controller, BatchController)
         return self._batch
 
     def _send_unsent(self) -> None:
@@ -865,7 +866,18 @@ class _Recorder:
     item to item.
     """
 
-    __slots__ = ("_handle", "_i", "_items", "_loop", "_run", "_t0", "_virtual", "_woken")
+    __slots__ = (
+        "_clock",
+        "_handle",
+        "_i",
+        "_items",
+        "_loop",
+        "_run",
+        "_t0",
+        "_trace",
+        "_virtual",
+        "_woken",
+    )
 
     def __init__(self, run: _Run, items: list[tuple[float, dict[str, Any]]], t0: float) -> None:
         self._run = run
@@ -873,6 +885,8 @@ class _Recorder:
         self._t0 = t0
         self._i = 0
         self._woken = False
+        self._clock = run.p.clock
+        self._trace = run.p.trace
         loop = asyncio.get_running_loop()
         self._loop = loop
         self._virtual = loop if type(loop) is VirtualEventLoop else None
@@ -889,18 +903,18 @@ class _Recorder:
     def _step(self) -> None:
         running = self._handle  # the handle this step runs from
         self._handle = None
-        run, items = self._run, self._items
-        clock, trace = run.p.clock, run.p.trace
-        virtual = self._virtual
-        i, t0 = self._i, self._t0
-        while i < len(items):
+        run, items, trace = self._run, self._items, self._trace
+        i, t0, woken = self._i, self._t0, self._woken
+        n = len(items)
+        while i < n:
             at, record = items[i]
             t = t0 + at
-            if not self._woken:
-                delay = t - clock.now()
+            if not woken:
+                delay = t - self._clock.now()
                 if delay > 0:
                     self._i = i
                     self._woken = True  # (when the step runs, the timer has fired)
+                    virtual = self._virtual
                     if virtual is not None:  # a word alone at its instant: no loop pass
                         self._handle = virtual.call_lazy_step_at(
                             virtual._virtual_now + delay, self._step, running
@@ -908,14 +922,16 @@ class _Recorder:
                     else:
                         self._handle = self._loop.call_later(delay, self._wake)
                     return
-            self._woken = False
+            woken = False
             if run.stop_at is not None and t >= run.stop_at - 1e-9:
                 self._i = i
+                self._woken = False
                 return  # the pause point: the rest is recorded after resume
             record["t"] = t  # built whole by speech_items (no None values in it)
             trace.append(record)
             i += 1
         self._i = i
+        self._woken = woken
 
 
 def speech_items(
