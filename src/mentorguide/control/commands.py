@@ -61,9 +61,11 @@ def action_tag(action: Action) -> str:
 
 def action_agent(action: Action, profile: Profile) -> str:
     """The agent an action acts on: named in pose/anim/point, else the tag type's agent."""
-    if isinstance(action, Pose | Anim | Point):
-        return action.agent
-    agent = profile.tag_agent(action.type)
+    kind = action.type
+    if kind in _NAMED_AGENT_KINDS:  # an isinstance on a pydantic model costs more
+        named: Pose | Anim | Point = action  # type: ignore[assignment]
+        return named.agent
+    agent = profile.tag_agent(kind)
     if agent is None:
         raise ScenarioError(
             f"profile {profile.source}: tag type '{action.type}' has no agent "
@@ -98,6 +100,7 @@ class CommandBuilder:
         self._last_listener: int | None = None
         self._last_person: str | None = None
         self._attend: str | int | None = None
+        self._tour_centre: Vec3 | None = None
 
     # ------------------------------------------------------------------ targets
 
@@ -142,7 +145,13 @@ class CommandBuilder:
             self._last_person = person.id
             return person.head, person.id
         audience = self.tour.audience
-        choices = [i for i in range(len(audience)) if i != self._last_listener] or [0]
+        # every index but the last pick's (a list without a comprehension's frame)
+        choices = list(range(len(audience)))
+        last = self._last_listener
+        if last is not None and 0 <= last < len(choices):
+            del choices[last]
+        if not choices:
+            choices = [0]
         pick = self.rng.choice(choices)
         self._last_listener = pick
         return audience[pick], pick
@@ -153,6 +162,10 @@ class CommandBuilder:
 
     def audience_centre(self) -> Vec3:
         """The tracked group's centre, else the tour audience's centre."""
+        if self.people is None:  # nobody tracked: the tour's, worked out once (a tour is frozen)
+            if self._tour_centre is None:
+                self._tour_centre = self.tour.audience_centre
+            return self._tour_centre
         centre = group_centre(self.tracked())
         return centre if centre is not None else self.tour.audience_centre
 
@@ -308,6 +321,8 @@ def _command(
     return command
 
 
+_NAMED_AGENT_KINDS = frozenset({"pose", "anim", "point"})
+"""Tag types that name their agent."""
 _CATALOG_KINDS = frozenset({"pose", "facial", "brows", "eyes", "look"})
 """Tag types whose duration is the catalog's, whatever the action says."""
 _FIXED_KINDS = frozenset({"facial", "brows", "eyes"})

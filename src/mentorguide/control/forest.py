@@ -30,12 +30,8 @@ from mentorguide.language import parse_action
 from mentorguide.language.actions import (
     Action,
     Anim,
-    Brows,
     Exh,
-    Eyes,
-    Facial,
     Look,
-    Pause,
     Point,
     Pose,
     Turn,
@@ -43,7 +39,7 @@ from mentorguide.language.actions import (
 from mentorguide.profile.model import Profile
 from mentorguide.protocols import Actuator, Ask, Clock, Command, PeopleSource
 from mentorguide.tour import Tour
-from mentorguide.trace import Trace, TraceEvent, round6
+from mentorguide.trace import _HALF_EVEN, Trace, TraceEvent, round6
 
 if TYPE_CHECKING:
     from mentorguide.backends.sim import MotionHandle
@@ -733,10 +729,18 @@ class AgentForest:
     def _progress(self, run: Run, fraction: float) -> None:
         if run.ended or fraction < run.next_mark:
             return
-        while run.next_mark <= fraction and run.next_mark < 1.0:
-            run.next_mark += _PROGRESS_STEP
+        mark = run.next_mark
+        while mark <= fraction and mark < 1.0:
+            mark += _PROGRESS_STEP
+        run.next_mark = mark
+        p = 1.0 if fraction > 1.0 else fraction  # min(fraction, 1.0) without the call
+        # round(p, 3) as trace.round6 rounds to 6 digits (the same float, a third of the
+        # cost; here p >= 0.25): p × 10³ to the nearest integer, unless near a half
+        y = p * 1e3
+        n = (y + _HALF_EVEN) - _HALF_EVEN
+        progress = n / 1e3 if -0.499 < y - n < 0.499 and type(p) is float else round(p, 3)
         record = self._record("progress", run, None)  # no _emit: no keyword dict per tick
-        record["progress"] = round(min(fraction, 1.0), 3)
+        record["progress"] = progress
         self.trace.append(record)
 
     def _finish(
@@ -912,8 +916,8 @@ class AgentForest:
         return self._tag_priority(action)
 
     def _tag_priority(self, action: Action) -> int:
-        kind = "exh" if isinstance(action, Point) else action.type
-        spec = self.profile.tags.get(kind)
+        kind = action.type  # the discriminator: an isinstance on a pydantic model costs more
+        spec = self.profile.tags.get("exh" if kind == "point" else kind)
         return spec.priority if spec is not None else self.priorities.none
 
     def _prepare(self, action: Action, agent: str | None) -> _Prepared:
@@ -934,29 +938,39 @@ class AgentForest:
         spec = self.profile.agent_map.get(agent)
         if spec is None:
             raise ScenarioError(f"{where}: no such agent in profile {self.profile.source}")
-        if isinstance(action, Pause):
+        # dispatched on the tag type: each isinstance on a pydantic model is an ABC check
+        kind = action.type
+        if kind == "pause":
             raise ScenarioError(f"{where}: a pause is speech, not an action")
-        if isinstance(action, Pose) and action.name not in spec.poses:
-            raise ScenarioError(f"{where}: no pose '{action.name}'; it has {list(spec.poses)}")
-        if isinstance(action, Anim) and action.name not in spec.animations:
-            raise ScenarioError(
-                f"{where}: no animation '{action.name}'; it has {list(spec.animations)}"
-            )
-        if isinstance(action, Facial | Brows | Eyes):
-            values = self.profile.tags[action.type].values
+        if kind == "pose":
+            pose: Pose = action  # type: ignore[assignment]
+            if pose.name not in spec.poses:
+                raise ScenarioError(f"{where}: no pose '{pose.name}'; it has {list(spec.poses)}")
+        elif kind == "anim":
+            anim: Anim = action  # type: ignore[assignment]
+            if anim.name not in spec.animations:
+                raise ScenarioError(
+                    f"{where}: no animation '{anim.name}'; it has {list(spec.animations)}"
+                )
+        elif kind in _VALUE_KINDS:
+            values = self.profile.tags[kind].values
             value = action.params()[0]
             if values and value not in values:
                 raise ScenarioError(f"{where}: '{value}' is not one of {list(values)}")
-        if isinstance(action, Look):
-            self._check_target(where, action.target, numbers=action.point is not None)
-        if isinstance(action, Point):
-            self._check_target(where, action.target, numbers=False)
-        if isinstance(action, Turn):
-            self._check_target(where, action.target, numbers=action.angle is not None)
-        if isinstance(action, Exh):
+        elif kind == "look":
+            look: Look = action  # type: ignore[assignment]
+            self._check_target(where, look.target, numbers=look.point is not None)
+        elif kind == "point":
+            point: Point = action  # type: ignore[assignment]
+            self._check_target(where, point.target, numbers=False)
+        elif kind == "turn":
+            turn: Turn = action  # type: ignore[assignment]
+            self._check_target(where, turn.target, numbers=turn.angle is not None)
+        elif kind == "exh":
+            exh: Exh = action  # type: ignore[assignment]
             if not isinstance(self.agents[agent], AndroidAgent):
                 raise ScenarioError(f"{where}: only the exhibit agent runs exh composites")
-            self._check_target(where, action.exhibit, numbers=False)
+            self._check_target(where, exh.exhibit, numbers=False)
 
     def _check_target(self, where: str, target: str, *, numbers: bool) -> None:
         if numbers or target in ("audience", "listener"):
@@ -967,6 +981,9 @@ class AgentForest:
                 f"(it has {list(self.tour.exhibit_ids)})"
             )
 
+
+_VALUE_KINDS = frozenset({"facial", "brows", "eyes"})
+"""The tag types whose one parameter is one of the profile's values (when it lists them)."""
 
 _CHOSEN_KINDS = frozenset({"look", "point", "turn"})
 """The command kinds whose start records a target chosen at run time."""
