@@ -203,24 +203,20 @@ class SimRobot:
         """(resource, holding action_id, newcomer action_id) whenever two overlap."""
         self._busy: dict[str, str] = {}
         self._closed = False
-        self.limbs: dict[str, tuple[str, ...]] = {
-            name: self._limb_leaves(name) for name in profile.agent_map
-        }
+        agents = profile.agent_map
+        children = profile.children
+        # the limb leaves: leaf agents with a pose catalog (plain loops: a robot per play)
+        leaves = [n for n, spec in agents.items() if not children[n] and spec.poses]
+        self.limbs: dict[str, tuple[str, ...]] = {}
+        for name in agents:
+            under = (name, *profile.descendants[name])
+            self.limbs[name] = tuple([n for n in under if n in leaves])
         self.state = SimState(
-            poses={
-                leaf: (profile.agent(leaf).safe_pose or "neutral")
-                for leaf in sorted({x for v in self.limbs.values() for x in v})
-            },
+            poses={leaf: (agents[leaf].safe_pose or "neutral") for leaf in sorted(leaves)},
             base=base,
         )
 
     # ------------------------------------------------------------------ helpers
-
-    def _limb_leaves(self, agent: str) -> tuple[str, ...]:
-        """The limb leaves (leaf agents with a pose catalog) under ``agent``, itself included."""
-        p = self.profile
-        names = (agent, *p.descendants[agent])
-        return tuple(n for n in names if not p.children[n] and p.agent(n).poses)
 
     def _fault_for(self, command: Command) -> Fault | None:
         for i, fault in enumerate(self.faults):
