@@ -67,17 +67,27 @@ class _JumpingSelector(selectors.DefaultSelector):
         loop_time: Callable[[float], None],
         settle: Callable[[float | None], float | None] | None = None,
         lazy: list[Any] | None = None,
+        make_pipe: Callable[[], bool] | None = None,
     ) -> None:
         super().__init__()
         self._advance = loop_time
         self._settle = settle
         self._skipped = 0
         self._lazy = lazy if lazy is not None else []  # the loop's lazy timers (settle's)
+        self._make_pipe = make_pipe  # the loop's wake-up pipe, made at the first real wait
+
+    def _block(self) -> list[tuple[selectors.SelectorKey, int]]:
+        """Wait for I/O for real. When the loop's wake-up pipe is only made now, a pass
+        with nothing first: what a thread queued before it is run then, and what a
+        thread queues from now on wakes the pipe."""
+        if self._make_pipe is not None and self._make_pipe():
+            return []
+        return super().select(None)
 
     def select(self, timeout: float | None = None) -> list[tuple[selectors.SelectorKey, int]]:
         if timeout is None and not self._lazy:
             # Nothing scheduled: only I/O (e.g. another thread) can wake us. Block for real.
-            return super().select(None)
+            return self._block()
         if len(self._fd_to_key) <= 1 and self._skipped < self._POLL_EVERY:  # type: ignore[attr-defined]
             self._skipped += 1
             ready: list[tuple[selectors.SelectorKey, int]] = []
@@ -89,7 +99,7 @@ class _JumpingSelector(selectors.DefaultSelector):
         if self._lazy and self._settle is not None:
             timeout = self._settle(timeout)
             if timeout is None:
-                return super().select(None)
+                return self._block()
         if timeout is not None and timeout > 0:
             self._advance(timeout)
         return ready
@@ -248,6 +258,8 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
     _debug: bool
     _default_executor: Any
     _ready: deque[Any]
+    _ssock: Any
+    _csock: Any
     _stopping: bool
     _timer_cancelled_count: int
 
@@ -259,7 +271,32 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         self._timers: list[tuple[float, int, _FifoTimerHandle]] = []
         self._lazy: list[tuple[float, int, _FifoTimerHandle]] = []
         # held as the loop's _selector only, which close() drops: no cycle outlives the loop
-        super().__init__(_JumpingSelector(self._advance, self._settle_lazy, self._lazy))
+        selector = _JumpingSelector(self._advance, self._settle_lazy, self._lazy, self._wake_pipe)
+        super().__init__(selector)
+
+    def _make_self_pipe(self) -> None:
+        """No wake-up pipe yet (:meth:`_wake_pipe` makes it): a virtual loop waits for
+        real only on other threads or I/O, and most never do (a socket pair and its
+        registration were a third of building a loop)."""
+        self._ssock = self._csock = None
+
+    def _wake_pipe(self) -> bool:
+        """Make the wake-up pipe (``call_soon_threadsafe`` writes to it); True when it
+        is made now."""
+        if self._ssock is not None:
+            return False
+        super()._make_self_pipe()  # type: ignore[misc]
+        return True
+
+    def _close_self_pipe(self) -> None:
+        if self._ssock is not None:
+            super()._close_self_pipe()  # type: ignore[misc]
+
+    def add_signal_handler(  # type: ignore[override]
+        self, sig: int, callback: Callable[..., object], *args: Any
+    ) -> None:
+        self._wake_pipe()  # a signal wakes the loop through the pipe
+        super().add_signal_handler(sig, callback, *args)
 
     def _advance(self, seconds: float) -> None:
         self._virtual_now = _on_grid(self._virtual_now + seconds)
