@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 from mentorguide.language import Action, Pause, Scenario, Tag
-from mentorguide.player.speech.plan import SpeechPlan
+from mentorguide.player.speech.plan import SpeechPlan, _slots_twin
 
 __all__ = ["LONG_ACTION_TYPES", "Cue", "Timeline", "is_long_action", "mark_name"]
 
@@ -56,6 +56,9 @@ class Cue:
         return send_at is not None and self.planned is not None and send_at < self.planned
 
 
+_CueTwin = _slots_twin(Cue)
+
+
 @dataclass(frozen=True, slots=True)
 class Timeline:
     """The cues of one scenario, in tag order."""
@@ -76,19 +79,18 @@ class Timeline:
         if lead < 0:
             raise ValueError(f"Timeline: lead must be >= 0 seconds (got {lead})")
         times = plan.mark_times() if plan is not None else {}
-        cues = []
+        cues: list[Cue] = []
         for tag in scenario.tags:
-            if isinstance(tag.action, Pause):
+            action = tag.action
+            if isinstance(action, Pause):
                 continue
-            name = mark_name(tag)
-            cues.append(
-                Cue(
-                    tag=tag,
-                    mark=name,
-                    planned=times.get(name),
-                    lead=lead if is_long(tag.action) else 0.0,
-                )
-            )
+            cue = _CueTwin()  # Cue(tag, mark_name(tag), planned, lead), see _slots_twin
+            cue.tag = tag
+            cue.mark = name = mark_name(tag)
+            cue.planned = times.get(name)
+            cue.lead = lead if is_long(action) else 0.0
+            cue.__class__ = Cue
+            cues.append(cue)
         return cls(tuple(cues))
 
     def __iter__(self) -> Iterator[Cue]:

@@ -42,8 +42,8 @@ def _slots_twin(cls: type) -> Any:
     """A plain class with the slots of the frozen slots dataclass ``cls`` (the same
     layout): one of its instances, filled by plain attribute stores and then given
     ``cls`` as ``__class__``, is what ``cls(...)`` makes, at about a third of the cost
-    (no ``__init__`` frame, no ``object.__setattr__`` call a field). For the words and
-    speech events built by the hundred a play."""
+    (no ``__init__`` frame, no ``object.__setattr__`` call a field). For the words,
+    speech events and cues built by the hundred a play."""
     return type(f"_{cls.__name__}Twin", (), {"__slots__": cls.__dict__["__slots__"]})
 
 
