@@ -26,7 +26,7 @@ import functools
 import re
 from bisect import bisect_left, bisect_right
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from operator import itemgetter
 from typing import Any, Protocol, TypeGuard, cast, runtime_checkable
 
@@ -68,7 +68,8 @@ class PlayResult:
     """The outcome of one scenario run: its trace and what happened in it.
 
     ``duration`` is speech start → ``done`` (SPEC §7), ``speech_duration`` speech start →
-    speech end, ``cues`` the tags sent, ``preempted`` whether the run was cut short.
+    speech end, ``cues`` the tags sent, ``preempted`` whether the run was cut short,
+    ``summary`` the counts of the trace's events as the run ended.
     """
 
     trace: Trace
@@ -76,11 +77,23 @@ class PlayResult:
     speech_duration: float
     cues: int
     preempted: bool
-    summary: PlaySummary
+    _counted: list[dict[str, Any]] = field(repr=False, compare=False)
+    """The trace's events as the run ended (a copy of the list): what ``summary`` counts."""
+    _summary: PlaySummary | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def events(self) -> list[dict[str, Any]]:
         return self.trace.events
+
+    @property
+    def summary(self) -> PlaySummary:
+        """:func:`~mentorguide.player.summary.summarize` of the trace's events as the run
+        ended, counted when first read (a play's ~500 events: most callers never look)."""
+        summary = self._summary
+        if summary is None:
+            summary = summarize(self._counted)
+            object.__setattr__(self, "_summary", summary)  # (frozen: set once, here)
+        return summary
 
 
 class Player:
@@ -474,7 +487,7 @@ class _Run:
             speech_duration=max(0.0, end - t0),
             cues=len(self.sent),
             preempted=preempted,
-            summary=summarize(events),
+            _counted=list(events),
         )
 
     # ------------------------------------------------------------------ pause / resume
