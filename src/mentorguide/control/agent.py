@@ -22,6 +22,7 @@ if TYPE_CHECKING:
     from mentorguide.control.android import ExhibitPlan
     from mentorguide.language.actions import Action
     from mentorguide.protocols import Command
+    from mentorguide.trace import TraceEvent
 
 __all__ = ["Agent", "Execution", "Outcome", "Run"]
 
@@ -68,6 +69,9 @@ class Run(Entry):
     waits_for: Run | None = None
     next_mark: float = 0.25
     ended: bool = False
+    common: TraceEvent | None = None
+    """Its records' common fields (``t`` and ``event`` to fill in), made at its first
+    record: each record is a copy (a dict copied costs less than one built key by key)."""
 
 
 _new_run = object.__new__
@@ -87,7 +91,7 @@ def new_run(
     from_parent: bool,
 ) -> Run:
     """``Run(...)`` of a new request (not started, duration 0, the other fields their
-    defaults), its slots set here: the dataclass ``__init__`` of 23 fields costs three
+    defaults), its slots set here: the dataclass ``__init__`` of 24 fields costs three
     times as much, once per request (a test checks both make the same run)."""
     run: Run = _new_run(Run)
     run.action_id = action_id
@@ -115,6 +119,7 @@ def new_run(
     run.waits_for = None
     run.next_mark = 0.25
     run.ended = False
+    run.common = None
     return run
 
 

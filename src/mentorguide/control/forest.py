@@ -478,6 +478,7 @@ class AgentForest:
             resources |= self._resources[part_agent]
         run.resources = frozenset(resources)
         run.trace_resources = sorted(resources)
+        run.common = None  # its records name these resources
         run.plan = plan
         return plan
 
@@ -876,14 +877,24 @@ class AgentForest:
         self.trace.append(record)
 
     def _record(self, event: str, run: Run, t: float | None) -> TraceEvent:
-        """An event's common fields, built in place in the trace's key order (the hot
-        path of every decision); the caller adds its own and appends it."""
+        """An event's common fields in the trace's key order (the hot path of every
+        decision), a copy of the run's own; the caller adds its own and appends it."""
+        common = run.common
+        if common is None:
+            common = run.common = self._common(run)
+        record = common.copy()
+        record["t"] = self.clock.now() if t is None else t
+        record["event"] = event
+        return record
+
+    def _common(self, run: Run) -> TraceEvent:
+        """The fields every record of ``run`` starts with (``t`` and ``event`` left to fill)."""
         # one literal each (a dict built at its size, not grown key by key)
-        record: TraceEvent
+        common: TraceEvent
         if self.uniform_priority is None:
-            record = {
-                "t": self.clock.now() if t is None else t,
-                "event": event,
+            common = {
+                "t": 0.0,
+                "event": "",
                 "agent": run.agent,
                 "action_id": run.action_id,
                 "action": run.tag,
@@ -892,9 +903,9 @@ class AgentForest:
                 "source": run.source,
             }
         else:
-            record = {
-                "t": self.clock.now() if t is None else t,
-                "event": event,
+            common = {
+                "t": 0.0,
+                "event": "",
                 "agent": run.agent,
                 "action_id": run.action_id,
                 "action": run.tag,
@@ -902,8 +913,8 @@ class AgentForest:
                 "source": run.source,
             }
         if run.parent is not None:
-            record["parent"] = run.parent
-        return record
+            common["parent"] = run.parent
+        return common
 
     def _priority(self, action: Action, source: str) -> int:
         p = self.priorities
