@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 import random
 from collections.abc import Callable
-from dataclasses import fields
 
 from mentorguide.audience.gaze import choose_person, group_centre
 from mentorguide.errors import ScenarioError
@@ -287,8 +286,9 @@ class CommandBuilder:
         )
 
 
-_new_command = object.__new__
-_COMMAND_FIELDS = tuple(Command.__dict__[f.name].__set__ for f in fields(Command))
+_CommandTwin: type = type("_CommandTwin", (), {"__slots__": Command.__dict__["__slots__"]})
+"""A plain class with :class:`Command`'s slots (the same layout), as
+``mentorguide.player.speech.plan`` builds its words through one."""
 
 
 def _command(
@@ -303,22 +303,23 @@ def _command(
     resources: tuple[str, ...],
     person: str | int | None,
 ) -> Command:
-    """``Command(...)`` with every field given in order, set through its slots: a frozen
-    dataclass's ``__init__`` goes through ``object.__setattr__`` per field, twice as slow
-    (one command per started action; a test checks both build equal commands)."""
-    command: Command = _new_command(Command)
-    s0, s1, s2, s3, s4, s5, s6, s7, s8, s9 = _COMMAND_FIELDS
-    s0(command, action_id)
-    s1(command, agent)
-    s2(command, kind)
-    s3(command, name)
-    s4(command, times)
-    s5(command, target)
-    s6(command, angle_deg)
-    s7(command, duration)
-    s8(command, resources)
-    s9(command, person)
-    return command
+    """``Command(...)`` with every field given in order, filled by plain stores into its
+    slots twin that then becomes a Command: a frozen dataclass's ``__init__`` goes through
+    ``object.__setattr__`` per field, three times as slow (one command per started
+    action; a test checks both build equal commands)."""
+    command = _CommandTwin()
+    command.action_id = action_id
+    command.agent = agent
+    command.kind = kind
+    command.name = name
+    command.times = times
+    command.target = target
+    command.angle_deg = angle_deg
+    command.duration = duration
+    command.resources = resources
+    command.person = person
+    command.__class__ = Command
+    return command  # type: ignore[no-any-return]
 
 
 _NAMED_AGENT_KINDS = frozenset({"pose", "anim", "point"})
