@@ -230,3 +230,29 @@ def test_profile_derived_is_kept_per_profile_object_while_it_lives(profile: Any)
     del copy
     gc.collect()
     assert key not in forest_module._DERIVED
+
+
+def test_a_dispatcher_is_freed_without_the_collector(make: Any, run: Any) -> None:
+    """The forest and its defaults form no reference cycle: a played dispatcher goes when
+    its last reference does (the collector never has to walk a play's objects)."""
+    import gc
+    import weakref
+
+    refs: list[weakref.ref[Any]] = []
+
+    async def body() -> None:
+        h = make()
+        await h.at(12.5)  # defaults ran on every agent
+        h.req("anim:right_arm;wave;1")
+        await h.at(16.0)
+        await h.dispatcher.stop()
+        refs.extend(weakref.ref(o) for o in (h.dispatcher.forest, h.dispatcher.defaults))
+
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        run(body)
+        assert [ref() for ref in refs] == [None, None]
+    finally:
+        if enabled:
+            gc.enable()

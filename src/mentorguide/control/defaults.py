@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import asyncio
 import random
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
@@ -44,8 +45,6 @@ class _AgentDefaults:
     in_default: bool = False
     default_timer: asyncio.TimerHandle | None = None
     background_timer: asyncio.TimerHandle | None = None
-    fire_default: Callable[[], None] | None = None  # the timers' callbacks, bound once
-    fire_background: Callable[[], None] | None = None
 
 
 _Static = tuple[
@@ -88,26 +87,35 @@ def _parsed_defaults(
 
 
 class Defaults:
-    """Schedules each agent's default and background actions; a forest listener."""
+    """Schedules each agent's default and background actions; a forest listener (the
+    forest holds it, it holds the forest weakly: keep the forest, as the dispatcher does)."""
 
     def __init__(self, forest: AgentForest, *, seed: int = 0) -> None:
-        self.forest = forest
+        # held weakly: the forest holds its listeners, and the pair in a reference cycle
+        # would keep a play's objects for the collector instead of freeing them at its end
+        self._forest = weakref.ref(forest)
         self.rng = random.Random(f"mentorguide-background-{seed}")
         self.active = False
         statics, by_resource = profile_derived(forest.profile, _parsed_defaults)
         self._states: list[_AgentDefaults] = []
         for static in statics:
-            state = _AgentDefaults(*static)
-            state.fire_default = partial(self._fire_default, state)
-            state.fire_background = partial(self._fire_background, state)
-            self._states.append(state)
+            self._states.append(_AgentDefaults(*static))
         self._by_resource = {
             r: tuple(self._states[i] for i in indices) for r, indices in by_resource.items()
         }
         self._affected_by: dict[tuple[str, ...], tuple[_AgentDefaults, ...]] = {}
         self._affected_by_agent: dict[str, tuple[_AgentDefaults, ...]] = {}
+        self._clock = forest.clock
         self._clock_call_at = getattr(forest.clock, "call_at", None)
         forest.listeners.append(self)
+
+    @property
+    def forest(self) -> AgentForest:
+        """The forest these defaults observe (it must be kept: it is held weakly here)."""
+        forest = self._forest()
+        if forest is None:
+            raise ReferenceError("the forest of these defaults is gone")
+        return forest
 
     # ------------------------------------------------------------------ control
 
@@ -148,13 +156,15 @@ class Defaults:
                     if state.agent == run.agent and state.default_timer is None:
                         self._schedule_default(state)
             return
+        forest = self._forest()  # alive: it is the caller
+        assert forest is not None
         for state in self._affected(run):
             if run.agent == state.agent and outcome == "complete":
                 state.placed = run.tag  # also the safe pose of a stop: no re-send later
                 if self.active and run.source == "default":
                     state.in_default = True
                     self._schedule_background(state)
-            if self.active and not self.forest.busy(state.resources):
+            if self.active and not forest.busy(state.resources):
                 self._schedule_default(state)
 
     # ------------------------------------------------------------------ timers
@@ -187,11 +197,12 @@ class Defaults:
         if not self._may_run(state) or state.default is None:
             return
         in_place = state.placed == state.default_tag and not state.resent
-        if in_place and self.forest.builder.in_place(state.default):
+        forest = self.forest
+        if in_place and forest.builder.in_place(state.default):
             state.in_default = True
             self._schedule_background(state)
             return
-        self.forest.request(state.default, source="default", duration=state.duration)
+        forest.request(state.default, source="default", duration=state.duration)
 
     def _fire_background(self, state: _AgentDefaults) -> None:
         state.background_timer = None
@@ -203,8 +214,9 @@ class Defaults:
         self.forest.request(choice, source="background")
 
     def _may_run(self, state: _AgentDefaults, above: int | None = None) -> bool:
-        agent = self.forest.agents[state.agent]
-        return self.active and not agent.stopped and not self.forest.busy(state.resources, above)
+        forest = self.forest
+        agent = forest.agents[state.agent]
+        return self.active and not agent.stopped and not forest.busy(state.resources, above)
 
     def _schedule_default(self, state: _AgentDefaults) -> None:
         if state.default is None:
@@ -215,17 +227,18 @@ class Defaults:
         timer = state.default_timer
         if timer is not None:
             timer.cancel()
-        assert state.fire_default is not None
-        state.default_timer = self._call_later(state.delay, state.fire_default)
+        # a callback per timer, not one kept on the state (a reference cycle)
+        state.default_timer = self._call_later(state.delay, partial(self._fire_default, state))
 
     def _schedule_background(self, state: _AgentDefaults) -> None:
         if not state.background or state.background_timer is not None:
             return
-        assert state.fire_background is not None
-        state.background_timer = self._call_later(state.background_delay, state.fire_background)
+        state.background_timer = self._call_later(
+            state.background_delay, partial(self._fire_background, state)
+        )
 
     def _call_later(self, delay: float, callback: Callable[[], None]) -> asyncio.TimerHandle:
-        clock = self.forest.clock
+        clock = self._clock
         call_at = self._clock_call_at
         if call_at is not None:
             handle: asyncio.TimerHandle = call_at(clock.now() + delay, callback)

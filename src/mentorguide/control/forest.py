@@ -237,9 +237,6 @@ class AgentForest:
             "stop": pr.safety,
         }
         self._requests: dict[tuple[str, int, str, bool], Request] = {}
-        self._on_progress = self._progress  # bound once: a start binds them to its run
-        self._on_end = self._performed
-        self._on_deadline = self._deadline_passed
         self._resource_tuples = shape.resource_tuples
         self._durations: dict[tuple[int, str], tuple[Action, float]] = {}
 
@@ -633,9 +630,11 @@ class AgentForest:
         loop = asyncio.get_running_loop()
         start_motion = self._start_motion
         if start_motion is not None:
-            # partials, not lambdas: a progress report (every tick) is one frame, not two
+            # partials, not lambdas: a progress report (every tick) is one frame, not two;
+            # bound per start, not kept on the forest (that would be a reference cycle,
+            # and a play's objects would wait for the collector instead of going at its end)
             motion = start_motion(
-                command, partial(self._on_progress, run), partial(self._on_end, run)
+                command, partial(self._progress, run), partial(self._performed, run)
             )
             run.task = motion
             if len(self._motions) >= 64:
@@ -649,7 +648,7 @@ class AgentForest:
         # One timer per action: at the deadline the task is cancelled (a timeout), and
         # only then is the backstop armed, for a backend that swallows the cancellation.
         deadline = run.duration * self.timeout_factor + self.timeout_margin
-        run.deadline = loop.call_at(loop.time() + deadline, self._on_deadline, run, deadline)
+        run.deadline = loop.call_at(loop.time() + deadline, self._deadline_passed, run, deadline)
 
     def _plan_duration(self, plan: ExhibitPlan) -> float:
         longest = 0.0
