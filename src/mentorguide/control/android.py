@@ -48,6 +48,9 @@ class AndroidAgent(Agent):
         self.look_agent = profile.tag_agent("look")
         self.audience_centre: Callable[[], Vec3] | None = None
         """Where the audience is now (the forest sets it: the tracked group, else the tour's)."""
+        # the parts of each (heading, exhibit, arm) planned so far: an exhibit shown again,
+        # or planned again as the arms change, reuses its actions (three models built less)
+        self._parts: dict[tuple[float, str, str], tuple[tuple[str, Action], ...]] = {}
 
     def plan(
         self,
@@ -67,13 +70,17 @@ class AndroidAgent(Agent):
             and _is_free(holders, arm_resources[mirror])
         ):
             arm, delegated, busy_with = mirror, True, blocker.action_id
-        parts: list[tuple[str, Action]] = []
-        if self.turn_agent is not None:
-            parts.append((self.turn_agent, Turn(target=format_number(round(heading, 1)))))
-        if self.look_agent is not None:
-            parts.append((self.look_agent, Look(target=action.exhibit)))
-        parts.append((arm, Point(agent=arm, target=action.exhibit)))
-        return ExhibitPlan(tuple(parts), arm, preferred, delegated, busy_with)
+        key = (heading, action.exhibit, arm)
+        parts = self._parts.get(key)
+        if parts is None:
+            built: list[tuple[str, Action]] = []
+            if self.turn_agent is not None:
+                built.append((self.turn_agent, Turn(target=format_number(round(heading, 1)))))
+            if self.look_agent is not None:
+                built.append((self.look_agent, Look(target=action.exhibit)))
+            built.append((arm, Point(agent=arm, target=action.exhibit)))
+            parts = self._parts[key] = tuple(built)
+        return ExhibitPlan(parts, arm, preferred, delegated, busy_with)
 
 
 def _busiest(holders: Mapping[str, Iterable[Entry]], resources: frozenset[str]) -> Entry | None:
