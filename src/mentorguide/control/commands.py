@@ -188,9 +188,10 @@ class CommandBuilder:
             return self.audience_centre()
         if target == "listener":
             return self.listener()
-        xyz = Look(target=target).point
-        if xyz is not None:
-            return xyz
+        if "," in target:  # only "x,y,z" is a point (the Look validates it): no model per exhibit
+            xyz = Look(target=target).point
+            if xyz is not None:
+                return xyz
         return self.exhibit_position(target)
 
     def turn_angle(self, target: str) -> float:
