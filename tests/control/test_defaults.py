@@ -256,3 +256,21 @@ def test_a_dispatcher_is_freed_without_the_collector(make: Any, run: Any) -> Non
     finally:
         if enabled:
             gc.enable()
+
+
+def test_a_dropped_dispatcher_leaves_its_pending_defaults_silent(make: Any, run: Any) -> None:
+    """Default timers left pending when a dispatcher is dropped unstopped find no forest
+    (it is held weakly) and do nothing, without an error."""
+    import asyncio
+
+    errors: list[dict[str, Any]] = []
+
+    async def body() -> None:
+        asyncio.get_running_loop().set_exception_handler(lambda _, ctx: errors.append(ctx))
+        h = make()
+        clock = h.clock
+        del h  # the dispatcher goes with it; its default timers are still queued
+        await clock.sleep_until(12.0)
+
+    run(body)
+    assert errors == []

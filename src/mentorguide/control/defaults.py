@@ -194,10 +194,10 @@ class Defaults:
 
     def _fire_default(self, state: _AgentDefaults) -> None:
         state.default_timer = None
-        if not self._may_run(state) or state.default is None:
+        forest = self._forest()  # None: the forest was dropped, nobody drives it any more
+        if forest is None or not self._may_run(forest, state) or state.default is None:
             return
         in_place = state.placed == state.default_tag and not state.resent
-        forest = self.forest
         if in_place and forest.builder.in_place(state.default):
             state.in_default = True
             self._schedule_background(state)
@@ -206,15 +206,17 @@ class Defaults:
 
     def _fire_background(self, state: _AgentDefaults) -> None:
         state.background_timer = None
-        if not self._may_run(state, above=self.forest.priorities.default):
+        forest = self._forest()
+        if forest is None or not self._may_run(forest, state, forest.priorities.default):
             return
         if not state.in_default and state.default is not None:
             return
         choice = self.rng.choice(state.background)
-        self.forest.request(choice, source="background")
+        forest.request(choice, source="background")
 
-    def _may_run(self, state: _AgentDefaults, above: int | None = None) -> bool:
-        forest = self.forest
+    def _may_run(
+        self, forest: AgentForest, state: _AgentDefaults, above: int | None = None
+    ) -> bool:
         agent = forest.agents[state.agent]
         return self.active and not agent.stopped and not forest.busy(state.resources, above)
 
