@@ -17,6 +17,7 @@ import math
 import random
 from collections.abc import Callable
 
+from mentorguide._twin import slots_twin
 from mentorguide.audience.gaze import choose_person, group_centre
 from mentorguide.errors import ScenarioError
 from mentorguide.language.actions import (
@@ -287,9 +288,7 @@ class CommandBuilder:
         )
 
 
-_CommandTwin: type = type("_CommandTwin", (), {"__slots__": Command.__dict__["__slots__"]})
-"""A plain class with :class:`Command`'s slots (the same layout), as
-``mentorguide.player.speech.plan`` builds its words through one."""
+_CommandTwin = slots_twin(Command)  # see mentorguide._twin
 
 
 def _command(

@@ -13,8 +13,9 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
+from mentorguide._twin import slots_twin
 from mentorguide.language import Action, Pause, Scenario, Tag
-from mentorguide.player.speech.plan import SpeechPlan, _slots_twin
+from mentorguide.player.speech.plan import SpeechPlan
 
 __all__ = ["LONG_ACTION_TYPES", "Cue", "Timeline", "is_long_action", "mark_name"]
 
@@ -56,7 +57,7 @@ class Cue:
         return send_at is not None and self.planned is not None and send_at < self.planned
 
 
-_CueTwin = _slots_twin(Cue)
+_CueTwin = slots_twin(Cue)
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,7 +85,7 @@ class Timeline:
             action = tag.action
             if isinstance(action, Pause):
                 continue
-            cue = _CueTwin()  # Cue(tag, mark_name(tag), planned, lead), see _slots_twin
+            cue = _CueTwin()  # Cue(tag, mark_name(tag), planned, lead), see mentorguide._twin
             cue.tag = tag
             cue.mark = name = mark_name(tag)
             cue.planned = times.get(name)

@@ -13,8 +13,8 @@ import re
 from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
+from mentorguide._twin import slots_twin
 from mentorguide.protocols import SpeechEvent, Utterance
 
 __all__ = [
@@ -38,17 +38,8 @@ class Word:
     text: str
 
 
-def _slots_twin(cls: type) -> Any:
-    """A plain class with the slots of the frozen slots dataclass ``cls`` (the same
-    layout): one of its instances, filled by plain attribute stores and then given
-    ``cls`` as ``__class__``, is what ``cls(...)`` makes, at about a third of the cost
-    (no ``__init__`` frame, no ``object.__setattr__`` call a field). For the words,
-    speech events and cues built by the hundred a play."""
-    return type(f"_{cls.__name__}Twin", (), {"__slots__": cls.__dict__["__slots__"]})
-
-
-_WordTwin = _slots_twin(Word)
-_EventTwin = _slots_twin(SpeechEvent)
+_WordTwin = slots_twin(Word)
+_EventTwin = slots_twin(SpeechEvent)
 
 
 def _speech_event(
@@ -73,7 +64,7 @@ def split_words(text: str) -> tuple[Word, ...]:
     """The words of ``text`` in order (punctuation and white space are not words)."""
     words: list[Word] = []
     for m in _WORD.finditer(text):
-        word = _WordTwin()  # Word(start, end, text), see _slots_twin
+        word = _WordTwin()  # Word(start, end, text), see mentorguide._twin
         word.start, word.end = m.span()
         word.text = m.group()
         word.__class__ = Word
