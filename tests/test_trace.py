@@ -148,13 +148,15 @@ def test_a_header_after_the_first_line_is_refused(tmp_path: Path) -> None:
         Trace().set_header({"t": 0.0, "event": "header"})
 
 
-def test_round6_is_round_to_six_digits_bit_for_bit() -> None:
+@pytest.mark.parametrize("digits", [3, 6])
+def test_round6_and_round3_round_as_round_bit_for_bit(digits: int) -> None:
     import math
     import random
     import struct
 
-    from mentorguide.trace import round6
+    from mentorguide.trace import round3, round6
 
+    fast = {3: round3, 6: round6}[digits]
     rng = random.Random(6)
     values = [0.0, -0.0, 5e-7, -5e-7, 1e-7, 4.9999995e5, 5e5, 1e12, math.inf, -math.inf, 3, True]
     for _ in range(20000):
@@ -162,7 +164,9 @@ def test_round6_is_round_to_six_digits_bit_for_bit() -> None:
         values.append((rng.randint(-(10**9), 10**11) + 0.5) / 1e6)  # near a half
         values.append(math.nextafter(values[-1], rng.choice([0.0, 1e300])))
         values.append(rng.uniform(-1e6, 1e6))
+        values.append((rng.randint(0, 2000) + 0.5) / 1e3)  # a progress fraction near a half
+        values.append(rng.random())
     for t in values:
-        got, expected = round6(t), round(t, 6)
+        got, expected = fast(t), round(t, digits)
         assert type(got) is type(expected), t
         assert struct.pack("d", got) == struct.pack("d", expected), t

@@ -114,6 +114,16 @@ def round6(t: float) -> float:
     return round(t, 6)
 
 
+def round3(x: float) -> float:
+    """``round(x, 3)``, the same float, by :func:`round6`'s construction (an action's
+    progress is recorded to three digits: one a robot tick)."""
+    y = x * 1e3
+    n = (y + _HALF_EVEN) - _HALF_EVEN
+    if -0.499 < y - n < 0.499 and n and -5e14 < y < 5e14 and type(x) is float:
+        return n / 1e3
+    return round(x, 3)
+
+
 def make_header(
     *,
     profile: str,

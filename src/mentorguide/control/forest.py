@@ -39,7 +39,7 @@ from mentorguide.language.actions import (
 from mentorguide.profile.model import Profile
 from mentorguide.protocols import Actuator, Ask, Clock, Command, PeopleSource
 from mentorguide.tour import Tour
-from mentorguide.trace import _HALF_EVEN, Trace, TraceEvent, round6
+from mentorguide.trace import Trace, TraceEvent, round3, round6
 
 if TYPE_CHECKING:
     from mentorguide.backends.sim import MotionHandle
@@ -733,12 +733,7 @@ class AgentForest:
         while mark <= fraction and mark < 1.0:
             mark += _PROGRESS_STEP
         run.next_mark = mark
-        p = 1.0 if fraction > 1.0 else fraction  # min(fraction, 1.0) without the call
-        # round(p, 3) as trace.round6 rounds to 6 digits (the same float, a third of the
-        # cost; here p >= 0.25): p × 10³ to the nearest integer, unless near a half
-        y = p * 1e3
-        n = (y + _HALF_EVEN) - _HALF_EVEN
-        progress = n / 1e3 if -0.499 < y - n < 0.499 and type(p) is float else round(p, 3)
+        progress = round3(1.0 if fraction > 1.0 else fraction)  # min(fraction, 1.0), no call
         record = self._record("progress", run, None)  # no _emit: no keyword dict per tick
         record["progress"] = progress
         self.trace.append(record)
