@@ -416,7 +416,12 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         scheduled once more (now for ``step``, in its context) instead of a new one
         being built.
         """
-        due = _on_grid(when)
+        x = when / TICK  # _on_grid(when), inlined (a call per robot tick and word)
+        due = (
+            ((x + _HALF_EVEN) - _HALF_EVEN) * TICK
+            if -_GRID_SPAN < x < _GRID_SPAN
+            else _on_grid(when)
+        )
         timer: LazyStep
         if type(again) is LazyStep and again._woken and not again._cancelled:
             timer = again  # spent: its step is the one running
