@@ -427,12 +427,13 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
             timer = again  # spent: its step is the one running
             timer._callback = step
             timer._when = due
-            self._timer_count += 1
-            timer._seq = self._timer_count
+            self._timer_count = seq = self._timer_count + 1
+            timer._seq = seq
         else:
             timer = self._timer(due, step, (), None, LazyStep)
+            seq = self._timer_count
         timer._woken = False
-        heapq.heappush(self._lazy, (due, self._timer_count, timer))
+        heapq.heappush(self._lazy, (due, seq, timer))
         return timer
 
     def call_soon_step(self, step: Callable[[], object]) -> asyncio.Handle:

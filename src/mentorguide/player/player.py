@@ -552,7 +552,8 @@ class _Run:
         items = speech_items(plan, utterance.text, utterance.language) if plan else []
 
         async def record(t0: float) -> None:
-            for at, record in items:
+            for record in items:
+                at = record["t"]
                 await p.clock.sleep_until(t0 + at)
                 record["t"] = t0 + at
                 record["interjection"] = True
@@ -783,8 +784,8 @@ class _Run:
 
     # ------------------------------------------------------------------ speech record
 
-    def _speech_items(self, plan: SpeechPlan) -> list[tuple[float, dict[str, Any]]]:
-        """The plan's pauses (and words) as (seconds from speech start, trace fields)."""
+    def _speech_items(self, plan: SpeechPlan) -> list[dict[str, Any]]:
+        """The plan's pauses (and words) as records, ``t`` in seconds from speech start."""
         return speech_items(
             plan, self.segment.text, self.segment.language, base=self.base, words=self.p.words
         )
@@ -893,7 +894,7 @@ class _Recorder:
         "_woken",
     )
 
-    def __init__(self, run: _Run, items: list[tuple[float, dict[str, Any]]], t0: float) -> None:
+    def __init__(self, run: _Run, items: list[dict[str, Any]], t0: float) -> None:
         self._run = run
         self._items = items
         self._t0 = t0
@@ -924,8 +925,8 @@ class _Recorder:
         n = len(items)
         virtual, direct = self._virtual, self._direct
         while i < n:
-            at, record = items[i]
-            t = t0 + at
+            record = items[i]
+            t = t0 + record["t"]  # its time from speech start, until it is written
             if not woken:
                 if direct:  # clock.now() inlined: the virtual loop's time less the origin
                     delay = t - (virtual._virtual_now - self._clock._origin)  # type: ignore[attr-defined, union-attr]
@@ -955,16 +956,17 @@ class _Recorder:
 
 def speech_items(
     plan: SpeechPlan, text: str, language: str, *, base: int = 0, words: bool = True
-) -> list[tuple[float, dict[str, Any]]]:
+) -> list[dict[str, Any]]:
     """A plan's pauses (estimated from word onsets if it has none) and, with ``words``,
-    its words, as (seconds from speech start, its ``speech_mark`` record, none of the
-    values ``None``; ``t`` is set when it is written); offsets + ``base``."""
+    its words, as their ``speech_mark`` records in time order, none of the values
+    ``None``, ``t`` the seconds from speech start (set to the time when it is written;
+    no (time, record) tuples: one object fewer per word); offsets + ``base``."""
     pauses: tuple[Pause, ...] | None = plan.pauses
     if pauses is None:
         onsets = [(w.t, _word_text(text, w)) for w in plan.words]
         pauses = pauses_from_onsets(onsets, plan.duration, language)
-    items: list[tuple[float, dict[str, Any]]] = [
-        (at, {"t": at, "event": "speech_mark", "mark": "pause", "pause": seconds})
+    items: list[dict[str, Any]] = [
+        {"t": at, "event": "speech_mark", "mark": "pause", "pause": seconds}
         for at, seconds in pauses
     ]
     if words:
@@ -990,12 +992,12 @@ def speech_items(
                     "offset": offset + base,
                     "text": "",
                 }
-            append((at, record))
-        items.sort(key=_first)  # stable: a pause before a word at one time
+            append(record)
+        items.sort(key=_at)  # stable: a pause before a word at one time
     return items
 
 
-_first = itemgetter(0)
+_at = itemgetter("t")
 
 
 def _word_text(text: str, event: SpeechEvent) -> str:
