@@ -322,7 +322,12 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         if self._debug:
             self._check_thread()  # type: ignore[attr-defined]
             self._check_callback(callback, "call_at")  # type: ignore[attr-defined]
-        due = _on_grid(when)
+        x = when / TICK  # _on_grid(when), inlined (a call per deadline and timeout)
+        due = (
+            ((x + _HALF_EVEN) - _HALF_EVEN) * TICK
+            if -_GRID_SPAN < x < _GRID_SPAN
+            else _on_grid(when)
+        )
         timer: _FifoTimerHandle = self._timer(due, callback, args, context)
         heapq.heappush(self._timers, (due, self._timer_count, timer))
         timer._scheduled = True
