@@ -338,7 +338,7 @@ class SimRobot:
                 f"sim robot '{self.profile.name}': perform({command.action_id!r}) after aclose(); "
                 "open a new SimRobot"
             )
-        entry = LogEntry(command=command, started=now)
+        entry = LogEntry(command, now)
         self.log.append(entry)
         try:
             if self._lost:  # the message is built only when a loss may be on
@@ -653,12 +653,20 @@ class _Motion:
         self.entry = entry
         self.fault = fault
         self.apply = robot._begin(command)
-        total = max(0.0, command.duration)
-        if fault is not None and fault.kind == "slow":
-            total *= fault.factor
+        total = command.duration
+        if not total > 0.0:  # max(0.0, duration) without the call (a motion per action)
+            total = 0.0
+        self.fail_at = None
+        self.hangs = False
+        if fault is not None:
+            kind = fault.kind
+            if kind == "slow":
+                total *= fault.factor
+            elif kind == "fail":
+                self.fail_at = fault.at
+            elif kind == "hang":
+                self.hangs = True
         self.total = total
-        self.fail_at = fault.at if fault is not None and fault.kind == "fail" else None
-        self.hangs = fault is not None and fault.kind == "hang"
         self.start = now
         self.fraction = 0.0
 
@@ -878,7 +886,21 @@ class MotionHandle:
             motion.completed(now)
             self._end(None)
             return
-        self._wait(now, motion.delay(now), running)
+        robot = motion.robot
+        if virtual is None or robot._lost:
+            self._wait(now, motion.delay(now), running)
+            return
+        # motion.delay and _wait's virtual branch inlined: every robot tick takes this way
+        delay = robot.progress_interval
+        left = motion.total - (now - motion.start)
+        if left < delay:
+            delay = left if left > 0.0 else 0.0
+        if delay <= 0:
+            self._handle = self._loop.call_soon(self._step)
+            self._state = "step"
+            return
+        self._handle = virtual.call_lazy_step_at(now + delay, self._step, running)
+        self._state = "timer"
 
     def _end(self, error: BaseException | None) -> None:
         self._done = True  # first: a cancel from on_end comes too late (the task was ending)
