@@ -84,6 +84,14 @@ def test_a_less_than_joined_to_text_by_a_drop_is_not_spoken(
     # could write it as text: left out with a warning at the dropped tag, not lost on re-read
     s = parse(source)
     assert s.text == spoken
+    # the stray '<' is a span of its own: the spoken text stays the source minus its spans
+    kept = [
+        source[a:b]
+        for a, b in zip(
+            [0, *(e for _, e in s.spans)], [*(b for b, _ in s.spans), len(source)], strict=True
+        )
+    ]
+    assert "".join(kept) == spoken
     (warning,) = s.warnings
     assert warning.code == "stray-bracket" and warning.col == dropped_col
     again = parse(s.render())

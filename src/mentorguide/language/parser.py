@@ -276,9 +276,10 @@ class Tags(Sequence[Tag]):
 class Scenario:
     """A parsed scenario: spoken text, valid tags in order, and diagnostics.
 
-    ``text`` is ``source`` with every tag span removed (wrappers and dropped tags
-    included) and nothing else changed. ``spans`` are those removed ``[start, end)``
-    ranges of ``source``, one per tag as written (valid or dropped).
+    ``text`` is ``source`` with every span removed and nothing else changed (but
+    bidirectional controls, never spoken). ``spans`` are those removed ``[start, end)``
+    ranges of ``source``, in order: one per tag as written (valid or dropped, wrappers
+    included), and one per stray ``<`` left out before a dropped tag (``stray-bracket``).
     """
 
     source: str
@@ -466,6 +467,10 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
     prev = 0
     tag_floor = 0  # the last valid tag's offset in the spoken text
     dropped_at: tuple[int, int] | None = None  # a dropped tag's place since that tag
+    # the text pieces spoken since that tag: (offset in spoken, offset in cleaned), for
+    # the source place of a stray '<' left out (see _unjoined)
+    pieces: list[tuple[int, int]] = []
+    strays: list[int] = []  # the cleaned offsets of the stray '<'s left out
     for m in _CANDIDATE.finditer(scan):
         start, end = m.span()
         closed = scan[end - 1] == ">"
@@ -477,9 +482,16 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
         if span_start > prev:
             if dropped_at is not None:
                 spoken = _unjoined(
-                    spoken, cleaned[prev:span_start], tag_floor, dropped_at, diagnostics
+                    spoken,
+                    cleaned[prev:span_start],
+                    tag_floor,
+                    dropped_at,
+                    diagnostics,
+                    pieces,
+                    strays,
                 )
                 dropped_at = None
+            pieces.append((len(spoken), prev))
             spoken += cleaned[prev:span_start]
         prev = span_end
         src_start, src_end, src_tag = to_src(span_start), to_src_end(span_end), to_src(start)
@@ -553,14 +565,19 @@ def parse(text: str, profile: Profile | None = None, tour: Tour | None = None) -
             actions.append(outcome.action)
         tag_floor = len(spoken)
         dropped_at = None  # a tag between: the render keeps the two apart
+        pieces.clear()
         tag_ints.extend((tag_floor, line, col))
         tag_refs.extend((ix, raw_ix.setdefault(raw, len(raw_ix))))
     if prev == 0:
         spoken = cleaned
     else:
         if dropped_at is not None and prev < len(cleaned):
-            spoken = _unjoined(spoken, cleaned[prev:], tag_floor, dropped_at, diagnostics)
+            spoken = _unjoined(
+                spoken, cleaned[prev:], tag_floor, dropped_at, diagnostics, pieces, strays
+            )
         spoken += cleaned[prev:]
+    for at in strays:  # each is a span of its own, among the tags'
+        _insert_span(spans, to_src(at))
     if removed:
         diagnostics = sorted([*_bidi_warnings(source, removed), *diagnostics], key=_where)
     tags = Tags._packed(tag_ints, tag_refs, tuple(actions), tuple(raw_ix))
@@ -573,15 +590,19 @@ def _unjoined(
     floor: int,
     dropped_at: tuple[int, int],
     diagnostics: list[Diagnostic],
+    pieces: list[tuple[int, int]],
+    strays: list[int],
 ) -> str:
     """``spoken`` without the ``<`` that ``piece`` would make a tag start of.
 
     A ``<`` before a dropped tag is text (``<<:>facial`` speaks ``<``): joined to the text
     after the dropped span it reads as a tag, which the canonical render cannot write as
     text (the language has no escape), so a render read again would lose it. The stray
-    ``<`` is broken markup, not speech: it is left out with a warning at the dropped tag.
-    Only text after the last kept tag (``floor``) is looked at: the render writes that tag
-    between.
+    ``<`` is broken markup, not speech: it is left out with a warning at the dropped tag,
+    and its place in the cleaned text is added to ``strays`` (it becomes a span: the
+    spoken text stays the source minus its spans). ``pieces`` are the (spoken, cleaned)
+    offsets of the text spoken since the last kept tag (``floor``; only that text is
+    looked at: the render writes that tag between); they are kept true as it shrinks.
     """
     found = False
     while (last := _LAST_OPENER.search(spoken, floor)) is not None:
@@ -590,8 +611,16 @@ def _unjoined(
         tag = _CANDIDATE.match(joint)
         if tag is None or tag.end() <= len(head):
             break
-        spoken = spoken[: last.start()] + spoken[last.start() + 1 :]
+        at = last.start()
+        spoken = spoken[:at] + spoken[at + 1 :]
         found = True
+        k = bisect_right([said for said, _ in pieces], at) - 1  # the '<' was spoken from
+        said, clean = pieces[k]
+        strays.append(clean + at - said)
+        # the rest of that piece goes on at `at`, and every later piece one earlier
+        head_piece = [(said, clean)] if at > said else []
+        later = [(s - 1, c) for s, c in pieces[k + 1 :]]
+        pieces[k:] = [*head_piece, (at, clean + at - said + 1), *later]
     if found:
         line, col = dropped_at
         diagnostics.append(
@@ -606,6 +635,15 @@ def _unjoined(
             )
         )
     return spoken
+
+
+def _insert_span(spans: array[int], start: int) -> None:
+    """Add the one-character span at ``start`` to the flat (start, end) pairs, in order
+    (a stray ``<`` is rare and lies after most spans: found from the end)."""
+    j = len(spans)
+    while j and spans[j - 2] > start:
+        j -= 2
+    spans[j:j] = array("q", (start, start + 1))
 
 
 def _where(d: Diagnostic) -> tuple[int, int]:
