@@ -322,12 +322,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         if self._debug:
             self._check_thread()  # type: ignore[attr-defined]
             self._check_callback(callback, "call_at")  # type: ignore[attr-defined]
-        x = when / TICK  # _on_grid(when), inlined (a call per deadline and timeout)
-        due = (
-            ((x + _HALF_EVEN) - _HALF_EVEN) * TICK
-            if -_GRID_SPAN < x < _GRID_SPAN
-            else _on_grid(when)
-        )
+        due = _on_grid(when)
         timer: _FifoTimerHandle = self._timer(due, callback, args, context)
         heapq.heappush(self._timers, (due, self._timer_count, timer))
         timer._scheduled = True
@@ -421,12 +416,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         scheduled once more (now for ``step``, in its context) instead of a new one
         being built.
         """
-        x = when / TICK  # _on_grid(when), inlined (a call per robot tick and word)
-        due = (
-            ((x + _HALF_EVEN) - _HALF_EVEN) * TICK
-            if -_GRID_SPAN < x < _GRID_SPAN
-            else _on_grid(when)
-        )
+        due = _on_grid(when)
         timer: LazyStep
         if type(again) is LazyStep and again._woken and not again._cancelled:
             timer = again  # spent: its step is the one running

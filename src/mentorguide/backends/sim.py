@@ -886,21 +886,7 @@ class MotionHandle:
             motion.completed(now)
             self._end(None)
             return
-        robot = motion.robot
-        if virtual is None or robot._lost:
-            self._wait(now, motion.delay(now), running)
-            return
-        # motion.delay and _wait's virtual branch inlined: every robot tick takes this way
-        delay = robot.progress_interval
-        left = motion.total - (now - motion.start)
-        if left < delay:
-            delay = left if left > 0.0 else 0.0
-        if delay <= 0:
-            self._handle = self._loop.call_soon(self._step)
-            self._state = "step"
-            return
-        self._handle = virtual.call_lazy_step_at(now + delay, self._step, running)
-        self._state = "timer"
+        self._wait(now, motion.delay(now), running)
 
     def _end(self, error: BaseException | None) -> None:
         self._done = True  # first: a cancel from on_end comes too late (the task was ending)

@@ -734,13 +734,7 @@ class AgentForest:
             mark += _PROGRESS_STEP
         run.next_mark = mark
         progress = round3(1.0 if fraction > 1.0 else fraction)  # min(fraction, 1.0), no call
-        # _record inlined (no _emit: no keyword dict per tick): a frame less per robot tick
-        common = run.common
-        if common is None:
-            common = run.common = self._common(run)
-        record = common.copy()
-        record["t"] = self.clock.now()
-        record["event"] = "progress"
+        record = self._record("progress", run, None)  # no _emit: no keyword dict per tick
         record["progress"] = progress
         self.trace.append(record)
 
