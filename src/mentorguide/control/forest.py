@@ -883,29 +883,18 @@ class AgentForest:
 
     def _common(self, run: Run) -> TraceEvent:
         """The fields every record of ``run`` starts with (``t`` and ``event`` left to fill)."""
-        # one literal each (a dict built at its size, not grown key by key)
-        common: TraceEvent
-        if self.uniform_priority is None:
-            common = {
-                "t": 0.0,
-                "event": "",
-                "agent": run.agent,
-                "action_id": run.action_id,
-                "action": run.tag,
-                "priority": run.priority,
-                "resources": run.trace_resources,
-                "source": run.source,
-            }
-        else:
-            common = {
-                "t": 0.0,
-                "event": "",
-                "agent": run.agent,
-                "action_id": run.action_id,
-                "action": run.tag,
-                "resources": run.trace_resources,
-                "source": run.source,
-            }
+        # made once a run (each record copies it): the keys in the trace's order
+        common: TraceEvent = {
+            "t": 0.0,
+            "event": "",
+            "agent": run.agent,
+            "action_id": run.action_id,
+            "action": run.tag,
+        }
+        if self.uniform_priority is None:  # a system without priorities records none
+            common["priority"] = run.priority
+        common["resources"] = run.trace_resources
+        common["source"] = run.source
         if run.parent is not None:
             common["parent"] = run.parent
         return common
