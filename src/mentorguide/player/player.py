@@ -31,7 +31,7 @@ from operator import itemgetter
 from typing import Any, Protocol, TypeGuard, cast, runtime_checkable
 
 from mentorguide.backends import conforms
-from mentorguide.clock import LoopClock, VirtualEventLoop
+from mentorguide.clock import VirtualEventLoop
 from mentorguide.errors import RobotLost
 from mentorguide.language import Action, Scenario
 from mentorguide.operator import CommandResult
@@ -882,7 +882,6 @@ class _Recorder:
 
     __slots__ = (
         "_clock",
-        "_direct",
         "_handle",
         "_i",
         "_items",
@@ -905,8 +904,6 @@ class _Recorder:
         loop = asyncio.get_running_loop()
         self._loop = loop
         self._virtual = loop if type(loop) is VirtualEventLoop else None
-        clock = self._clock  # a LoopClock reading this loop: _step reads its time itself
-        self._direct = type(clock).now is LoopClock.now and clock._virtual is loop  # type: ignore[attr-defined]
         self._handle: asyncio.Handle | None = loop.call_soon(self._step)
 
     def cancel(self) -> None:
@@ -923,15 +920,12 @@ class _Recorder:
         run, items, trace = self._run, self._items, self._trace
         i, t0, woken = self._i, self._t0, self._woken
         n = len(items)
-        virtual, direct = self._virtual, self._direct
+        virtual = self._virtual
         while i < n:
             record = items[i]
             t = t0 + record["t"]  # its time from speech start, until it is written
             if not woken:
-                if direct:  # clock.now() inlined: the virtual loop's time less the origin
-                    delay = t - (virtual._virtual_now - self._clock._origin)  # type: ignore[attr-defined, union-attr]
-                else:
-                    delay = t - self._clock.now()
+                delay = t - self._clock.now()
                 if delay > 0:
                     self._i = i
                     self._woken = True  # (when the step runs, the timer has fired)
