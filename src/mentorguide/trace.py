@@ -260,8 +260,9 @@ class Trace:
             if value is not None:
                 record[key] = value
         self.events.append(record)
-        for sink in self._sinks:
-            sink(record)
+        if self._sinks:  # no list iterator a record when there is no sink (most runs)
+            for sink in self._sinks:
+                sink(record)
         return record
 
     def append(self, record: TraceEvent) -> TraceEvent:
@@ -285,8 +286,9 @@ class Trace:
             self._last_t = stamp
         record["t"] = stamp
         self.events.append(record)
-        for sink in self._sinks:
-            sink(record)
+        if self._sinks:  # see emit
+            for sink in self._sinks:
+                sink(record)
         return record
 
     def of(self, *events: str) -> list[TraceEvent]:
