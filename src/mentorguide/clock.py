@@ -116,13 +116,17 @@ _HALF_EVEN = 1.5 * 2.0**52
 """``(x + _HALF_EVEN) - _HALF_EVEN`` is ``round(x)`` as a float, for ``|x|`` < 2⁵¹ (one
 addition and one subtraction where ``round`` is a call; one per timer)."""
 _GRID_SPAN = 2.0**51
+_NEG_GRID_SPAN = -_GRID_SPAN
+_PER_TICK = 2.0**30
+"""``t * _PER_TICK`` is ``t / TICK`` exactly (a power of two), where a float product is
+one specialized instruction and a quotient is not (one per timer)."""
 
 
 def _on_grid(t: float) -> float:
     """The grid point nearest ``t`` (``round(t / TICK) * TICK``); ``t`` itself past the
     grid (about 1e299 s, or inf: a time never reached)."""
-    x = t / TICK
-    if -_GRID_SPAN < x < _GRID_SPAN:
+    x = t * _PER_TICK
+    if _NEG_GRID_SPAN < x < _GRID_SPAN:
         return ((x + _HALF_EVEN) - _HALF_EVEN) * TICK
     try:
         return round(x) * TICK
