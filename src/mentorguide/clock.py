@@ -350,7 +350,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
             if timer._source_traceback:
                 del timer._source_traceback[-1]
         else:
-            timer = _filled(kind.__new__(kind), callback, args, self, context)
+            timer = _filled(_new_handle(kind), callback, args, self, context)
             timer._when = due
             timer._scheduled = False
         self._timer_count += 1
@@ -559,6 +559,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         timers = self._timers
         resolution: float = self._clock_resolution
         pop = heapq.heappop
+        now_only = timeout == 0  # once, not per batch (a float against 0 is a generic compare)
         while lazy:
             first, _, timer = lazy[0]
             if timer._cancelled:
@@ -568,11 +569,11 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
                 self._drop_cancelled(timers)  # a cancelled timer is no instant of its own
             real: float = timers[0][0] if timers else math.inf
             # the batch the loop pops next: what is due before its instant + resolution
-            at = self._virtual_now if timeout == 0 else (first if first < real else real)
+            at = self._virtual_now if now_only else (first if first < real else real)
             end = at + resolution
             if first >= end:
                 break
-            if timeout == 0 or real < end or self._stopping:
+            if now_only or real < end or self._stopping:
                 while lazy and lazy[0][0] < end:  # they run as the timers they are
                     entry = pop(lazy)
                     timer = entry[2]
@@ -593,7 +594,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
                 except BaseException as exc:
                     _report(timer, exc)
                 if ready or self._stopping:
-                    timeout = 0  # the next pass runs them (lazy timers due now join it)
+                    now_only = True  # the next pass runs them (lazy timers due now join it)
                 continue
             while True:  # the wake-ups in order (a lazy step's: itself queued), then the steps
                 if not timer._cancelled:
@@ -607,8 +608,8 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
                 timer = pop(lazy)[2]
             self._run_ready(ready)
             if ready or self._stopping:
-                timeout = 0  # the next pass runs them (lazy timers due now join it)
-        if timeout == 0:
+                now_only = True  # the next pass runs them (lazy timers due now join it)
+        if now_only:
             return 0
         if not timers:
             return None

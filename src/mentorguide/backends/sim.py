@@ -704,7 +704,8 @@ class _Motion:
             self.apply(min(fraction, fail_at, 0.999))
             self.entry.fraction = min(fraction, fail_at)
             raise self._failure(fraction)
-        self.apply(fraction)
+        apply = self.apply  # a slot's function called as ``self.apply()`` is a generic lookup
+        apply(fraction)
         self.entry.fraction = fraction
         return fraction
 
@@ -840,7 +841,7 @@ class MotionHandle:
     def _wait(self, now: float, delay: float, running: asyncio.Handle | None = None) -> None:
         """Sleep ``delay`` to the next tick (``running``: the handle of the step that ends
         here, scheduled again on a virtual loop)."""
-        if delay <= 0:  # asyncio.sleep(0) is a bare yield: the step is queued again
+        if delay <= 0.0:  # asyncio.sleep(0) is a bare yield: the step is queued again
             self._handle = self._loop.call_soon(self._step)
             self._state = "step"
             return
@@ -869,9 +870,10 @@ class MotionHandle:
             motion.release()
             self._end(asyncio.CancelledError())
             return
+        on_progress = self._on_progress  # (a slot's callable: see _Motion.tick)
         try:
             fraction = motion.tick(now)
-            self._on_progress(fraction)
+            on_progress(fraction)
         except (ActuatorFailed, BackendUnavailable) as exc:
             motion.failed(exc, now)
             motion.release()
