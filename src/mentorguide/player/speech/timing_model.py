@@ -51,15 +51,23 @@ _VOWEL_GROUP = re.compile(f"[{_VOWELS}]+")
 _DIGIT = re.compile(r"\d")
 _STOP = re.compile(r"[.!?…]")
 _COMMA = re.compile(r"[,;:—–]| - ")
-_GAP_WORD = re.compile(rf"(\W*)({_WORD.pattern})")
-"""A word and the gap before it: between two of ``_WORD``'s matches is only non-word text."""
+_SPLIT_WORDS = re.compile(f"({_WORD.pattern})")
+"""``split`` gives gap, word, gap, …, word, tail: between two of ``_WORD``'s matches is
+only non-word text (a list of strings, where ``findall`` of gap + word made a tuple each)."""
+_SPLIT_ASCII = re.compile(_SPLIT_WORDS.pattern, re.ASCII)
+"""The same on an ASCII text (``\\w`` is then the same set), a fifth cheaper."""
+_ASCII_VOWEL_RUNS = bytes(97 if chr(i) in _VOWELS else 32 for i in range(128)) + bytes(128)
+"""``bytes.translate`` table for ASCII: a vowel → ``a``, anything else → a space."""
 _NEVER = math.inf  # no pause left
 
 
 def _syllables(word: str, language: str) -> float:
     """Syllables in a word: vowel groups (English silent final e), ~1.2 per digit."""
     lower = word.lower()
-    groups = len(_VOWEL_GROUP.findall(lower))
+    if lower.isascii():  # the vowel groups by bytes methods: 2/3 of the regex's cost
+        groups = (b" " + lower.encode().translate(_ASCII_VOWEL_RUNS)).count(b" a")
+    else:
+        groups = len(_VOWEL_GROUP.findall(lower))
     if groups > 1 and lower[-1] == "e" and language == "en" and lower[-2] != "l":
         groups -= 1
     if lower.isalpha():  # letters are no digits
@@ -156,7 +164,9 @@ class TimingModel:
         word_end = 0.0  # when the previous word ended
         w_end = 0
         # one pass over the text: each word with the gap before it (_WORD's own matches)
-        for gap, word in _GAP_WORD.findall(text):
+        parts = iter((_SPLIT_ASCII if text.isascii() else _SPLIT_WORDS).split(text))
+        # (the tail after the last word is left unpaired)
+        for gap, word in zip(parts, parts, strict=False):
             w_start = w_end + len(gap)
             w_end = w_start + len(word)
             if events:  # (the gap before the first word asks for no pause)
