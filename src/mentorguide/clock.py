@@ -435,6 +435,21 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         heapq.heappush(self._lazy, (due, seq, timer))
         return timer
 
+    def lone_step_due(self, when: float) -> float | None:
+        """The grid time a lazy step at ``when`` would be due at, if it would run alone
+        there right after the running callback (a later instant, nothing queued, the loop
+        not stopping, no other timer due before it + the clock resolution); else ``None``.
+        The step's work may then be done now, as it would be done then: nothing else
+        runs in between (only I/O is not polled, as between lazy steps run alone)."""
+        due = _on_grid(when)
+        if self._ready or self._stopping or due <= self._virtual_now:
+            return None
+        end = due + self._clock_resolution
+        timers, lazy = self._timers, self._lazy
+        if (timers and timers[0][0] < end) or (lazy and lazy[0][0] < end):
+            return None
+        return due
+
     def call_soon_step(self, step: Callable[[], object]) -> asyncio.Handle:
         """``call_soon(step)``, queued as a lazy step already woken: when ``step`` goes on
         with :meth:`call_lazy_step_at` (``again``: this handle), its handle is the one

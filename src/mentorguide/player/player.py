@@ -31,7 +31,7 @@ from operator import itemgetter
 from typing import Any, Protocol, TypeGuard, cast, runtime_checkable
 
 from mentorguide.backends import conforms
-from mentorguide.clock import VirtualEventLoop
+from mentorguide.clock import LoopClock, VirtualEventLoop
 from mentorguide.errors import RobotLost
 from mentorguide.language import Action, Scenario
 from mentorguide.operator import CommandResult
@@ -877,10 +877,12 @@ class _Recorder:
     did (a step queued at start, a timer to each item's time, a step queued when it
     fires), in the same order, without a future and a coroutine resumption per word.
     On a virtual loop each timer is a lazy step, the one handle scheduled again from
-    item to item.
+    item to item; an item whose step would run alone next (nothing else due before
+    it) is recorded at once, with the clock read as it would be then.
     """
 
     __slots__ = (
+        "_ahead",
         "_clock",
         "_handle",
         "_i",
@@ -904,6 +906,8 @@ class _Recorder:
         loop = asyncio.get_running_loop()
         self._loop = loop
         self._virtual = loop if type(loop) is VirtualEventLoop else None
+        # a LoopClock moves with the virtual loop's time: read ahead by adding to it
+        self._ahead = self._virtual is not None and type(self._clock) is LoopClock
         self._handle: asyncio.Handle | None = loop.call_soon(self._step)
 
     def cancel(self) -> None:
@@ -921,21 +925,33 @@ class _Recorder:
         i, t0, woken = self._i, self._t0, self._woken
         n = len(items)
         virtual = self._virtual
+        now: float | None = None  # the clock's time, read when first needed
+        vnow = 0.0  # the virtual loop's time then
         while i < n:
             record = items[i]
             t = t0 + record["t"]  # its time from speech start, until it is written
             if not woken:
-                delay = t - self._clock.now()
+                if now is None:
+                    now = self._clock.now()
+                    if virtual is not None:
+                        vnow = virtual._virtual_now
+                delay = t - now
                 if delay > 0:
-                    self._i = i
-                    self._woken = True  # (when the step runs, the timer has fired)
-                    if virtual is not None:  # a word alone at its instant: no loop pass
-                        self._handle = virtual.call_lazy_step_at(
-                            virtual._virtual_now + delay, self._step, running
-                        )
-                    else:
+                    if virtual is None:
+                        self._i = i
+                        self._woken = True  # (when the step runs, the timer has fired)
                         self._handle = self._loop.call_later(delay, self._wake)
-                    return
+                        return
+                    due = virtual.lone_step_due(vnow + delay) if self._ahead else None
+                    if due is None:
+                        self._i = i
+                        self._woken = True
+                        self._handle = virtual.call_lazy_step_at(vnow + delay, self._step, running)
+                        return
+                    # its step would run alone at ``due``, next: recorded now, the clock
+                    # as it would read then (grid times: the sums are exact)
+                    now += due - vnow
+                    vnow = due
             woken = False
             if run.stop_at is not None and t >= run.stop_at - 1e-9:
                 self._i = i
