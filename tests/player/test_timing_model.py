@@ -134,3 +134,28 @@ def test_words_can_be_left_out_of_speech() -> None:
     clock.run(model.speak(u, seen.append))
     assert [e.kind for e in seen] == ["start", "mark", "end"]
     assert seen[1].t == model.plan(u).mark_times()["m"]
+
+
+def test_the_ascii_shortcuts_count_as_the_regular_expressions() -> None:
+    """An ASCII word's vowel groups by bytes methods, the words by one split: the same
+    as the regular expressions they stand in for (random texts, both alphabets)."""
+    import random
+    import re
+
+    from mentorguide.player.speech import timing_model as tm
+    from mentorguide.player.speech.plan import _WORD
+
+    gap_word = re.compile(rf"(\W*)({_WORD.pattern})")
+    rng = random.Random(7)
+    alphabet = "aeyKbT1_-'’.,: \n!?…é Жо9\u212a"
+    for _ in range(3000):
+        text = "".join(rng.choice(alphabet) for _ in range(rng.randint(0, 24)))
+        parts = iter((tm._SPLIT_ASCII if text.isascii() else tm._SPLIT_WORDS).split(text))
+        assert list(zip(parts, parts, strict=False)) == gap_word.findall(text)
+        for word in _WORD.findall(text):
+            lower = word.lower()
+            groups = len(tm._VOWEL_GROUP.findall(lower))
+            if groups > 1 and lower[-1] == "e" and lower[-2] != "l":
+                groups -= 1
+            expected = max(groups + 1.2 * len(re.findall(r"\d", lower)), 1.0)
+            assert tm._syllables(word, "en") == expected
