@@ -238,26 +238,40 @@ def _wakeup_program(lazy: bool | str, seed: int) -> tuple[list[tuple[float, str]
 
         def chain(name: str, steps: int) -> None:
             handle: list[asyncio.Handle | None] = [None]
+            # what each step does, drawn now: "ahead" runs a step early only when it
+            # queues no callback (what it does must not depend on the loop's time)
+            does = [
+                (rng.random() < 0.3, rng.random() < 0.2, rng.choice([0.25, 0.25, 0.5, 0.125]))
+                for _ in range(steps)
+            ]
 
-            def step() -> None:
-                log.append((loop.time(), f"{name} step"))
+            def step(now: float | None = None) -> None:
+                t = loop.time() if now is None else now  # (ahead: the time it would run at)
+                log.append((t, f"{name} step"))
                 nonlocal steps
+                soon, timer, wait = does[-steps]
                 steps -= 1
-                if rng.random() < 0.3:
+                if soon:
                     loop.call_soon(lambda: log.append((loop.time(), f"{name} soon")))
-                if rng.random() < 0.2:
-                    loop.call_later(0.5, lambda: log.append((loop.time(), f"{name} timer")))
+                if timer:
+                    loop.call_at(t + 0.5, lambda: log.append((loop.time(), f"{name} timer")))
                 if steps == 0:
                     left[0] -= 1
                     if left[0] == 0:
                         done.set_result(None)
                     return
-                at = loop.time() + rng.choice([0.25, 0.25, 0.5, 0.125])
+                at = t + wait
 
                 def wake() -> None:
                     loop.call_soon(step)
 
-                if lazy == "step":  # the step's own handle, scheduled again
+                if lazy == "ahead":  # the next step run now when it would run alone next
+                    due = loop.lone_step_due(at)
+                    if due is not None and not does[-steps][0]:
+                        step(due)
+                    else:
+                        handle[0] = loop.call_lazy_step_at(at, step, handle[0])
+                elif lazy == "step":  # the step's own handle, scheduled again
                     handle[0] = loop.call_lazy_step_at(at, step, handle[0])
                 elif lazy:
                     loop.call_lazy_at(at, wake)
@@ -279,8 +293,10 @@ def test_lazy_timers_run_as_timers_would_in_fewer_passes() -> None:
         by_timers, passes = _wakeup_program(lazy=False, seed=seed)
         by_lazy, lazy_passes = _wakeup_program(lazy=True, seed=seed)
         by_steps, step_passes = _wakeup_program(lazy="step", seed=seed)
+        by_ahead, _ = _wakeup_program(lazy="ahead", seed=seed)
         assert by_lazy == by_timers
         assert by_steps == by_timers
+        assert by_ahead == by_timers
         assert lazy_passes < passes
         assert step_passes < passes
 
