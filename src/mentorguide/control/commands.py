@@ -132,18 +132,19 @@ class CommandBuilder:
         """A listener to look at and who it is: a tracked person's head and id, or (nobody
         tracked) a tour listener's position and index; another one than the last pick
         (or the attended person, see :meth:`attend`)."""
-        tracked = self.tracked()
-        attended = self._attended(tracked)
-        if attended is not None:
-            if isinstance(attended[1], int):
-                self._last_listener = attended[1]
-            else:
-                self._last_person = attended[1]
-            return attended
-        person = choose_person(tracked, self._last_person, self.rng)
-        if person is not None:
-            self._last_person = person.id
-            return person.head, person.id
+        if self.people is not None or self._attend is not None:  # else nobody to ask about
+            tracked = self.tracked()
+            attended = self._attended(tracked)
+            if attended is not None:
+                if isinstance(attended[1], int):
+                    self._last_listener = attended[1]
+                else:
+                    self._last_person = attended[1]
+                return attended
+            person = choose_person(tracked, self._last_person, self.rng)
+            if person is not None:
+                self._last_person = person.id
+                return person.head, person.id
         audience = self.tour.audience
         # every index but the last pick's (a list without a comprehension's frame)
         choices = list(range(len(audience)))

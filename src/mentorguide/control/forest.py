@@ -702,7 +702,8 @@ class AgentForest:
             self._finish(
                 run, Outcome.FAIL, reason=f"actuator error: {type(error).__name__}: {error}"
             )
-        self._drain()
+        if self._queue:  # what the end let go of (most ends: nothing)
+            self._drain()
 
     def _deadline_passed(self, run: Run, deadline: float) -> None:
         if run.ended or run.task is None:
@@ -989,7 +990,8 @@ def _add_chosen(record: TraceEvent, command: Command) -> None:
     kind = command.kind
     if kind == "look" or kind == "point":
         if command.target is not None:
-            record["target"] = [round6(v) for v in command.target]
+            x, y, z = command.target  # a point: no comprehension (a frame) per look
+            record["target"] = [round6(x), round6(y), round6(z)]
     elif kind == "turn" and command.angle_deg is not None:
         record["heading"] = round6(command.angle_deg)
     if command.person is not None:
