@@ -85,6 +85,7 @@ class _Shape:
     __slots__ = (
         "ancestors",
         "prepared_max",
+        "requests",
         "resource_tuples",
         "resources",
         "scope",
@@ -103,6 +104,9 @@ class _Shape:
         self.resource_tuples = {a: tuple(r) for a, r in self.sorted_resources.items()}
         catalogue = sum(len(a.poses) + len(a.animations) for a in profile.agents)
         self.prepared_max = max(_PREPARED_CACHE, 2 * catalogue)
+        # the policy's view of a leaf's request, by (agent, priority, source, from_parent):
+        # derived from the agent tree and those four alone, filled in as forests ask
+        self.requests: dict[tuple[str, int, str, bool], Request] = {}
 
 
 def _safe_waves(profile: Profile) -> tuple[tuple[Action, ...], ...]:
@@ -227,8 +231,9 @@ class AgentForest:
         self._queue: deque[Run] = deque()
         self._draining = False
         self._waiters: list[asyncio.Future[None]] = []
-        # by the action object's id: hashing a pydantic model costs more than the check
-        self._prepared: OrderedDict[tuple[int, str | None], _Prepared] = OrderedDict()
+        # by the action object's id (and the agent asked for, if any): hashing a pydantic
+        # model costs more than the check; an id alone is no tuple kept or made per request
+        self._prepared: OrderedDict[int | tuple[int, str], _Prepared] = OrderedDict()
         self._prepared_max = shape.prepared_max
         pr = self.priorities
         self._source_priority = {
@@ -236,9 +241,9 @@ class AgentForest:
             "background": pr.background,
             "stop": pr.safety,
         }
-        self._requests: dict[tuple[str, int, str, bool], Request] = {}
+        self._requests = shape.requests
         self._resource_tuples = shape.resource_tuples
-        self._durations: dict[tuple[int, str], tuple[Action, float]] = {}
+        self._durations: dict[int, tuple[Action, str, float]] = {}  # by the action's id
 
     # ------------------------------------------------------------------ public
 
@@ -421,7 +426,7 @@ class AgentForest:
         """Build and record a request (``ignore`` at once when it cannot run at all)."""
         self._count += 1
         aid = f"a{self._count}"
-        key = (id(action), agent)
+        key = id(action) if agent is None else (id(action), agent)
         prepared = self._prepared.get(key)
         if prepared is None or prepared.action is not action:
             prepared = self._prepare(action, agent)
@@ -600,16 +605,16 @@ class AgentForest:
             run.duration = run.override_duration
         else:
             # the catalog's, remembered per action object; a turn's follows the heading
-            key = (id(action), run.agent)
+            key = id(action)
             known = self._durations.get(key)
-            if known is not None and known[0] is action:
-                run.duration = known[1]
+            if known is not None and known[0] is action and known[1] == run.agent:
+                run.duration = known[2]
             else:
                 run.duration = self.builder.duration(action, run.agent)
                 if action.type != "turn":
                     if len(self._durations) >= self._prepared_max:
                         self._durations.clear()
-                    self._durations[key] = (action, run.duration)
+                    self._durations[key] = (action, run.agent, run.duration)
         command = self.builder.build(
             run.action_id,
             action,
