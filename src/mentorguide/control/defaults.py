@@ -41,6 +41,8 @@ class _AgentDefaults:
     background: tuple[Action, ...]
     background_delay: float
     resent: bool
+    on_default: Callable[[], None]  # its timers' callbacks (see Defaults)
+    on_background: Callable[[], None]
     placed: str | None = None
     in_default: bool = False
     default_timer: asyncio.TimerHandle | None = None
@@ -98,8 +100,15 @@ class Defaults:
         self.active = False
         statics, by_resource = profile_derived(forest.profile, _parsed_defaults)
         self._states: list[_AgentDefaults] = []
-        for static in statics:
-            self._states.append(_AgentDefaults(*static))
+        me = weakref.ref(self)
+        for index, static in enumerate(statics):
+            # its timers' callbacks, made once: they find the state by its index, and
+            # these defaults weakly (a callback holding either makes a reference cycle)
+            self._states.append(
+                _AgentDefaults(
+                    *static, partial(_fire_default, me, index), partial(_fire_background, me, index)
+                )
+            )
         self._by_resource = {
             r: tuple(self._states[i] for i in indices) for r, indices in by_resource.items()
         }
@@ -229,15 +238,12 @@ class Defaults:
         timer = state.default_timer
         if timer is not None:
             timer.cancel()
-        # a callback per timer, not one kept on the state (a reference cycle)
-        state.default_timer = self._call_later(state.delay, partial(self._fire_default, state))
+        state.default_timer = self._call_later(state.delay, state.on_default)
 
     def _schedule_background(self, state: _AgentDefaults) -> None:
         if not state.background or state.background_timer is not None:
             return
-        state.background_timer = self._call_later(
-            state.background_delay, partial(self._fire_background, state)
-        )
+        state.background_timer = self._call_later(state.background_delay, state.on_background)
 
     def _call_later(self, delay: float, callback: Callable[[], None]) -> asyncio.TimerHandle:
         clock = self._clock
@@ -257,3 +263,17 @@ class Defaults:
     def _cancel_timers(self, state: _AgentDefaults) -> None:
         self._cancel(state, "default_timer")
         self._cancel(state, "background_timer")
+
+
+def _fire_default(defaults: weakref.ref[Defaults], index: int) -> None:
+    """A default timer's callback (``None``: the defaults were dropped, nobody drives them)."""
+    found = defaults()
+    if found is not None:
+        found._fire_default(found._states[index])
+
+
+def _fire_background(defaults: weakref.ref[Defaults], index: int) -> None:
+    """A background timer's callback."""
+    found = defaults()
+    if found is not None:
+        found._fire_background(found._states[index])
