@@ -577,3 +577,20 @@ def test_new_run_is_the_dataclass_run() -> None:
     for f in dataclasses.fields(Run):
         assert getattr(fast, f.name) == getattr(slow, f.name), f.name
     assert fast.parts is not new_run(**args).parts and fast.parts is not fast.waiting
+
+
+def test_the_forest_keeps_its_attributes_inline(make: Any, run: Any) -> None:
+    """CPython 3.11 keeps at most 30 attributes of an instance inline; one with more gets a
+    dict of its own, and every ``self.method()`` call on it is then looked up unspecialized
+    (a decision makes a dozen): the objects a decision calls stay within that."""
+
+    async def body() -> None:
+        h = make()
+        h.req("exh:quadruped_robot")
+        h.req("facial:joy")
+        await h.at(6.0)
+        d = h.dispatcher
+        for obj in (d, d.forest, d.defaults, d.forest.builder, *d.forest.agents.values()):
+            assert len(vars(obj)) <= 30, type(obj).__name__
+
+    run(body)

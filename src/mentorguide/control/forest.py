@@ -215,11 +215,10 @@ class AgentForest:
                 agent = Agent(spec, profile)
             agent.setup()
             self.agents[spec.name] = agent
-        shape = profile_derived(profile, _Shape)
-        self._ancestors = shape.ancestors
-        self._scope = shape.scope
-        self._resources = shape.resources
-        self._sorted_resources = shape.sorted_resources
+        # the agent tree's tables as one attribute: past 30 attributes a CPython 3.11
+        # instance keeps its attributes in a dict of its own, and every self.method()
+        # call is then looked up unspecialized (~500 instructions more; a test keeps it)
+        self._shape = profile_derived(profile, _Shape)
         self.holders: dict[str, list[Run]] = {r: [] for r in profile.resources}
         self.alive: dict[str, Run] = {}
         self.listeners: list[ForestListener] = []
@@ -234,15 +233,12 @@ class AgentForest:
         # by the action object's id (and the agent asked for, if any): hashing a pydantic
         # model costs more than the check; an id alone is no tuple kept or made per request
         self._prepared: OrderedDict[int | tuple[int, str], _Prepared] = OrderedDict()
-        self._prepared_max = shape.prepared_max
         pr = self.priorities
         self._source_priority = {
             "default": pr.default,
             "background": pr.background,
             "stop": pr.safety,
         }
-        self._requests = shape.requests
-        self._resource_tuples = shape.resource_tuples
         self._durations: dict[int, tuple[Action, str, float]] = {}  # by the action's id
 
     # ------------------------------------------------------------------ public
@@ -431,7 +427,7 @@ class AgentForest:
         if prepared is None or prepared.action is not action:
             prepared = self._prepare(action, agent)
             self._prepared[key] = prepared
-            if len(self._prepared) > self._prepared_max:
+            if len(self._prepared) > self._shape.prepared_max:
                 self._prepared.popitem(last=False)
         else:
             self._prepared.move_to_end(key)
@@ -440,7 +436,7 @@ class AgentForest:
             priority = self.uniform_priority
         elif priority is None:
             priority = self._source_priority.get(source, prepared.priority)
-        resources = self._resources.get(name, _NO_RESOURCES)
+        resources = self._shape.resources.get(name, _NO_RESOURCES)
         run = new_run(
             aid,
             name,
@@ -450,7 +446,7 @@ class AgentForest:
             parent,
             action,
             tag,
-            self._sorted_resources.get(name, []),
+            self._shape.sorted_resources.get(name, []),
             duration,  # override_duration
             from_parent,
         )
@@ -472,12 +468,13 @@ class AgentForest:
         android = self.agents[run.agent]
         assert isinstance(android, AndroidAgent)
         arms = {
-            arm: self._resources[arm] for arm in self.profile.tags["exh"].pointing_arms.values()
+            arm: self._shape.resources[arm]
+            for arm in self.profile.tags["exh"].pointing_arms.values()
         }
         plan = android.plan(action, run.priority, self.holders, arms)
         resources: set[str] = set()
         for part_agent in plan.agents:
-            resources |= self._resources[part_agent]
+            resources |= self._shape.resources[part_agent]
         run.resources = frozenset(resources)
         run.trace_resources = sorted(resources)
         run.common = None  # its records name these resources
@@ -493,19 +490,19 @@ class AgentForest:
             now = self.clock.now()
         agent = self.agents[run.agent]
         key = (run.agent, run.priority, run.source, run.from_parent)
-        request = self._requests.get(key) if run.plan is None else None
+        request = self._shape.requests.get(key) if run.plan is None else None
         if request is None:
             request = Request(
                 run.agent,
                 run.priority,
                 run.trace_resources,
                 run.source,
-                self._scope[run.agent],
-                self._ancestors[run.agent],
+                self._shape.scope[run.agent],
+                self._shape.ancestors[run.agent],
                 run.from_parent,
             )
             if run.plan is None:  # a composite's resources depend on its plan
-                self._requests[key] = request
+                self._shape.requests[key] = request
         d = self.policy(
             request,
             self.holders,
@@ -612,7 +609,7 @@ class AgentForest:
             else:
                 run.duration = self.builder.duration(action, run.agent)
                 if action.type != "turn":
-                    if len(self._durations) >= self._prepared_max:
+                    if len(self._durations) >= self._shape.prepared_max:
                         self._durations.clear()
                     self._durations[key] = (action, run.agent, run.duration)
         command = self.builder.build(
@@ -620,7 +617,7 @@ class AgentForest:
             action,
             agent=run.agent,
             duration=run.duration,
-            resources=self._resource_tuples.get(run.agent) or tuple(run.trace_resources),
+            resources=self._shape.resource_tuples.get(run.agent) or tuple(run.trace_resources),
         )
         run.command = command
         self._hold(run)
