@@ -878,7 +878,8 @@ class _Recorder:
     fires), in the same order, without a future and a coroutine resumption per word.
     On a virtual loop each timer is a lazy step, the one handle scheduled again from
     item to item; an item whose step would run alone next (nothing else due before
-    it) is recorded at once, with the clock read as it would be then.
+    it) is recorded at once, with the clock read as it would be then (a trace sink
+    then sees it before the loop's time has moved: the library's sinks never read it).
     """
 
     __slots__ = (
