@@ -49,6 +49,10 @@ __all__ = [
 T = TypeVar("T")
 
 
+_POLL_EVERY = 64
+"""How many passes :class:`_JumpingSelector` skips its poll of the wake-up pipe alone."""
+
+
 class _JumpingSelector(selectors.DefaultSelector):
     """A selector that never blocks on a timeout: it advances the loop's clock instead.
 
@@ -59,8 +63,6 @@ class _JumpingSelector(selectors.DefaultSelector):
     lazy timers due before the next real one are settled (see
     :meth:`VirtualEventLoop.call_lazy_at`).
     """
-
-    _POLL_EVERY = 64
 
     def __init__(
         self,
@@ -88,7 +90,7 @@ class _JumpingSelector(selectors.DefaultSelector):
         if timeout is None and not self._lazy:
             # Nothing scheduled: only I/O (e.g. another thread) can wake us. Block for real.
             return self._block()
-        if len(self._fd_to_key) <= 1 and self._skipped < self._POLL_EVERY:  # type: ignore[attr-defined]
+        if len(self._fd_to_key) <= 1 and self._skipped < _POLL_EVERY:  # type: ignore[attr-defined]
             self._skipped += 1
             ready: list[tuple[selectors.SelectorKey, int]] = []
         else:
@@ -96,12 +98,14 @@ class _JumpingSelector(selectors.DefaultSelector):
             ready = super().select(0)
         if ready:
             return ready
-        if self._lazy and self._settle is not None:
-            timeout = self._settle(timeout)
+        settle = self._settle  # called from a local: a method lookup of it fails (generic)
+        if self._lazy and settle is not None:
+            timeout = settle(timeout)
             if timeout is None:
                 return self._block()
-        if timeout is not None and timeout > 0:
-            self._advance(timeout)
+        if timeout is not None and timeout > 0.0:
+            advance = self._advance  # (see settle)
+            advance(timeout)
         return ready
 
 

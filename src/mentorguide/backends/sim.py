@@ -756,6 +756,7 @@ class MotionHandle:
         "_on_progress",
         "_robot",
         "_state",
+        "_tick",
         "_virtual",
         "_waiter",
     )
@@ -836,18 +837,21 @@ class MotionHandle:
             motion.release()
             self._end(exc)
             return
+        # the ticks' step, bound once (a bound method per tick was a generic lookup and an
+        # object); _finish lets go of it
+        self._tick: Callable[[], None] = self._step
         self._wait(now, motion.delay(now), running)
 
     def _wait(self, now: float, delay: float, running: asyncio.Handle | None = None) -> None:
         """Sleep ``delay`` to the next tick (``running``: the handle of the step that ends
         here, scheduled again on a virtual loop)."""
         if delay <= 0.0:  # asyncio.sleep(0) is a bare yield: the step is queued again
-            self._handle = self._loop.call_soon(self._step)
+            self._handle = self._loop.call_soon(self._tick)
             self._state = "step"
             return
         virtual = self._virtual
         if virtual is not None:
-            self._handle = virtual.call_lazy_step_at(now + delay, self._step, running)
+            self._handle = virtual.call_lazy_step_at(now + delay, self._tick, running)
         else:
             self._handle = self._loop.call_later(delay, self._wake)
         self._state = "timer"
@@ -892,14 +896,15 @@ class MotionHandle:
 
     def _end(self, error: BaseException | None) -> None:
         self._done = True  # first: a cancel from on_end comes too late (the task was ending)
-        self._on_end(error)
+        on_end = self._on_end  # (a slot's callable: see _Motion.tick)
+        on_end(error)
         self._finish()
 
     def _finish(self) -> None:
         self._done = True
         # the forest's callbacks hold its run, which holds this handle: let go of them
         # (nothing calls them now), so a motion dies by reference counting, not by gc
-        self._on_progress = self._on_end = _ended
+        self._on_progress = self._on_end = self._tick = _ended
         waiter = self._waiter
         if waiter is not None and not waiter.done():
             waiter.set_result(None)
