@@ -11,6 +11,15 @@ judges it against a budget: the target time × the instructions per second that 
 workload ran at on the filing machine (quiet, at 3e26649: a 70 s play, 53.4 M
 instructions, took 11.88 ms; the experiment, 3 553 M, 0.57 s).
 
+Two things would not cancel out, and are taken out of both processes alike. The
+collector's first gen-1 collection, which walks the ~3 700 objects setup left in the
+young generations (pydantic's and the dataclasses' fields, functions, types), falls
+within the ``k`` units of one process and not the other: a ``gc.collect()`` after the
+warm-up moves setup's objects to the old generation first, as a long-running process
+has them (the plays' own collections are still counted). And address randomisation
+moves CPython's method-cache hits by up to ±0.13 M a play from run to run: the
+children run under ``setarch -R`` (no randomisation) where it is installed.
+
 Usage: ``python bench/bench_instructions.py [play|experiment ...]`` (needs valgrind;
 about a minute under it for the experiment).
 """
@@ -18,6 +27,7 @@ about a minute under it for the experiment).
 from __future__ import annotations
 
 import argparse
+import gc
 import re
 import shutil
 import subprocess
@@ -56,8 +66,10 @@ def _unit(name: str) -> Callable[[], None]:
 
 def _collected(name: str, units: int) -> int:
     with tempfile.TemporaryDirectory() as tmp:
+        fixed = ["setarch", "-R"] if shutil.which("setarch") else []  # no address randomisation
         out = subprocess.run(
             [
+                *fixed,
                 "valgrind",
                 "--tool=callgrind",
                 f"--callgrind-out-file={Path(tmp) / 'cg'}",
@@ -91,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.child:
         run = _unit(args.child[0])
         run()  # warm-up: first-use costs (schemas, prepared checks) out of the count
+        gc.collect()  # setup's objects to the old generation, as in a long-running process
         for _ in range(int(args.child[1])):
             run()
         return 0
