@@ -742,9 +742,7 @@ class MotionHandle:
     start, then per tick a timer and a queued step; :meth:`cancel` queues the step that
     handles the cancellation (or lets the queued one do it), as cancelling the task
     did. So events land in the trace in the same order, without a task, a future and a
-    coroutine resumption per tick. On a virtual loop, a tick that would run alone next
-    (:meth:`~mentorguide.clock.VirtualEventLoop.lone_step_due`) runs in the step before
-    it, the loop's time moved to it: nothing else runs in between either way.
+    coroutine resumption per tick.
     """
 
     __slots__ = (
@@ -871,40 +869,30 @@ class MotionHandle:
         assert motion is not None
         virtual = self._virtual
         now = virtual._virtual_now if virtual is not None else self._loop.time()
-        on_progress = self._on_progress  # (a slot's callable: see _Motion.tick)
-        while True:
-            if self._must_cancel:
-                motion.cancelled(now)
-                motion.release()
-                self._end(asyncio.CancelledError())
-                return
-            try:
-                fraction = motion.tick(now)
-                on_progress(fraction)
-            except (ActuatorFailed, BackendUnavailable) as exc:
-                motion.failed(exc, now)
-                motion.release()
-                self._end(exc)
-                return
-            except Exception as exc:  # from on_progress: perform let it through
-                motion.release()
-                self._end(exc)
-                return
-            if fraction >= 1.0:
-                motion.release()
-                motion.completed(now)
-                self._end(None)
-                return
-            delay = motion.delay(now)
-            if virtual is not None and delay > 0.0:
-                due = virtual.lone_step_due(now + delay)
-                if due is not None:
-                    # the next tick would run alone, next, at ``due``: run here, the
-                    # loop's time moved there as the loop would move it (no timer, no pass)
-                    virtual._virtual_now = now = due
-                    continue
-            self._wait(now, delay, running)
+        if self._must_cancel:
+            motion.cancelled(now)
+            motion.release()
+            self._end(asyncio.CancelledError())
             return
+        on_progress = self._on_progress  # (a slot's callable: see _Motion.tick)
+        try:
+            fraction = motion.tick(now)
+            on_progress(fraction)
+        except (ActuatorFailed, BackendUnavailable) as exc:
+            motion.failed(exc, now)
+            motion.release()
+            self._end(exc)
+            return
+        except Exception as exc:  # from on_progress: perform let it through
+            motion.release()
+            self._end(exc)
+            return
+        if fraction >= 1.0:
+            motion.release()
+            motion.completed(now)
+            self._end(None)
+            return
+        self._wait(now, motion.delay(now), running)
 
     def _end(self, error: BaseException | None) -> None:
         self._done = True  # first: a cancel from on_end comes too late (the task was ending)
