@@ -47,6 +47,11 @@ class Outcome(StrEnum):
     """The actuator failed or did not answer before the deadline."""
 
 
+_COMPLETE = Outcome.COMPLETE
+"""For the hot paths: a member read off its enum class costs ~900 instructions in CPython
+3.11, a module constant ~10."""
+
+
 @dataclass(slots=True, eq=False)
 class Run(Entry):
     """One requested action inside the forest: the policy's :class:`Entry` plus what the
@@ -150,7 +155,7 @@ class Agent:
     def end(self, run: Run, outcome: Outcome) -> None:
         """Called exactly once for every action that began, however it ended."""
         self.running.pop(run.action_id, None)
-        if outcome is Outcome.COMPLETE and run.parent is None:
+        if outcome is _COMPLETE and run.parent is None:
             self.placed = run.tag
 
     def __repr__(self) -> str:

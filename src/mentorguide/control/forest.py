@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import asyncio
 import weakref
-from collections import OrderedDict, deque
+from collections import deque
 from collections.abc import Callable, Sequence
 from functools import partial
 from typing import TYPE_CHECKING, Any, Literal, Protocol, TypeVar
 
-from mentorguide.control.agent import Agent, Outcome, Run, new_run
+from mentorguide.control.agent import _COMPLETE, Agent, Outcome, Run, new_run
 from mentorguide.control.android import AndroidAgent, ExhibitPlan
 from mentorguide.control.commands import CommandBuilder, action_agent, action_tag
 from mentorguide.control.policy import Policy, Request, resolve
@@ -51,8 +51,8 @@ SameInstant = Literal["together", "sequential"]
 priority first, or ``sequential``, one by one in arrival order (the paper's)."""
 
 _PREPARED_CACHE = 4096
-"""How many distinct (action, agent) checks the forest remembers at least (least
-recently used first out; a profile with a larger catalogue gets room for it twice)."""
+"""How many distinct (action, agent) checks the forest remembers at least (the oldest
+first out; a profile with a larger catalogue gets room for it twice)."""
 
 
 _NO_RESOURCES: frozenset[str] = frozenset()
@@ -231,8 +231,9 @@ class AgentForest:
         self._draining = False
         self._waiters: list[asyncio.Future[None]] = []
         # by the action object's id (and the agent asked for, if any): hashing a pydantic
-        # model costs more than the check; an id alone is no tuple kept or made per request
-        self._prepared: OrderedDict[int | tuple[int, str], _Prepared] = OrderedDict()
+        # model costs more than the check; an id alone is no tuple kept or made per request;
+        # a dict, as an OrderedDict's calls are not specialized (~600 instructions more)
+        self._prepared: dict[int | tuple[int, str], _Prepared] = {}
         pr = self.priorities
         self._source_priority = {
             "default": pr.default,
@@ -428,9 +429,7 @@ class AgentForest:
             prepared = self._prepare(action, agent)
             self._prepared[key] = prepared
             if len(self._prepared) > self._shape.prepared_max:
-                self._prepared.popitem(last=False)
-        else:
-            self._prepared.move_to_end(key)
+                del self._prepared[next(iter(self._prepared))]  # the oldest
         tag, name, problem = prepared.tag, prepared.name, prepared.problem
         if self.uniform_priority is not None:
             priority = self.uniform_priority
@@ -685,7 +684,7 @@ class AgentForest:
         Shared by the task around ``perform`` and the simulated robot's callback motion.
         """
         if error is None:
-            self._finish(run, Outcome.COMPLETE)
+            self._finish(run, _COMPLETE)
         elif isinstance(error, asyncio.CancelledError):
             if run.ended:  # the forest cancelled it: already traced
                 return
