@@ -531,7 +531,10 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
                 handle._run()  # a handle of another kind: its own _run
                 continue
             try:
-                handle._context.run(handle._callback, *handle._args)
+                if kind is LazyStep:  # no arguments; its own line: its loads see one class
+                    handle._context.run(handle._callback)
+                else:
+                    handle._context.run(handle._callback, *handle._args)
             except (SystemExit, KeyboardInterrupt):
                 raise
             except BaseException as exc:

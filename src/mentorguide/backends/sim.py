@@ -204,6 +204,9 @@ class SimRobot:
         self._busy: dict[str, str] = {}
         self._closed = False
         agents = profile.agent_map
+        # the agents' specs, read once (a Profile's attributes go through pydantic's
+        # __getattr__, never a specialized lookup; a command is checked against them)
+        self._agents = agents
         children = profile.children
         # the limb leaves: leaf agents with a pose catalog (plain loops: a robot per play)
         leaves = [n for n, spec in agents.items() if not children[n] and spec.poses]
@@ -233,14 +236,14 @@ class SimRobot:
         p = self.profile
         kind = command.kind
         problem: str | None = None  # the message is built only for a command refused
+        spec = self._agents.get(command.agent)
         if kind not in COMMAND_KINDS:
             problem = f"kind must be one of {sorted(COMMAND_KINDS)} (got {kind!r})"
-        elif command.agent not in p.agent_map:
+        elif spec is None:
             problem = (
                 f"no agent {command.agent!r} in the profile (agents: {', '.join(p.agent_map)})"
             )
         else:
-            spec = p.agent(command.agent)
             if kind == "pose" and command.name not in spec.poses:
                 problem = (
                     f"agent {command.agent!r} has no pose {command.name!r} "
