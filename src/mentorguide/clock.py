@@ -208,10 +208,14 @@ class LazyStep(_FifoTimerHandle):
         return self._woken
 
 
+_context_run = Context.run
+"""``Context.run`` unbound: ``ctx.run(f, *args)`` makes a bound method a call (star-args)."""
+
+
 def _run_handle(handle: Any) -> None:
     """``Handle._run`` (an error goes to the loop's exception handler, as there)."""
     try:
-        handle._context.run(handle._callback, *handle._args)
+        _context_run(handle._context, handle._callback, *handle._args)
     except (SystemExit, KeyboardInterrupt):
         raise
     except BaseException as exc:
@@ -516,9 +520,8 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
     def _run_ready(self, ready: Any) -> None:
         """Run the handles queued now (not those they queue), as a pass of asyncio's
         does: ``Handle._run`` without its frame, a lazy step woken in its place."""
-        popleft = ready.popleft
         for _ in range(len(ready)):
-            handle = popleft()
+            handle = ready.popleft()
             if handle._cancelled:
                 continue
             kind = type(handle)
@@ -534,7 +537,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
                 if kind is LazyStep:  # no arguments; its own line: its loads see one class
                     handle._context.run(handle._callback)
                 else:
-                    handle._context.run(handle._callback, *handle._args)
+                    _context_run(handle._context, handle._callback, *handle._args)
             except (SystemExit, KeyboardInterrupt):
                 raise
             except BaseException as exc:

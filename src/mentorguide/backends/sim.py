@@ -274,59 +274,22 @@ class SimRobot:
         if kind in ("pose", "anim", "point"):
             for leaf in leaves:
                 st.pointing.pop(leaf, None)
-        # one apply per kind (it runs at every tick)
+        # one apply per kind (it runs at every tick); built outside this frame, so that
+        # each closure's cells are only its own
         if kind in ("pose", "anim", "point"):
             what = f"{kind}:{command.name}" if kind != "point" else "point"
-
-            def apply(fraction: float) -> None:
-                if fraction < 1.0:
-                    for leaf in leaves:
-                        st.partial[leaf] = (what, fraction)
-                    return
-                for leaf in leaves:
-                    st.partial.pop(leaf, None)
-                    st.animating.pop(leaf, None)
-                    if kind == "pose":
-                        st.poses[leaf] = command.name or st.poses.get(leaf, "neutral")
-                    elif kind == "point":
-                        st.poses[leaf] = "point"
-                        assert command.target is not None
-                        st.pointing[leaf] = command.target
-
-        elif kind in ("facial", "brows", "eyes"):
-            field = "expression" if kind == "facial" else kind
-
-            def apply(fraction: float) -> None:
-                if fraction >= 1.0:
-                    setattr(st, field, command.name or "neutral")
-
-        elif kind == "look":
-            gaze0 = st.gaze
+            return _limbs_apply(st, leaves, kind, what, command)
+        if kind in ("facial", "brows", "eyes"):
+            return _face_apply(st, "expression" if kind == "facial" else kind, command)
+        if kind == "look":
             target = command.target
             assert target is not None
-
-            def apply(fraction: float) -> None:
-                if fraction >= 1.0:
-                    st.gaze = target
-                elif gaze0 is not None:
-                    st.gaze = _lerp3(gaze0, target, fraction)
-                else:
-                    st.gaze = gaze0
-
-        elif kind == "turn":
-            torso0 = st.torso_deg
+            return _look_apply(st, st.gaze, target)
+        if kind == "turn":
             angle = command.angle_deg
             assert angle is not None
-
-            def apply(fraction: float) -> None:
-                st.torso_deg = torso0 + (angle - torso0) * min(fraction, 1.0)
-
-        else:
-
-            def apply(fraction: float) -> None:
-                return None
-
-        return apply
+            return _turn_apply(st, st.torso_deg, angle)
+        return _no_apply
 
     def _cut(self, command: Command) -> None:
         for leaf in self.limbs.get(command.agent, ()):
@@ -919,3 +882,55 @@ def _ended(*_: object) -> None:
 
 MotionStarter = Callable[..., MotionHandle]
 """:meth:`SimRobot.start_motion`'s signature, as the forest holds it."""
+
+
+def _limbs_apply(
+    st: Any, leaves: Any, kind: str, what: str, command: Command
+) -> Callable[[float], None]:
+    def apply(fraction: float) -> None:
+        if fraction < 1.0:
+            for leaf in leaves:
+                st.partial[leaf] = (what, fraction)
+            return
+        for leaf in leaves:
+            st.partial.pop(leaf, None)
+            st.animating.pop(leaf, None)
+            if kind == "pose":
+                st.poses[leaf] = command.name or st.poses.get(leaf, "neutral")
+            elif kind == "point":
+                st.poses[leaf] = "point"
+                assert command.target is not None
+                st.pointing[leaf] = command.target
+
+    return apply
+
+
+def _face_apply(st: Any, field: str, command: Command) -> Callable[[float], None]:
+    def apply(fraction: float) -> None:
+        if fraction >= 1.0:
+            setattr(st, field, command.name or "neutral")
+
+    return apply
+
+
+def _look_apply(st: Any, gaze0: Any, target: Any) -> Callable[[float], None]:
+    def apply(fraction: float) -> None:
+        if fraction >= 1.0:
+            st.gaze = target
+        elif gaze0 is not None:
+            st.gaze = _lerp3(gaze0, target, fraction)
+        else:
+            st.gaze = gaze0
+
+    return apply
+
+
+def _turn_apply(st: Any, torso0: float, angle: float) -> Callable[[float], None]:
+    def apply(fraction: float) -> None:
+        st.torso_deg = torso0 + (angle - torso0) * min(fraction, 1.0)
+
+    return apply
+
+
+def _no_apply(fraction: float) -> None:
+    return None
