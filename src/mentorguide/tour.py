@@ -233,10 +233,10 @@ class Tour(_Frozen):
     def bearing_deg(self, point: Vec3) -> float:
         """Direction from the robot to ``point`` in degrees, in the robot's frame (0 =
         straight ahead, positive = left; at the default start that is the room's +x)."""
-        dx = point[0] - self.robot_start[0]
-        dy = point[1] - self.robot_start[1]
-        bearing = math.degrees(math.atan2(dy, dx))
-        return bearing if self.robot_heading == 0.0 else _wrap(bearing - self.robot_heading)
+        start = self.robot_start  # read once: a read off a pydantic model is not specialized
+        bearing = math.degrees(math.atan2(point[1] - start[1], point[0] - start[0]))
+        heading = self.robot_heading
+        return bearing if heading == 0.0 else _wrap(bearing - heading)
 
 
 _CORPUS_MODELS = ("Corpus", "CorpusExhibit", "Expected", "ExpectedMistake", "GenerationParams")

@@ -93,6 +93,10 @@ class CommandBuilder:
     ) -> None:
         self.profile = profile
         self.tour = tour if tour is not None else Tour()
+        # read once (a read off a pydantic model is not specialized; both are frozen)
+        self._tags = profile.tags
+        self._audience = self.tour.audience
+        self._positions: dict[str, Vec3] = {}  # by exhibit id, as asked
         self.rng = random.Random(seed)
         self.heading_deg = 0.0
         self.people = people
@@ -145,7 +149,7 @@ class CommandBuilder:
             if person is not None:
                 self._last_person = person.id
                 return person.head, person.id
-        audience = self.tour.audience
+        audience = self._audience
         # every index but the last pick's (a list without a comprehension's frame)
         choices = list(range(len(audience)))
         last = self._last_listener
@@ -177,12 +181,16 @@ class CommandBuilder:
         return self.look_target(target), None
 
     def exhibit_position(self, exhibit_id: str) -> Vec3:
+        known = self._positions.get(exhibit_id)
+        if known is not None:
+            return known
         exhibit = self.tour.exhibit(exhibit_id)
         if exhibit is None:
             raise ScenarioError(
                 f"tour '{self.tour.name}': no exhibit '{exhibit_id}'; it has "
                 f"{list(self.tour.exhibit_ids)}; fix the tag or add the exhibit to the tour file"
             )
+        self._positions[exhibit_id] = exhibit.position
         return exhibit.position
 
     def look_target(self, target: str) -> Vec3:
@@ -222,11 +230,12 @@ class CommandBuilder:
 
     def duration(self, action: Action, agent: str) -> float:
         """The catalog duration of an action (a turn: from the current heading)."""
-        tags = self.profile.tags
+        tags = self._tags
         kind = action.type  # the discriminator: cheaper than isinstance on a pydantic model
         if kind in _CATALOG_KINDS:
             spec = tags.get(kind)
-            return 0.0 if spec is None or spec.duration is None else spec.duration
+            seconds = spec.duration if spec is not None else None
+            return 0.0 if seconds is None else seconds
         if kind == "anim":
             anim: Anim = action  # type: ignore[assignment]
             return self.profile.animation_duration(agent, anim.name) * anim.times
@@ -238,10 +247,9 @@ class CommandBuilder:
         if kind == "pause":
             pause: Pause = action  # type: ignore[assignment]
             return pause.seconds
-        spec = tags.get(action.type)
-        if spec is None or spec.duration is None:
-            return 0.0
-        return spec.duration
+        spec = tags.get(kind)
+        seconds = spec.duration if spec is not None else None
+        return 0.0 if seconds is None else seconds
 
     def build(
         self,
@@ -275,8 +283,9 @@ class CommandBuilder:
             return _command(action_id, name, kind, pose.name, 1, None, None, dur, res, None)
         if kind == "look" or kind == "point":
             aimed: Look | Point = action  # type: ignore[assignment]
-            target, person = self.resolve_look(aimed.target)
-            return _command(action_id, name, kind, aimed.target, 1, target, None, dur, res, person)
+            aim = aimed.target
+            target, person = self.resolve_look(aim)
+            return _command(action_id, name, kind, aim, 1, target, None, dur, res, person)
         if kind == "turn":
             turn: Turn = action  # type: ignore[assignment]
             angle = self.turn_angle(turn.target)
