@@ -83,6 +83,7 @@ class _Shape:
     """What a forest reads of its profile's agent tree, per agent (see :func:`profile_derived`)."""
 
     __slots__ = (
+        "agent_map",
         "ancestors",
         "prepared_max",
         "requests",
@@ -90,6 +91,8 @@ class _Shape:
         "resources",
         "scope",
         "sorted_resources",
+        "tag_priority",
+        "tag_values",
     )
 
     def __init__(self, profile: Profile) -> None:
@@ -107,6 +110,10 @@ class _Shape:
         # the policy's view of a leaf's request, by (agent, priority, source, from_parent):
         # derived from the agent tree and those four alone, filled in as forests ask
         self.requests: dict[tuple[str, int, str, bool], Request] = {}
+        # read per prepared action (a read off a pydantic model is not specialized)
+        self.agent_map = profile.agent_map
+        self.tag_priority = {t: spec.priority for t, spec in profile.tags.items()}
+        self.tag_values = {t: spec.values for t, spec in profile.tags.items()}
 
 
 def _safe_waves(profile: Profile) -> tuple[tuple[Action, ...], ...]:
@@ -913,8 +920,8 @@ class AgentForest:
 
     def _tag_priority(self, action: Action) -> int:
         kind = action.type  # the discriminator: an isinstance on a pydantic model costs more
-        spec = self.profile.tags.get("exh" if kind == "point" else kind)
-        return spec.priority if spec is not None else self.priorities.none
+        priority = self._shape.tag_priority.get("exh" if kind == "point" else kind)
+        return priority if priority is not None else self.priorities.none
 
     def _prepare(self, action: Action, agent: str | None) -> _Prepared:
         """Tag text, agent and the reason it cannot run (``None``: it can), for ``action``."""
@@ -931,7 +938,7 @@ class AgentForest:
         """Raise :class:`ScenarioError` when ``action`` (tag text ``tag``) cannot run on
         ``agent``."""
         where = f"<{tag}> on agent '{agent}'"
-        spec = self.profile.agent_map.get(agent)
+        spec = self._shape.agent_map.get(agent)
         if spec is None:
             raise ScenarioError(f"{where}: no such agent in profile {self.profile.source}")
         # dispatched on the tag type: each isinstance on a pydantic model is an ABC check
@@ -949,7 +956,7 @@ class AgentForest:
                     f"{where}: no animation '{anim.name}'; it has {list(spec.animations)}"
                 )
         elif kind in _VALUE_KINDS:
-            values = self.profile.tags[kind].values
+            values = self._shape.tag_values[kind]
             value = action.params()[0]
             if values and value not in values:
                 raise ScenarioError(f"{where}: '{value}' is not one of {list(values)}")
