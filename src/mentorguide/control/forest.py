@@ -149,13 +149,13 @@ class _Prepared:
     __slots__ = ("action", "kind", "name", "priority", "problem", "tag")
 
     def __init__(
-        self, action: Action, tag: str, name: str, problem: str | None, priority: int
+        self, action: Action, kind: str, tag: str, name: str, problem: str | None, priority: int
     ) -> None:
         self.action = action  # held: the key is its id, which stays unique while held
         self.tag = tag
         self.name = name
         self.problem = problem
-        self.kind: str = action.type
+        self.kind = kind
         self.priority = priority
 
 
@@ -916,33 +916,34 @@ class AgentForest:
             return p.background
         if source == "stop":
             return p.safety
-        return self._tag_priority(action)
+        return self._tag_priority(action.type)
 
-    def _tag_priority(self, action: Action) -> int:
-        kind = action.type  # the discriminator: an isinstance on a pydantic model costs more
+    def _tag_priority(self, kind: str) -> int:
+        """A tag type's priority (``kind``: an action's type, its discriminator)."""
         priority = self._shape.tag_priority.get("exh" if kind == "point" else kind)
         return priority if priority is not None else self.priorities.none
 
     def _prepare(self, action: Action, agent: str | None) -> _Prepared:
         """Tag text, agent and the reason it cannot run (``None``: it can), for ``action``."""
         tag = action_tag(action)
-        priority = self._tag_priority(action)
+        # the discriminator read once (a read off a pydantic model is not specialized;
+        # an isinstance on one is an ABC check)
+        kind = action.type
+        priority = self._tag_priority(kind)
         try:
             name = agent if agent is not None else action_agent(action, self.profile)
-            self._check(action, name, tag)
+            self._check(action, kind, name, tag)
         except ScenarioError as exc:
-            return _Prepared(action, tag, agent or "", str(exc), priority)
-        return _Prepared(action, tag, name, None, priority)
+            return _Prepared(action, kind, tag, agent or "", str(exc), priority)
+        return _Prepared(action, kind, tag, name, None, priority)
 
-    def _check(self, action: Action, agent: str, tag: str) -> None:
-        """Raise :class:`ScenarioError` when ``action`` (tag text ``tag``) cannot run on
-        ``agent``."""
+    def _check(self, action: Action, kind: str, agent: str, tag: str) -> None:
+        """Raise :class:`ScenarioError` when ``action`` (of type ``kind``, tag text ``tag``)
+        cannot run on ``agent``."""
         where = f"<{tag}> on agent '{agent}'"
         spec = self._shape.agent_map.get(agent)
         if spec is None:
             raise ScenarioError(f"{where}: no such agent in profile {self.profile.source}")
-        # dispatched on the tag type: each isinstance on a pydantic model is an ABC check
-        kind = action.type
         if kind == "pause":
             raise ScenarioError(f"{where}: a pause is speech, not an action")
         if kind == "pose":
