@@ -908,16 +908,6 @@ class AgentForest:
             common["parent"] = run.parent
         return common
 
-    def _priority(self, action: Action, source: str) -> int:
-        p = self.priorities
-        if source == "default":
-            return p.default
-        if source == "background":
-            return p.background
-        if source == "stop":
-            return p.safety
-        return self._tag_priority(action.type)
-
     def _tag_priority(self, kind: str) -> int:
         """A tag type's priority (``kind``: an action's type, its discriminator)."""
         priority = self._shape.tag_priority.get("exh" if kind == "point" else kind)

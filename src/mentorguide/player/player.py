@@ -937,7 +937,7 @@ class _Recorder:
                     if virtual is not None:
                         vnow = virtual._virtual_now
                 delay = t - now
-                if delay > 0:
+                if delay > 0.0:  # (a float against an int compares generically)
                     if virtual is None:
                         self._i = i
                         self._woken = True  # (when the step runs, the timer has fired)
