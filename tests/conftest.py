@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import pytest
@@ -17,6 +18,12 @@ settings.register_profile(
     "mentorguide", deadline=None, suppress_health_check=[HealthCheck.too_slow]
 )
 settings.load_profile("mentorguide")
+
+# A suite started in the background by a shell without job control (``cmd &`` in a
+# script) inherits SIGINT ignored, and so would every process it starts: the Ctrl-C
+# tests need it delivered, as a terminal delivers it.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 REPO = Path(__file__).resolve().parent.parent
 SHARED_CORPUS = REPO.parent / "shared" / "corpus"
