@@ -106,7 +106,7 @@ class Defaults:
             # these defaults weakly (a callback holding either makes a reference cycle)
             self._states.append(
                 _AgentDefaults(
-                    *static, partial(_fire_default, me, index), partial(_fire_background, me, index)
+                    *static, partial(_default_due, me, index), partial(_background_due, me, index)
                 )
             )
         self._by_resource = {
@@ -265,14 +265,14 @@ class Defaults:
         self._cancel(state, "background_timer")
 
 
-def _fire_default(defaults: weakref.ref[Defaults], index: int) -> None:
+def _default_due(defaults: weakref.ref[Defaults], index: int) -> None:
     """A default timer's callback (``None``: the defaults were dropped, nobody drives them)."""
     found = defaults()
     if found is not None:
         found._fire_default(found._states[index])
 
 
-def _fire_background(defaults: weakref.ref[Defaults], index: int) -> None:
+def _background_due(defaults: weakref.ref[Defaults], index: int) -> None:
     """A background timer's callback."""
     found = defaults()
     if found is not None:
