@@ -120,3 +120,41 @@ def test_a_subclass_that_overrides_perform_is_not_driven_by_callbacks(profile: P
 
     assert SimRobot(profile).callback_motion is not None
     assert Wrapped(profile).callback_motion is None
+
+
+def test_a_deadline_is_armed_only_where_the_motion_could_outlast_it(profile: Profile) -> None:
+    """On a virtual loop a motion of a robot without faults ends on schedule: a later
+    deadline needs no timer. A deadline at its end, any fault, or real time: a timer."""
+    command = COMMANDS[0]  # 1.0 s
+    fired: list[str] = []
+
+    async def main() -> list[bool]:
+        loop = asyncio.get_running_loop()
+        now = loop.time()
+        plain = SimRobot(profile).start_motion(command, lambda f: None, lambda e: None)
+        slow = SimRobot(profile, faults=[Fault("slow", factor=5.0)]).start_motion(
+            command, lambda f: None, lambda e: None
+        )
+        armed = [
+            plain.watch(now + 3.0, fired.append, "after the end") is not None,
+            plain.watch(now + 1.0, fired.append, "at the end") is not None,
+            slow.watch(now + 3.0, fired.append, "slow") is not None,
+        ]
+        await plain.waiter()
+        await slow.waiter()
+        await asyncio.sleep(5.0)
+        return armed
+
+    assert VirtualClock().run(main) == [False, True, True]
+    assert fired == ["at the end", "slow"]  # (nothing cancels them here)
+
+    async def real_time() -> bool:
+        loop = asyncio.get_running_loop()
+        motion = SimRobot(profile).start_motion(COMMANDS[4], lambda f: None, lambda e: None)
+        timer = motion.watch(loop.time() + 60.0, fired.append, "real time")
+        await motion.waiter()
+        assert timer is not None
+        timer.cancel()
+        return True
+
+    assert asyncio.run(real_time())

@@ -159,6 +159,23 @@ def test_hanging_actuator_fails_by_timeout(make: Any, run: Any) -> None:
     run(body)
 
 
+def test_a_fault_added_after_the_start_still_meets_the_deadline(make: Any, run: Any) -> None:
+    """No timer is armed for a motion sure to end on time: a fault that meets it at
+    its first step (added in the same instant, after the start) arms the deadline then."""
+
+    async def body() -> None:
+        h = make()
+        nod = h.req("anim:head;nodding;1")  # 0.8 s → deadline 0.8 × 2 + 1 = 2.6 s
+        h.robot.faults.append(Fault("hang", match="head", times=1))
+        await h.at(3.0)
+        failed = h.outcome(nod)
+        assert failed["event"] == "fail" and "timeout" in failed["reason"]
+        assert failed["t"] == pytest.approx(2.6)
+        assert h.problems() == []
+
+    run(body)
+
+
 def test_progress_is_traced_sparingly(make: Any, run: Any) -> None:
     async def body() -> None:
         h = make()

@@ -56,6 +56,9 @@ COMMAND_KINDS: frozenset[str] = frozenset(
 
 _EPSILON = 1e-6
 """Time slack (s): loop timers may fire a little early (a virtual loop keeps time on a grid)."""
+_DEADLINE_SLACK = 1e-3
+"""How much earlier than a deadline (s) a motion must be due to end for the deadline's
+timer to be left out (:meth:`MotionHandle.watch`): far beyond the grid and ``_EPSILON``."""
 
 FaultKind = Literal["fail", "hang", "slow"]
 Outcome = Literal["running", "complete", "cancelled", "failed"]
@@ -713,8 +716,10 @@ class MotionHandle:
 
     __slots__ = (
         "_command",
+        "_deadline",
         "_done",
         "_handle",
+        "_late",
         "_loop",
         "_motion",
         "_must_cancel",
@@ -746,6 +751,9 @@ class MotionHandle:
         self._must_cancel = False
         self._done = False
         self._waiter: asyncio.Future[None] | None = None
+        # the deadline left unarmed by watch(), or armed late by _begin
+        self._deadline: tuple[float, Callable[..., object], tuple[Any, ...]] | None = None
+        self._late: asyncio.TimerHandle | None = None
         self._state = "begin"  # begin | timer | step | hang | "" (running its step or done)
         virtual = self._virtual  # a virtual loop schedules this handle again for the ticks
         self._handle: asyncio.Handle | None = (
@@ -762,6 +770,27 @@ class MotionHandle:
             if self._done:
                 self._waiter.set_result(None)
         return self._waiter
+
+    def watch(
+        self, due: float, callback: Callable[..., object], *args: Any
+    ) -> asyncio.TimerHandle | None:
+        """``loop.call_at(due, callback, *args)``: the caller's deadline for this motion.
+
+        ``None`` (no timer) when the motion is sure to have ended by then: on a virtual
+        loop time moves only between callbacks, so the motion of a robot without faults
+        ends on schedule, at its start + its duration, and a later deadline's timer would
+        only ever be cancelled (a timer an action). Should a fault added meanwhile meet
+        the motion at its first step, the deadline is armed then, until the motion ends.
+        """
+        virtual = self._virtual
+        if (
+            virtual is None
+            or self._robot.faults
+            or not virtual._virtual_now + self._command.duration + _DEADLINE_SLACK < due
+        ):
+            return self._loop.call_at(due, callback, *args)
+        self._deadline = (due, callback, args)
+        return None
 
     def cancel(self) -> None:
         """Stop the motion where it is, in the next step (``on_end(CancelledError())``)."""
@@ -793,6 +822,9 @@ class MotionHandle:
             self._end(exc)
             return
         self._motion = motion
+        deadline = self._deadline
+        if deadline is not None and motion.fault is not None:  # a fault after watch()
+            self._late = self._loop.call_at(deadline[0], deadline[1], *deadline[2])
         if motion.hangs:
             self._state = "hang"  # only a cancel ends it
             return
@@ -871,6 +903,10 @@ class MotionHandle:
         # the forest's callbacks hold its run, which holds this handle: let go of them
         # (nothing calls them now), so a motion dies by reference counting, not by gc
         self._on_progress = self._on_end = self._tick = _ended
+        self._deadline = None
+        if self._late is not None:
+            self._late.cancel()
+            self._late = None
         waiter = self._waiter
         if waiter is not None and not waiter.done():
             waiter.set_result(None)

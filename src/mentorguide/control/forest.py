@@ -656,7 +656,11 @@ class AgentForest:
         # One timer per action: at the deadline the task is cancelled (a timeout), and
         # only then is the backstop armed, for a backend that swallows the cancellation.
         deadline = run.duration * self.timeout_factor + self.timeout_margin
-        run.deadline = loop.call_at(loop.time() + deadline, self._deadline_passed, run, deadline)
+        due = loop.time() + deadline
+        if start_motion is not None:  # no timer when the motion is sure to end before
+            run.deadline = motion.watch(due, self._deadline_passed, run, deadline)
+        else:
+            run.deadline = loop.call_at(due, self._deadline_passed, run, deadline)
 
     def _plan_duration(self, plan: ExhibitPlan) -> float:
         longest = 0.0
