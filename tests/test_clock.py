@@ -335,3 +335,12 @@ def test_a_cancelled_lazy_timer_never_runs_nor_moves_the_clock() -> None:
         return loop.time()
 
     assert VirtualClock().run(main) == 1.0
+
+
+def test_a_select_timeout_is_bounded_as_asyncio_bounds_it() -> None:
+    """The virtual loop's timeout to the next timer: ``min(max(0.0, t), 24 h)``."""
+    from mentorguide.clock import _MAX_TIMEOUT, _bounded
+
+    for t in [-1.0, -0.0, 0.0, 1e-300, 0.5, _MAX_TIMEOUT, _MAX_TIMEOUT * 2, float("inf")]:
+        assert _bounded(t) == min(max(0.0, t), _MAX_TIMEOUT)
+    assert _bounded(float("nan")) == 0.0 == min(max(0.0, float("nan")), _MAX_TIMEOUT)

@@ -240,6 +240,14 @@ _MAX_TIMEOUT = 24 * 3600.0
 """asyncio's longest select timeout (``base_events.MAXIMUM_SELECT_TIMEOUT``)."""
 
 
+def _bounded(timeout: float) -> float:
+    """``min(max(0.0, timeout), _MAX_TIMEOUT)``, as asyncio bounds a select's timeout,
+    without the two builtin calls (each costs more than this frame; one a loop pass)."""
+    if timeout > 0.0:
+        return timeout if timeout < _MAX_TIMEOUT else _MAX_TIMEOUT
+    return 0.0
+
+
 _Handle = asyncio.Handle
 _new_handle = _Handle.__new__
 
@@ -494,7 +502,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
         if ready or self._stopping:
             timeout = 0
         elif timers:
-            timeout = min(max(0.0, timers[0][0] - self._virtual_now), _MAX_TIMEOUT)
+            timeout = _bounded(timers[0][0] - self._virtual_now)
         events = self._selector.select(timeout)  # type: ignore[attr-defined]
         if events:  # most passes poll nothing (see _JumpingSelector)
             self._process_events(events)  # type: ignore[attr-defined]
@@ -638,7 +646,7 @@ class VirtualEventLoop(asyncio.SelectorEventLoop):
             return 0
         if not timers:
             return None
-        return min(max(0.0, timers[0][0] - self._virtual_now), _MAX_TIMEOUT)
+        return _bounded(timers[0][0] - self._virtual_now)
 
 
 class _ScalingSelector(selectors.DefaultSelector):
