@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 
 from mentorguide.clock import RealClock, VirtualClock
@@ -159,3 +161,19 @@ def test_the_ascii_shortcuts_count_as_the_regular_expressions() -> None:
                 groups -= 1
             expected = max(groups + 1.2 * len(re.findall(r"\d", lower)), 1.0)
             assert tm._syllables(word, "en") == expected
+
+
+@pytest.mark.parametrize(("speed", "min_word"), [(1.0, 0.3), (2.0, 0.4), (0.5, 0.6)])
+def test_a_plan_gives_each_word_what_word_duration_gives(speed: float, min_word: float) -> None:
+    """The plan works a word's time out inline: the same float as word_duration, the
+    floor ``min_word`` included (short words at a high floor)."""
+    from mentorguide.player.speech.plan import split_words
+
+    model = TimingModel(VirtualClock(), speed=speed, min_word=min_word)
+    text = "a I extraordinary be 12 laboratory the"
+    words = model.plan(Utterance(text, "en")).words
+    starts = [e.t for e in words] + [model.plan(Utterance(text, "en")).duration]
+    expected = [model.word_duration(w, "en") for w in split_words(text)]
+    assert [b - a for a, b in itertools.pairwise(starts)] == pytest.approx(expected, rel=1e-12)
+    assert min_word / speed in expected  # the floor is met by the short words,
+    assert max(expected) > min_word / speed  # not by the long ones

@@ -48,7 +48,8 @@ class Cue:
         """Seconds after speech start to send it, when known ahead."""
         if self.planned is None:
             return None
-        return max(0.0, self.planned - self.lead)
+        at = self.planned - self.lead
+        return at if at > 0.0 else 0.0  # max(0.0, at), without the call
 
     @property
     def early(self) -> bool:

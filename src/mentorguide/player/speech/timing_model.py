@@ -195,8 +195,11 @@ class TimingModel:
             events.append(event)
             took = seconds.get(word)
             if took is None:  # what word_duration gives, worked out once per word text
-                syllables = _syllables(word, language)  # word_seconds, without its frame:
-                took = max(min_word, per_syllable * syllables / mean_syllables) / speed
+                syllables = _syllables(word, language)  # word_seconds, without its frame
+                took = per_syllable * syllables / mean_syllables
+                if not took > min_word:  # max(min_word, took), without the call
+                    took = min_word
+                took /= speed
                 seconds[word] = took
             t += took
             word_end = t
