@@ -7,9 +7,10 @@ Every request goes through the forest's conflict policy
 (:func:`~mentorguide.control.policy.resolve`, Algorithm 1, unless another
 :class:`~mentorguide.control.policy.Policy` such as the baseline's
 :func:`~mentorguide.control.policy.interrupt` is given); the forest only carries the
-decision out and writes the trace (SPEC §7). An actuator call runs under
-``asyncio.timeout(duration × timeout_factor + timeout_margin)`` from the profile's
-``[control]``: a failing or silent actuator fails that one action, nothing else.
+decision out and writes the trace (SPEC §7). An actuator call has one deadline,
+``duration × timeout_factor + timeout_margin`` from the profile's ``[control]``: a
+failing or silent actuator fails that one action, nothing else (the simulated robot's
+motions in virtual time arm it only when they could outlast it: ``MotionHandle.watch``).
 """
 
 from __future__ import annotations
