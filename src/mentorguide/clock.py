@@ -761,7 +761,7 @@ class LoopClock:
     async def sleep_until(self, t: float) -> None:
         """Sleep until clock time ``t``; returns at once if it has passed."""
         delay = t - self.now()
-        if delay > 0:
+        if delay > 0.0:
             await sleep(delay)
 
     def call_at(self, t: float, callback: Callable[[], object]) -> asyncio.TimerHandle:

@@ -11,7 +11,6 @@ which makes it work the same in virtual and in real time.
 
 from __future__ import annotations
 
-import math
 import re
 from bisect import bisect_left, bisect_right
 from collections.abc import Mapping
@@ -60,7 +59,6 @@ _SPLIT_ASCII = re.compile(_SPLIT_WORDS.pattern, re.ASCII)
 """The same on an ASCII text (``\\w`` is then the same set), a fifth cheaper again."""
 _ASCII_VOWEL_RUNS = bytes(97 if chr(i) in _VOWELS else 32 for i in range(128)) + bytes(128)
 """``bytes.translate`` table for ASCII: a vowel → ``a``, anything else → a space."""
-_NEVER = math.inf  # no pause left
 
 
 def _syllables(word: str, language: str) -> float:
@@ -156,7 +154,8 @@ class TimingModel:
         silences: list[tuple[float, float]] = []  # from a word's end to the next start
         t = 0.0
         pi = 0
-        next_pause = pauses[0][0] if pauses else _NEVER
+        never = len(text) + 1  # past every word's end: no pause left (an int, as offsets are)
+        next_pause = pauses[0][0] if pauses else never
         rate = self.rate(language)
         min_word = self.min_word
         per_syllable, mean_syllables = 60.0 / rate.wpm, rate.mean_syllables
@@ -179,7 +178,7 @@ class TimingModel:
             while next_pause < w_end:
                 t += max(0.0, pauses[pi][1])
                 pi += 1
-                next_pause = pauses[pi][0] if pi < n_pauses else _NEVER
+                next_pause = pauses[pi][0] if pi < n_pauses else never
             if t - word_end > 1e-6 and events:
                 silences.append((round6(word_end), round6(t - word_end)))
             starts.append(t)
