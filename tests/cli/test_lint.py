@@ -243,17 +243,25 @@ def test_lint_offers_every_player_system() -> None:
 
 
 def test_a_clean_lint_loads_only_what_it_uses(tmp_path: Path) -> None:
-    """Issue 15: a lint of plain tags never builds the lark grammar (plain tags take the
-    shortcut), and leaves the speech protocols, secret scrubbing (errors only), difflib
-    (a misspelt tour key only) and json (``--json`` only) unimported."""
+    """Issue 15: a lint of plain tags never imports lark (plain tags take the shortcut:
+    no grammar), and leaves the speech protocols, secret scrubbing (errors only),
+    difflib (a misspelt tour key only) and json (``--json`` only) unimported."""
     scenario = tmp_path / "s.txt"
     scenario.write_text("Hello <facial:joy> there <anim:head;nodding;1>.", encoding="utf-8")
     out = _lint_in_a_process(
         scenario,
-        "from mentorguide.language.parser import grammar\n"
-        "unused = ('mentorguide.protocols', 'mentorguide._secrets', 'difflib', 'json')\n"
+        "unused = ('lark', 'mentorguide.language.grammar_reader', 'mentorguide.protocols',\n"
+        "          'mentorguide._secrets', 'difflib', 'json')\n"
         "loaded = [m for m in unused if m in sys.modules and m not in before]\n"
-        "print(loaded, grammar.cache_info().currsize)",
+        "print(loaded)",
     )
     assert "2 valid tags, 0 errors" in out[-2]
-    assert out[-1] == "[] 0"
+    assert out[-1] == "[]"
+
+
+def test_a_tag_that_is_not_plain_is_read_by_the_grammar(tmp_path: Path) -> None:
+    """The other side: a tag with spaces inside is read by the grammar (lark imported)."""
+    scenario = tmp_path / "s.txt"
+    scenario.write_text("Hello < facial : joy > there.", encoding="utf-8")
+    out = _lint_in_a_process(scenario, "print('lark' in sys.modules)")
+    assert out[-1] == "True"

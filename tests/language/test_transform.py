@@ -6,8 +6,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mentorguide.language.actions import Facial
-from mentorguide.language.parser import _PLAIN, grammar
-from mentorguide.language.transform import RawTag, TagTransformer, build_model
+from mentorguide.language.grammar_reader import TagTransformer, grammar
+from mentorguide.language.parser import _PLAIN
+from mentorguide.language.transform import RawTag, build_model
 
 
 def _raw(text: str) -> RawTag:

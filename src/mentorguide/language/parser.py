@@ -22,10 +22,7 @@ from array import array
 from bisect import bisect_right
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
-from functools import cache
 from typing import TYPE_CHECKING, NamedTuple, cast, overload
-
-from lark import Lark, LarkError, UnexpectedInput
 
 from mentorguide.errors import ScenarioError
 from mentorguide.language.actions import Action, Pause
@@ -38,7 +35,7 @@ from mentorguide.language.repair import (
     strip_bidi,
     unescape_latex,
 )
-from mentorguide.language.transform import RawTag, TagTransformer
+from mentorguide.language.transform import RawTag
 from mentorguide.language.validate import Note, Outcome, Validator, validator_for
 from mentorguide.profile.model import Profile
 from mentorguide.tour import Tour
@@ -46,18 +43,7 @@ from mentorguide.tour import Tour
 if TYPE_CHECKING:
     from mentorguide.protocols import Utterance
 
-__all__ = ["Scenario", "Spans", "Tag", "Tags", "grammar", "parse", "parse_action", "read_tag"]
-
-
-@cache
-def grammar() -> Lark:
-    """The tag grammar, loaded once from the package (``scenario.lark``, LALR)."""
-    return Lark.open_from_package(
-        "mentorguide.language",
-        "scenario.lark",
-        parser="lalr",
-        propagate_positions=True,
-    )
+__all__ = ["Scenario", "Spans", "Tag", "Tags", "parse", "parse_action", "read_tag"]
 
 
 _CANDIDATE = re.compile(r"<(?=[ \t]*[A-Za-z_:])[^<>\r\n]*>?")
@@ -368,15 +354,6 @@ def _param_cols(body: str) -> tuple[int, ...]:
     return tuple(cols)
 
 
-def _syntax_message(body: str, exc: UnexpectedInput) -> str:
-    shown = shorten(f"<{body}>")
-    if ":" not in body:
-        return f"cannot read {shown} as a tag: no ':' after the type (expected <TYPE:PARAM;...>)"
-    if body.lstrip().startswith(":"):
-        return f"cannot read {shown} as a tag: the type is missing before ':'"
-    return f"cannot read {shown} as a tag <TYPE:PARAM;...> (at column {exc.column} of the tag)"
-
-
 def _read(body: str, validator: Validator) -> _Reading:
     """Read the text between ``<`` and ``>`` and validate it (cached by text)."""
     cache_ = validator.readings
@@ -395,12 +372,9 @@ def _read(body: str, validator: Validator) -> _Reading:
         type_, _, rest = text.partition(":")
         outcome = validator.validate(RawTag(type_, tuple(rest.split(";"))))
     else:
-        try:
-            outcome = _transform(validator, text)
-        except UnexpectedInput as exc:
-            outcome = Outcome(None, (), Note("syntax", _syntax_message(body, exc)))
-        except LarkError as exc:  # pragma: no cover - any other lark complaint
-            outcome = Outcome(None, (), Note("syntax", f"cannot read {shorten(body)}: {exc}"))
+        from mentorguide.language.grammar_reader import read_with_grammar  # lark: only here
+
+        outcome = read_with_grammar(validator, body, text)
         if _SPACE.search(text):
             pre.append(Note("whitespace", "spaces inside the tag removed"))
     if text != text.lower():
@@ -411,12 +385,6 @@ def _read(body: str, validator: Validator) -> _Reading:
     if cache_ok and len(cache_) < 4096:
         cache_[body] = reading
     return reading
-
-
-def _transform(validator: Validator, text: str) -> Outcome:
-    tree = grammar().parse(f"<{text}>")
-    transformer: TagTransformer[Outcome] = TagTransformer(validator.validate)
-    return transformer.transform(tree)
 
 
 def read_tag(text: str, profile: Profile | None = None, tour: Tour | None = None) -> Outcome:

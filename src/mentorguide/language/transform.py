@@ -1,20 +1,19 @@
-"""From lark's parse tree of one tag to a typed action: one method per grammar rule.
+"""From one tag as written to a typed action: the :class:`RawTag` and the models.
 
-The grammar (``scenario.lark``) yields ``tag(type, params(param...))``. The transformer
-turns the leaves into a :class:`RawTag` (type and positional params as written, with their
-columns) and, in :meth:`TagTransformer.tag`, hands it to a *builder* — the validator of
-:mod:`mentorguide.language.validate`, which repairs names and builds the frozen pydantic
-action model. Building never raises: a pydantic error becomes a diagnostic (see
-:func:`build_model`), so no ``VisitError`` can escape the parser.
+The grammar (``scenario.lark``) yields ``tag(type, params(param...))``; its transformer
+(:class:`~mentorguide.language.grammar_reader.TagTransformer`, where lark is imported)
+turns the leaves into a :class:`RawTag` (type and positional params as written), as the
+parser's shortcut for plain tags does without lark, and hands it to a *builder* — the
+validator of :mod:`mentorguide.language.validate`, which repairs names and builds the
+frozen pydantic action model. Building never raises: a pydantic error becomes a
+diagnostic (see :func:`build_model`), so no ``VisitError`` can escape the parser.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Generic, TypeVar
+from typing import Any
 
-from lark import Token, Transformer
 from pydantic import ValidationError
 
 from mentorguide.language.actions import (
@@ -30,9 +29,7 @@ from mentorguide.language.actions import (
     Turn,
 )
 
-__all__ = ["MODELS", "RawTag", "TagTransformer", "build_model"]
-
-T = TypeVar("T")
+__all__ = ["MODELS", "RawTag", "build_model"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,31 +38,6 @@ class RawTag:
 
     type: str
     params: tuple[str, ...]
-
-
-class TagTransformer(Transformer[Token, T], Generic[T]):
-    """Tree of ``scenario.lark`` → whatever ``build`` makes of the :class:`RawTag`."""
-
-    def __init__(self, build: Callable[[RawTag], T]) -> None:
-        super().__init__()
-        self._build = build
-
-    def start(self, children: list[T]) -> T:
-        return children[0]
-
-    def tag(self, children: list[Any]) -> T:
-        type_tok: Token = children[0]
-        params: list[str] = children[1] if len(children) > 1 else []
-        return self._build(RawTag(type=str(type_tok), params=tuple(params)))
-
-    def type(self, children: list[Token]) -> Token:
-        return children[0]
-
-    def params(self, children: list[str]) -> list[str]:
-        return children
-
-    def param(self, children: list[Token]) -> str:
-        return str(children[0]) if children else ""
 
 
 MODELS: dict[str, type[Any]] = {
