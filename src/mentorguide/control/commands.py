@@ -232,21 +232,18 @@ class CommandBuilder:
         """The catalog duration of an action (a turn: from the current heading)."""
         tags = self._tags
         kind = action.type  # the discriminator: cheaper than isinstance on a pydantic model
-        if kind in _CATALOG_KINDS:
-            spec = tags.get(kind)
-            seconds = spec.duration if spec is not None else None
-            return 0.0 if seconds is None else seconds
-        if kind == "anim":
-            anim: Anim = action  # type: ignore[assignment]
-            return self.profile.animation_duration(agent, anim.name) * anim.times
-        if kind == "turn":
-            turn: Turn = action  # type: ignore[assignment]
-            return self.turn_duration(self.turn_angle(turn.target))
-        if kind == "point":
-            return tags["exh"].point_duration or 2.5 if "exh" in tags else 2.5
-        if kind == "pause":
-            pause: Pause = action  # type: ignore[assignment]
-            return pause.seconds
+        if kind not in _CATALOG_KINDS:  # (most actions are: one test, then the catalog)
+            if kind == "anim":
+                anim: Anim = action  # type: ignore[assignment]
+                return self.profile.animation_duration(agent, anim.name) * anim.times
+            if kind == "turn":
+                turn: Turn = action  # type: ignore[assignment]
+                return self.turn_duration(self.turn_angle(turn.target))
+            if kind == "point":
+                return tags["exh"].point_duration or 2.5 if "exh" in tags else 2.5
+            if kind == "pause":
+                pause: Pause = action  # type: ignore[assignment]
+                return pause.seconds
         spec = tags.get(kind)
         seconds = spec.duration if spec is not None else None
         return 0.0 if seconds is None else seconds
